@@ -1,0 +1,51 @@
+"""Error classes: one root (`AapdError`) and one subclass per layer.
+
+The CLI catches only `AapdError` and prints ``error: <message>`` (exit 2); anything
+else is a bug and keeps its traceback. A lower layer's error is wrapped where layers
+meet (``raise IngestError(f'{path}: {err}') from err``).
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "AapdError",
+    "ConfigError",
+    "IngestError",
+    "ModelError",
+    "OutputError",
+    "ReportError",
+    "SimError",
+    "TelemetryError",
+]
+
+
+class AapdError(Exception):
+    """Root of every error this package raises on purpose (user input, files, config)."""
+
+
+class ConfigError(AapdError):
+    """A configuration value or file is invalid (unknown key, out-of-range value)."""
+
+
+class TelemetryError(AapdError):
+    """A telemetry or events table breaks the contract of `aapd_tools.telemetry`."""
+
+
+class OutputError(AapdError):
+    """An output cannot be written (exists without ``--force``, unwritable folder)."""
+
+
+class SimError(AapdError):
+    """The simulator was asked for something it cannot do (unknown scenario, N < 1)."""
+
+
+class IngestError(AapdError):
+    """A bag cannot be read or mapped to the telemetry table."""
+
+
+class ModelError(AapdError):
+    """The AAPD model cannot run on the given input (missing channel, bad repertoire)."""
+
+
+class ReportError(AapdError):
+    """Metrics or a report cannot be computed from the given detections."""

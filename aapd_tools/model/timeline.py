@@ -1,0 +1,90 @@
+"""The detections table ("timeline"): what ``aapd detect`` writes and ``aapd report`` reads.
+
+Long format, one row per (run, robot, channel, sample) on the telemetry's 6 Hz grid,
+from the robot's first sample to its last, sorted by (run, robot, channel, t_ns). The
+monitor's state is piecewise constant: it is refreshed at computation samples
+(``computed``) and held until the next one (DESIGN.md §5: "the state holds until the
+next computation"). Rows with ``onset`` are the detections a user reads (rising edges
+of ``detected``); ``population_id`` and ``x`` name the strongest population above F.
+
+Ground truth (``d_l``, ``d_r``, ``d_s`` and ``severity`` = min(d_l, d_r) for motor, d_s
+for sensor) is copied from the telemetry so metrics and figures need only this file; it
+is null for real bags without ground truth.
+
+Parquet metadata: ``aapd.config`` (model config JSON), ``aapd.order``,
+``aapd.repertoire`` (provenance JSON or ""), plus the input's ``aapd.*`` metadata.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from aapd_tools.errors import TelemetryError
+from aapd_tools.telemetry import (
+    Column,
+    _check_columns,
+    _empty,
+    _read,
+    _write,
+)
+
+__all__ = [
+    "CHANNELS",
+    "DETECTION_COLUMNS",
+    "empty_timeline",
+    "read_timeline",
+    "validate_timeline",
+    "write_timeline",
+]
+
+CHANNELS = ("motor", "sensor")
+
+DETECTION_COLUMNS: tuple[Column, ...] = (
+    Column("run", "category", False, "", "recording id (input file stem or given name)"),
+    Column("robot", "category", False, "", "robot id"),
+    Column("channel", "category", False, "", "motor or sensor"),
+    Column("t_ns", "int64", False, "ns", "sample time since recording start"),
+    Column("computed", "bool", False, "", "a population computation happened at this sample"),
+    Column("detected", "bool", False, "", "any x_i > F at the latest computation (held)"),
+    Column("onset", "bool", False, "", "detected here and not at the previous computation"),
+    Column("n_populations", "int64", False, "", "|X| after the latest computation (held)"),
+    Column("population_id", "int64", False, "", "id of the strongest population > F, -1 if none"),
+    Column("x", "float64", True, "", "population of that antibody (null if none)"),
+    Column("diagnosis", "category", True, "", "left/right/both/false-positive/undiagnosed/sensor"),
+    Column("severity", "float64", True, "", "ground truth: min(d_l, d_r) (motor) or d_s (sensor)"),
+    Column("d_l", "float64", True, "", "ground-truth left motor degradation"),
+    Column("d_r", "float64", True, "", "ground-truth right motor degradation"),
+    Column("d_s", "float64", True, "", "ground-truth sensor degradation"),
+)
+
+
+def empty_timeline() -> pd.DataFrame:
+    """A detections table with no rows."""
+    return _empty(DETECTION_COLUMNS)
+
+
+def validate_timeline(df: pd.DataFrame) -> None:
+    """Check a detections table against `DETECTION_COLUMNS`; raise naming the first bad column."""
+    _check_columns(df, DETECTION_COLUMNS, "detections")
+    bad = set(df["channel"].astype(object).unique()) - set(CHANNELS)
+    if bad:
+        msg = f"detections: column 'channel' has unknown value {sorted(bad)[0]!r}"
+        raise TelemetryError(msg)
+
+
+def write_timeline(
+    df: pd.DataFrame, path: Path | str, *, meta: dict[str, Any] | None = None, force: bool = False
+) -> Path:
+    """Validate and write a detections table as Parquet, atomically."""
+    validate_timeline(df)
+    return _write(df, DETECTION_COLUMNS, path, meta, force)
+
+
+def read_timeline(path: Path | str) -> tuple[pd.DataFrame, dict[str, str]]:
+    """Read and validate a detections Parquet file; return (table, ``aapd.*`` metadata)."""
+    df, meta = _read(path, DETECTION_COLUMNS, "detections")
+    validate_timeline(df)
+    return df, meta
