@@ -66,6 +66,7 @@ def grid_index(t_ns: np.ndarray | int) -> np.ndarray:
     t = np.asarray(t_ns, dtype=np.int64)
     return (t * SAMPLE_RATE_HZ + 500_000_000) // 1_000_000_000
 
+
 #: Parquet key-value metadata keys (values are strings; ``aapd.scenario`` is JSON).
 META_KEYS = (
     "aapd.schema_version",
@@ -101,7 +102,9 @@ COLUMNS: tuple[Column, ...] = (
     Column("theta", "float64", False, "rad", "heading"),
     Column("v", "float64", False, "m/s", "linear velocity"),
     Column("omega", "float64", False, "rad/s", "angular velocity"),
-    Column("power", "float64", True, "1/s", "rate of power consumption ΔP (fraction of P_max per s)"),
+    Column(
+        "power", "float64", True, "1/s", "rate of power consumption ΔP (fraction of P_max per s)"
+    ),
     Column("gamma", "float64", True, "m", "handshake metric γ (r_max when no asymmetric contact)"),
     Column("battery", "float64", True, "", "remaining power P (fraction; inf for P = ∞)"),
     Column("moving", "bool", False, "", "robot commanded to move this sample"),
