@@ -296,6 +296,31 @@ def write_events(
     return _write(df, EVENT_COLUMNS, path, meta, force)
 
 
+def _categorical(col: pa.ChunkedArray) -> pd.Categorical:
+    """A string column as a Categorical with the sorted used values as categories.
+
+    Works on the dictionary codes (the values are looked up once per dictionary entry,
+    not once per row): the same result as building it from ``col.to_pylist()``.
+    """
+    chunks = [
+        ch if pa.types.is_dictionary(ch.type) else ch.dictionary_encode() for ch in col.chunks
+    ]
+    used: set = set()
+    for ch in chunks:
+        words = ch.dictionary.to_pylist()
+        idx = np.unique(ch.indices.fill_null(-1).to_numpy(zero_copy_only=False))
+        used.update(words[i] for i in idx if i >= 0 and words[i] is not None)
+    cats = sorted(used)
+    lookup = {v: i for i, v in enumerate(cats)}
+    parts = [np.empty(0, dtype=np.int64)]
+    for ch in chunks:
+        remap = np.array([lookup.get(w, -1) for w in ch.dictionary.to_pylist()] + [-1])
+        idx = ch.indices.fill_null(-1).to_numpy(zero_copy_only=False).astype(np.int64)
+        parts.append(remap[idx])  # -1 (null) picks the trailing -1
+    codes = np.concatenate(parts)
+    return pd.Categorical.from_codes(codes, categories=pd.Index(cats, dtype=object))
+
+
 def _from_arrow(table: pa.Table, columns: tuple[Column, ...]) -> pd.DataFrame:
     data: dict[str, Any] = {}
     names = set(table.column_names)
@@ -305,9 +330,7 @@ def _from_arrow(table: pa.Table, columns: tuple[Column, ...]) -> pd.DataFrame:
             raise TelemetryError(msg)
         col = table.column(c.name)
         if c.kind == "category":
-            vals = col.to_pylist()
-            cats = sorted({v for v in vals if v is not None})
-            data[c.name] = pd.Categorical(vals, categories=pd.Index(cats, dtype=object))
+            data[c.name] = _categorical(col)
         elif c.kind == "float64":
             data[c.name] = col.to_numpy(zero_copy_only=False).astype(np.float64)
         elif c.kind == "bool":

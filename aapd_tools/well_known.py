@@ -106,3 +106,20 @@ def robot_topic(robot: str, suffix: str) -> str:
 
 
 __all__ += ["DETECTION_SUFFIX"]
+
+#: Base epoch of every bag we write (ns since the Unix epoch, 2023-11-14T22:13:20Z).
+#: A bag's log_time = publish_time = header.stamp = the table's ``t_ns`` + BAG_EPOCH_NS,
+#: so stamps look like real wall-clock times to ROS tools while staying deterministic;
+#: the ingester subtracts the bag's start (or this constant) to get ``t_ns`` back.
+BAG_EPOCH_NS = 1_700_000_000 * 1_000_000_000
+
+__all__ += ["BAG_EPOCH_NS"]
+
+#: Name of the MCAP Metadata record (MCAP files and rosbag2-mcap storage) holding the
+#: table metadata as ``aapd.*`` string keys (``aapd.scenario`` JSON, ``aapd.seed``, ...).
+METADATA_RECORD = "aapd"
+#: ROS 1 bags have no metadata records: the same ``aapd.*`` mapping is one JSON object in
+#: a single latched std_msgs/String message on this topic, stamped at the bag's start.
+METADATA_TOPIC = "/aapd/metadata"
+
+__all__ += ["METADATA_RECORD", "METADATA_TOPIC"]

@@ -1,0 +1,76 @@
+"""``aapd reproduce``: every experiment of the paper beside the paper's numbers."""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+from aapd_tools.cli.common import err_console, fail, handle_errors, print_json
+
+__all__ = ["register"]
+
+
+@contextlib.contextmanager
+def _bar() -> Iterator[Callable[[int, int], None] | None]:
+    """One rich bar on stderr (none when stderr is not a terminal)."""
+    if not err_console.is_terminal:
+        yield None
+        return
+    with Progress(
+        TextColumn("reproduce"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+        console=err_console, transient=True,
+    ) as bar:  # fmt: skip
+        task = bar.add_task("reproduce", total=None)
+
+        def update(done: int, total: int) -> None:
+            bar.update(task, completed=done, total=total)
+
+        yield update
+
+
+@handle_errors
+def reproduce_command(
+    experiments: Annotated[
+        list[str] | None,
+        typer.Argument(help="Experiments to run (default: all); see the list below."),
+    ] = None,
+    out: Annotated[Path | None, typer.Option("--out", help="Output folder (REPRODUCTION.md, figures, cache).")] = None,  # noqa: E501
+    replicates: Annotated[int | None, typer.Option(help="Replicates R (default 10; quick 2).")] = None,  # noqa: E501
+    quick: Annotated[bool, typer.Option("--quick", help="Fewer replicates, 450 s runs, coarse grids.")] = False,  # noqa: E501
+    workers: Annotated[int | None, typer.Option(help="Worker processes (default: one per core).")] = None,  # noqa: E501
+    seed: Annotated[int, typer.Option(help="Base run seed.")] = 0,
+    force: Annotated[bool, typer.Option("--force", help="Replace an existing REPRODUCTION.md.")] = False,  # noqa: E501
+    json_out: Annotated[bool, typer.Option("--json", help="Print a JSON summary on stdout.")] = False,  # noqa: E501
+) -> None:
+    """Run the paper's experiments on the simulator and write OUT/REPRODUCTION.md.
+
+    Experiments: repertoires, d0-sweep, single-degrading, swarm-size, multi-degrading,
+    diagnosis, complete-failure, sudden, foraging, comparison, calibration (or all).
+    Results are cached per replicate under OUT/cache, so a rerun resumes.
+    """
+    from aapd_tools.reproduce.run import reproduce, summary  # noqa: PLC0415
+
+    if out is None:
+        raise fail("--out DIR is required")
+    if workers is not None and workers < 1:
+        raise fail(f"--workers must be ≥ 1, got {workers}")
+    with _bar() as update:
+        result = reproduce(
+            experiments or ["all"], out=out, replicates=replicates, quick=quick,
+            workers=workers, seed=seed, force=force, progress=update,
+        )  # fmt: skip
+    if json_out:
+        print_json(summary(result))
+    else:
+        err_console.print(f"wrote {result.report} ({result.elapsed_s:.0f} s, "
+                          f"{result.tasks} tasks, {result.cache_hits} cached)")  # fmt: skip
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``aapd reproduce`` to the application."""
+    app.command("reproduce")(reproduce_command)

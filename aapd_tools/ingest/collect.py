@@ -1,0 +1,339 @@
+"""Decode the wanted fields of each channel from raw batches into numeric columns.
+
+Per batch, messages are grouped by (channel, byte length); the raw bytes of each group of
+a wanted channel are copied into an ``[n, L]`` uint8 matrix and kept pending; pending
+matrices are decoded in blocks (when they exceed `FLUSH_BYTES` or at the end) with
+fixed layouts (`aapd_tools.ingest.layout`): the layout of the first message of a group,
+then of the first message that does not match, and so on up to `MAX_LAYOUTS` per
+(channel, length); what remains goes through rosbags' deserialiser one message at a
+time. Only the decoded columns are kept, so memory stays bounded on any bag size.
+Messages that cannot be decoded at all are counted (the report says so), never invented.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from aapd_tools.ingest.layout import Layout, LayoutError, gather, matches, walk
+from aapd_tools.ingest.raw import Batch, Channel
+from aapd_tools.ingest.schemas import types_for
+
+__all__ = ["ChannelData", "Collector", "Quantity"]
+
+FLUSH_BYTES = 64 * 2**20
+MAX_LAYOUTS = 64
+
+
+@dataclass(frozen=True)
+class Quantity:
+    """One value to pull from a message.
+
+    Attributes:
+        name: the quantity (``x``, ``theta``, ``current``, ...).
+        paths: candidate dotted field paths, first match wins.
+        kind: ``"float"``, ``"quat"`` (path to a quaternion: yaw, rad; or a float),
+            ``"any"`` (bool "any component non-zero" of the paths), ``"bool"`` or
+            ``"str"``.
+    """
+
+    name: str
+    paths: tuple[str, ...]
+    kind: str = "float"
+
+
+@dataclass
+class ChannelData:
+    """What was read from one (topic, type) over all inputs.
+
+    Attributes:
+        channel: the channel.
+        count: messages seen.
+        log_time: ``[n]`` int64 log times of decoded messages, in file order.
+        values: quantity -> ``[n]`` array (float64 with NaN for missing, or object).
+        undecoded: messages that could not be decoded.
+        reasons: why (first reason per kind).
+        missing_paths: quantities none of whose paths exist in the message.
+    """
+
+    channel: Channel
+    count: int = 0
+    log_time: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    values: dict[str, np.ndarray] = field(default_factory=dict)
+    undecoded: int = 0
+    reasons: list[str] = field(default_factory=list)
+    missing_paths: set[str] = field(default_factory=set)
+
+
+def _yaw(qx: np.ndarray, qy: np.ndarray, qz: np.ndarray, qw: np.ndarray) -> np.ndarray:
+    """Yaw (rad) of unit quaternions (x, y, z, w): atan2(2(wz + xy), 1 − 2(y² + z²))."""
+    return np.arctan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+
+
+def _empty(q: Quantity, n: int) -> np.ndarray:
+    if q.kind == "str":
+        return np.full(n, None, dtype=object)
+    return np.full(n, np.nan)
+
+
+def _from_layout(q: Quantity, layout: Layout, rows: np.ndarray) -> np.ndarray | None:
+    leaves = layout.leaves
+    if q.kind == "any":
+        got = [gather(leaves[p], rows).astype(np.float64) for p in q.paths if p in leaves]
+        if not got:
+            return None
+        stack = np.stack(got, axis=1)  # [n, k]
+        out = np.any(stack != 0, axis=1).astype(np.float64)
+        out[~np.all(np.isfinite(stack), axis=1)] = np.nan
+        return out
+    for p in q.paths:
+        if q.kind == "quat" and f"{p}.w" in leaves:
+            qx, qy, qz, qw = (gather(leaves[f"{p}.{c}"], rows).astype(np.float64) for c in "xyzw")
+            return _yaw(qx, qy, qz, qw)
+        if p in leaves:
+            leaf = leaves[p]
+            if leaf.count != 1:
+                continue
+            vals = gather(leaf, rows)
+            if q.kind == "str":
+                return vals
+            return vals.astype(np.float64)
+    return None
+
+
+def _attr(obj: object, path: str) -> object:
+    for part in path.split("."):
+        obj = obj[int(part)] if part.isdigit() else getattr(obj, part)  # type: ignore[index]
+    return obj
+
+
+def _from_object(q: Quantity, obj: object) -> object:
+    """One value from a deserialised message (the slow path); None when absent."""
+    if q.kind == "any":
+        vals = []
+        for p in q.paths:
+            try:
+                vals.append(float(_attr(obj, p)))  # type: ignore[arg-type]
+            except (AttributeError, IndexError, TypeError, ValueError):
+                continue
+        if not vals:
+            return None
+        return np.nan if not np.all(np.isfinite(vals)) else float(any(v != 0 for v in vals))
+    for p in q.paths:
+        try:
+            value = _attr(obj, p)
+        except (AttributeError, IndexError, TypeError):
+            continue
+        if q.kind == "quat" and hasattr(value, "w"):
+            return float(
+                _yaw(*(np.float64(getattr(value, c)) for c in "xyzw"))  # type: ignore[arg-type]
+            )
+        if q.kind == "str":
+            return str(value)
+        try:
+            return float(value)  # type: ignore[arg-type]
+        except (TypeError, ValueError):
+            continue
+    return None
+
+
+def _rows(u8: np.ndarray, mv: memoryview, starts: np.ndarray, length: int) -> np.ndarray:
+    """The messages of ``length`` bytes at ``starts`` in ``u8`` as an ``[n, L]`` matrix.
+
+    Equally spaced messages (a run of records of one channel, the common case) are one
+    strided copy; others are joined slice by slice.
+    """
+    n = starts.size
+    if n > 1:
+        stride = int(starts[1] - starts[0])
+        if stride >= length and int(starts[-1] - starts[0]) == stride * (n - 1):
+            if np.all(np.diff(starts) == stride):
+                s0 = int(starts[0])
+                view = np.lib.stride_tricks.as_strided(
+                    u8[s0:], shape=(n, length), strides=(stride, 1), writeable=False
+                )
+                return view.copy()
+    raw = b"".join([mv[s : s + length] for s in starts.tolist()])
+    return np.frombuffer(raw, dtype=np.uint8).reshape(n, length)
+
+
+class Collector:
+    """Decode wanted quantities of wanted channels from a stream of batches.
+
+    Args:
+        wanted: called once per new (topic, type) with its `Channel`; returns the
+            quantities to decode, or an empty tuple to only count its messages.
+    """
+
+    def __init__(self, wanted: Callable[[Channel], tuple[Quantity, ...]]) -> None:
+        self._wanted_fn = wanted
+        self.data: dict[tuple[str, str], ChannelData] = {}
+        self.quantities: dict[tuple[str, str], tuple[Quantity, ...]] = {}
+        self.start_ns: int | None = None
+        self.messages = 0
+        self._pending: dict[tuple[str, str], list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = {}
+        self._pending_bytes = 0
+        self._layouts: dict[tuple[tuple[str, str], int], list[Layout]] = {}
+        self._parts: dict[tuple[str, str], list[tuple[np.ndarray, np.ndarray, dict]]] = {}
+
+    def _key(self, channel: Channel) -> tuple[str, str]:
+        key = (channel.topic, channel.msgtype)
+        if key not in self.data:
+            self.data[key] = ChannelData(channel)
+            self.quantities[key] = self._wanted_fn(channel)
+        return key
+
+    def add(self, batch: Batch, channels: dict[int, Channel]) -> None:
+        """Take one batch (``channels``: the reader's id -> `Channel` map)."""
+        n = batch.channel.shape[0]
+        if n == 0:
+            return
+        base = self.messages
+        self.messages += n
+        t0 = int(batch.log_time.min())
+        self.start_ns = t0 if self.start_ns is None else min(self.start_ns, t0)
+        group = (batch.channel << 32) | batch.length  # [n]
+        order = np.argsort(group, kind="stable")
+        g = group[order]
+        cuts = np.concatenate([[0], np.flatnonzero(g[1:] != g[:-1]) + 1, [n]]).tolist()
+        mv = memoryview(batch.buf)
+        for a, b in itertools.pairwise(cuts):
+            idx = order[a:b]
+            first = int(idx[0])
+            cid = int(batch.channel[first])
+            length = int(batch.length[first])
+            channel = channels.get(cid)
+            if channel is None:
+                channel = Channel(f"<unknown channel {cid}>", "", "")
+            key = self._key(channel)
+            self.data[key].count += idx.size
+            if not self.quantities[key]:
+                continue
+            rows = _rows(batch.buf, mv, batch.start[idx], length)  # [n, L]
+            self._pending.setdefault(key, []).append((rows, batch.log_time[idx], base + idx))
+            self._pending_bytes += rows.nbytes
+        if self._pending_bytes > FLUSH_BYTES:
+            self.flush()
+
+    def flush(self) -> None:
+        """Decode every pending block."""
+        for key, blocks in self._pending.items():
+            by_len: dict[int, list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = {}
+            for b in blocks:
+                by_len.setdefault(b[0].shape[1], []).append(b)
+            for length, group in by_len.items():
+                rows = np.concatenate([b[0] for b in group]) if len(group) > 1 else group[0][0]
+                times = np.concatenate([b[1] for b in group])
+                arrival = np.concatenate([b[2] for b in group])
+                self._decode(key, length, rows, times, arrival)
+        self._pending.clear()
+        self._pending_bytes = 0
+
+    def _decode(
+        self,
+        key: tuple[str, str],
+        length: int,
+        rows: np.ndarray,
+        times: np.ndarray,
+        arrival: np.ndarray,
+    ) -> None:
+        cd = self.data[key]
+        qs = self.quantities[key]
+        types = types_for(cd.channel)
+        n = rows.shape[0]
+        out = {q.name: _empty(q, n) for q in qs}
+        done = np.zeros(n, dtype=bool)
+        if types is not None and cd.channel.encoding in ("cdr", "ros1"):
+            layouts = self._layouts.setdefault((key, length), [])
+            for layout in layouts:
+                self._apply(layout, rows, done, out, qs, cd)
+            while not done.all() and len(layouts) < MAX_LAYOUTS:
+                first = int(np.flatnonzero(~done)[0])
+                try:
+                    layout = walk(
+                        types.fielddefs,
+                        cd.channel.msgtype,
+                        rows[first].tobytes(),
+                        cd.channel.encoding,
+                    )
+                except LayoutError:
+                    break
+                layouts.append(layout)
+                self._apply(layout, rows, done, out, qs, cd)
+        ok = done.copy()
+        rest = np.flatnonzero(~done)
+        if rest.size:
+            if types is None or cd.channel.encoding not in ("cdr", "ros1"):
+                why = (
+                    f"no definition of {cd.channel.msgtype or 'its type'}"
+                    if types is None
+                    else f"encoding {cd.channel.encoding!r}"
+                )
+                self._undecoded(cd, rest.size, why)
+            else:
+                for i in rest:
+                    try:
+                        obj = types.deserialize(
+                            rows[i].tobytes(), cd.channel.msgtype, cd.channel.encoding
+                        )
+                    except Exception as err:
+                        self._undecoded(cd, 1, f"{type(err).__name__}: {err}")
+                        continue
+                    ok[i] = True
+                    for q in qs:
+                        value = _from_object(q, obj)
+                        if value is None:
+                            cd.missing_paths.add(q.name)
+                        else:
+                            out[q.name][i] = value
+        self._parts.setdefault(key, []).append(
+            (times[ok], arrival[ok], {k: v[ok] for k, v in out.items()})
+        )
+
+    @staticmethod
+    def _undecoded(cd: ChannelData, n: int, why: str) -> None:
+        cd.undecoded += n
+        if len(cd.reasons) < 3 and why not in cd.reasons:
+            cd.reasons.append(why)
+
+    @staticmethod
+    def _apply(
+        layout: Layout,
+        rows: np.ndarray,
+        done: np.ndarray,
+        out: dict,
+        qs: tuple[Quantity, ...],
+        cd: ChannelData,
+    ) -> None:
+        todo = np.flatnonzero(~done)
+        if todo.size == 0:
+            return
+        sub = rows[todo]
+        ok = matches(layout, sub)
+        if not ok.any():
+            return
+        sel = todo[ok]
+        part = sub[ok]
+        for q in qs:
+            vals = _from_layout(q, layout, part)
+            if vals is None:
+                cd.missing_paths.add(q.name)
+            else:
+                out[q.name][sel] = vals
+        done[sel] = True
+
+    def finish(self) -> dict[tuple[str, str], ChannelData]:
+        """Decode what is pending and put each channel's columns in file order."""
+        self.flush()
+        for key, parts in self._parts.items():
+            cd = self.data[key]
+            arrival = np.concatenate([p[1] for p in parts])
+            order = np.argsort(arrival, kind="stable")
+            cd.log_time = np.concatenate([p[0] for p in parts])[order]
+            for q in self.quantities[key]:
+                cd.values[q.name] = np.concatenate([p[2][q.name] for p in parts])[order]
+        self._parts.clear()
+        return self.data

@@ -1,0 +1,314 @@
+"""Model parameters: frozen, validated dataclasses with the paper's values as defaults.
+
+Defaults are the paper's Table ``table:param_values`` (DESIGN.md §5). Every output
+(detections, repertoires) stores `ModelConfig.to_dict` in its metadata, with
+`ModelConfig.config_hash` and `ModelConfig.encoding_hash`; a repertoire is usable with a
+config whose *encoding* (paratope length, normalisation, model version) is the same.
+
+TOML layout (every key optional, unknown keys refused)::
+
+    matching = "joint"            # or "per-dimension" (equ:ok_spec as printed)
+    u = 1.2
+    F = 1.0
+    [motor]
+    k1 = 0.24
+    window = { s = 4.0, g = 5, k = 0 }
+    [sensor]
+    window = { s = 5.0, g = 5, k = 0 }
+    [similarity]
+    s = 1.5
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from aapd_tools.errors import ConfigError
+
+__all__ = [
+    "MATCHING_READINGS",
+    "MODEL_VERSION",
+    "SIMILARITY_REDUCE",
+    "ChannelConfig",
+    "MatchParams",
+    "ModelConfig",
+    "ModelWarning",
+]
+
+#: Version of the paratope encoding and update rules; repertoires from another are refused.
+MODEL_VERSION = "1"
+
+#: Readings of equ:ok_spec (DESIGN.md §5): "joint" applies G to the dimension-averaged
+#: residual (the default, chosen on evidence), "per-dimension" is the equation as printed.
+MATCHING_READINGS = ("joint", "per-dimension")
+
+#: How the u-similarity test (X and Y admission) reduces over offsets: "mean" as
+#: equ:ok_spec, or "max" (best offset), a labelled variant (DESIGN.md §5), off by default.
+SIMILARITY_REDUCE = ("mean", "max")
+
+
+class ModelWarning(UserWarning):
+    """A model choice made on the input's behalf (e.g. motor channel run without power)."""
+
+
+def _fail(msg: str) -> None:
+    raise ConfigError(msg)
+
+
+def _check_pos(name: str, value: float, *, strict: bool = True) -> None:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        _fail(f"{name} must be a number, got {value!r}")
+    if not math.isfinite(value) or (value <= 0 if strict else value < 0):
+        _fail(f"{name} must be {'> 0' if strict else '>= 0'} and finite, got {value!r}")
+
+
+def _check_int(name: str, value: int, minimum: int) -> None:
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        _fail(f"{name} must be an integer >= {minimum}, got {value!r}")
+
+
+@dataclass(frozen=True)
+class MatchParams:
+    """Parameters of one use of equ:ok_spec.
+
+    Attributes:
+        s: matching threshold (residual units: sum of |Δ| over the overlap, on [0, 1] axes).
+        g: offset step (samples).
+        k: extra offsets allowed beyond the length difference (samples).
+    """
+
+    s: float = 1.5
+    g: int = 1
+    k: int = 10
+
+    def __post_init__(self) -> None:
+        _check_pos("s", self.s)
+        _check_int("g", self.g, 1)
+        _check_int("k", self.k, 0)
+
+
+@dataclass(frozen=True)
+class ChannelConfig:
+    """Parameters of equ:ok for one channel (motor X_M or sensor X_S).
+
+    Attributes:
+        window: m(p_i, W) parameters (own and neighbours' behavioural windows).
+        repertoire: m(p_i, ŷ_j) parameters (matching against Y).
+        k1: stimulation gain of the best Y match.
+        k2: suppression gain, scaled to k̂2 = k2·9/N_others (paper §swarm size).
+        k3: constant decay per computation.
+    """
+
+    window: MatchParams = field(default_factory=lambda: MatchParams(4.0, 5, 0))
+    repertoire: MatchParams = field(default_factory=lambda: MatchParams(1.5, 1, 10))
+    k1: float = 0.24
+    k2: float = 0.3
+    k3: float = 1.2
+
+    def __post_init__(self) -> None:
+        _check_pos("k1", self.k1, strict=False)
+        _check_pos("k2", self.k2, strict=False)
+        _check_pos("k3", self.k3, strict=False)
+        if not isinstance(self.window, MatchParams) or not isinstance(self.repertoire, MatchParams):
+            _fail("window and repertoire must be MatchParams")
+
+
+def _sensor_default() -> ChannelConfig:
+    return ChannelConfig(MatchParams(5.0, 5, 0), MatchParams(3.3, 1, 10), 0.18, 0.3, 1.2)
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    """Every parameter of the AAPD model (DESIGN.md §5), paper values as defaults.
+
+    Attributes:
+        motor: equ:ok parameters of X_M.
+        sensor: equ:ok parameters of X_S.
+        similarity: equ:ok_spec parameters of the u test (X and Y admission).
+        u: similarity threshold: a candidate with m > u against a member is dropped.
+        F: detection threshold on a population x_i.
+        l: paratope length (samples; 5 s at 6 Hz).
+        window_len: |W| (samples; 50 s at 6 Hz); also the computation period.
+        sample_rate_hz: f_s.
+        matching: "joint" (default) or "per-dimension" reading of equ:ok_spec.
+        similarity_reduce: "mean" (equ:ok_spec) or "max" over offsets, u test only.
+        v_max: maximum linear speed (m/s), normalises v.
+        axle_m: wheel separation a (m); ω_max = 2·v_max/a.
+        dp_max: ΔP_max (fraction of P_max per s), normalises ΔP.
+        r_max: maximum sensing range (m), normalises γ.
+        clip: clip normalised values to [0, 1] (off: noise may leave the axis a little).
+        k2_reference: the swarm size term of k̂2 = k2·k2_reference/N_others (9 in the paper).
+        lpf: LPF moving-robots rule on X_M: compute only when the robot and at least
+            ``min_moving_others`` others are moving; only moving robots' W suppress.
+        min_moving_others: the "4 others" of the LPF rule.
+        min_others: minimum number of other robots with a full W for any computation.
+    """
+
+    motor: ChannelConfig = field(default_factory=ChannelConfig)
+    sensor: ChannelConfig = field(default_factory=_sensor_default)
+    similarity: MatchParams = field(default_factory=MatchParams)
+    u: float = 1.2
+    F: float = 1.0
+    l: int = 30
+    window_len: int = 300
+    sample_rate_hz: int = 6
+    matching: str = "joint"
+    similarity_reduce: str = "mean"
+    v_max: float = 0.22
+    axle_m: float = 0.16
+    dp_max: float = 1.0 / 300.0
+    r_max: float = 4.0
+    clip: bool = False
+    k2_reference: float = 9.0
+    lpf: bool = False
+    min_moving_others: int = 4
+    min_others: int = 1
+
+    def __post_init__(self) -> None:
+        _check_pos("u", self.u)
+        _check_pos("F", self.F, strict=False)
+        _check_int("l", self.l, 1)
+        _check_int("window_len", self.window_len, 1)
+        _check_int("sample_rate_hz", self.sample_rate_hz, 1)
+        if self.window_len < self.l or self.window_len % self.l:
+            _fail(f"window_len ({self.window_len}) must be a multiple of l ({self.l})")
+        if self.matching not in MATCHING_READINGS:
+            _fail(f"matching must be one of {MATCHING_READINGS}, got {self.matching!r}")
+        if self.similarity_reduce not in SIMILARITY_REDUCE:
+            _fail(
+                f"similarity_reduce must be one of {SIMILARITY_REDUCE}, "
+                f"got {self.similarity_reduce!r}"
+            )
+        for name in ("v_max", "axle_m", "dp_max", "r_max", "k2_reference"):
+            _check_pos(name, getattr(self, name))
+        _check_int("min_moving_others", self.min_moving_others, 1)
+        _check_int("min_others", self.min_others, 1)
+        for name in ("clip", "lpf"):
+            if not isinstance(getattr(self, name), bool):
+                _fail(f"{name} must be true or false")
+        for name in ("motor", "sensor"):
+            if not isinstance(getattr(self, name), ChannelConfig):
+                _fail(f"{name} must be a ChannelConfig")
+
+    @property
+    def joint(self) -> bool:
+        """True for the joint reading of equ:ok_spec."""
+        return self.matching == "joint"
+
+    @property
+    def omega_max(self) -> float:
+        """ω_max = 2·v_max/a (rad/s)."""
+        return 2.0 * self.v_max / self.axle_m
+
+    def channel(self, name: str) -> ChannelConfig:
+        """The equ:ok parameters of channel ``name`` ("motor" or "sensor")."""
+        if name not in ("motor", "sensor"):
+            _fail(f"unknown channel {name!r} (motor or sensor)")
+        return self.motor if name == "motor" else self.sensor
+
+    def to_dict(self) -> dict[str, Any]:
+        """Nested plain dict (the TOML layout); `from_dict` inverts it."""
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> ModelConfig:
+        """Build a config from a nested dict; unknown keys raise `ConfigError`."""
+        if not isinstance(data, dict):
+            _fail("config must be a table")
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(data) - names)
+        if unknown:
+            _fail(f"unknown config key {unknown[0]!r}")
+        kwargs: dict[str, Any] = {}
+        for key, value in data.items():
+            if key in ("motor", "sensor"):
+                base = cls().channel(key)
+                kwargs[key] = _channel_from(key, value, base)
+            elif key == "similarity":
+                kwargs[key] = _match_from(key, value, MatchParams())
+            else:
+                kwargs[key] = value
+        try:
+            return cls(**kwargs)
+        except TypeError as err:
+            msg = f"bad config: {err}"
+            raise ConfigError(msg) from err
+
+    @classmethod
+    def from_toml(cls, path: Path | str) -> ModelConfig:
+        """Read a config TOML file (see module docstring); missing keys keep defaults."""
+        path = Path(path)
+        try:
+            data = tomllib.loads(path.read_text(encoding="utf-8"))
+        except OSError as err:
+            msg = f"{path}: cannot read config ({err.strerror or err})"
+            raise ConfigError(msg) from err
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
+            msg = f"{path}: not valid TOML ({err})"
+            raise ConfigError(msg) from err
+        try:
+            return cls.from_dict(data)
+        except ConfigError as err:
+            msg = f"{path}: {err}"
+            raise ConfigError(msg) from err
+
+    def to_json(self) -> str:
+        """Canonical JSON of `to_dict` (sorted keys)."""
+        return json.dumps(self.to_dict(), sort_keys=True)
+
+    def config_hash(self) -> str:
+        """First 12 hex digits of SHA-256 over the canonical JSON and `MODEL_VERSION`."""
+        text = f"{MODEL_VERSION}:{self.to_json()}"
+        return hashlib.sha256(text.encode()).hexdigest()[:12]
+
+    def encoding_hash(self) -> str:
+        """Hash of what fixes a paratope's meaning (version, l, normalisation, clip)."""
+        enc = {
+            "version": MODEL_VERSION,
+            "l": self.l,
+            "v_max": self.v_max,
+            "axle_m": self.axle_m,
+            "dp_max": self.dp_max,
+            "r_max": self.r_max,
+            "clip": self.clip,
+            "sample_rate_hz": self.sample_rate_hz,
+        }
+        return hashlib.sha256(json.dumps(enc, sort_keys=True).encode()).hexdigest()[:12]
+
+
+def _match_from(where: str, value: Any, base: MatchParams) -> MatchParams:
+    if not isinstance(value, dict):
+        _fail(f"{where} must be a table with s, g, k")
+    unknown = sorted(set(value) - {"s", "g", "k"})
+    if unknown:
+        _fail(f"unknown config key {where}.{unknown[0]}")
+    try:
+        return dataclasses.replace(base, **value)
+    except ConfigError as err:
+        msg = f"{where}: {err}"
+        raise ConfigError(msg) from err
+
+
+def _channel_from(where: str, value: Any, base: ChannelConfig) -> ChannelConfig:
+    if not isinstance(value, dict):
+        _fail(f"{where} must be a table")
+    names = {f.name for f in dataclasses.fields(ChannelConfig)}
+    unknown = sorted(set(value) - names)
+    if unknown:
+        _fail(f"unknown config key {where}.{unknown[0]}")
+    kwargs = dict(value)
+    for key in ("window", "repertoire"):
+        if key in kwargs:
+            kwargs[key] = _match_from(f"{where}.{key}", kwargs[key], getattr(base, key))
+    try:
+        return dataclasses.replace(base, **kwargs)
+    except ConfigError as err:
+        msg = f"{where}: {err}"
+        raise ConfigError(msg) from err

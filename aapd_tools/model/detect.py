@@ -1,0 +1,338 @@
+"""The offline pass: a recorded telemetry table fed through the `Monitor` -> timeline.
+
+`detect` returns the detections table of `aapd_tools.model.timeline` (one row per run,
+robot, channel and sample; state held between computations; ground truth copied in).
+`run_detection` also returns the candidates for the next order's repertoire (every
+population above F, once, with the ground truth at that moment) and the channel plan.
+
+The table is placed on the 6 Hz grid by `aapd_tools.telemetry.grid_index`; robots
+missing at a grid sample are absent there (their counters do not advance). Which
+channels run is decided from the whole table (`aapd_tools.model.paratopes`): a channel
+whose required column is null throughout is skipped with a `ModelWarning` when other
+channels can run, and is an error when it was the only one asked for.
+"""
+
+from __future__ import annotations
+
+import itertools
+import warnings
+from collections.abc import Sequence
+from typing import NamedTuple
+
+import numpy as np
+import pandas as pd
+from pandas.api.types import union_categoricals
+
+from aapd_tools.errors import ModelError
+from aapd_tools.model.config import ModelConfig, ModelWarning
+from aapd_tools.model.monitor import Computation, Monitor
+from aapd_tools.model.paratopes import CHANNEL_COLUMNS, OPTIONAL_COLUMNS, fill_hold
+from aapd_tools.model.repertoire import Candidate, Repertoire
+from aapd_tools.model.timeline import DETECTION_COLUMNS, empty_timeline
+from aapd_tools.telemetry import grid_index, grid_ns, validate
+
+__all__ = [
+    "ChannelPlan",
+    "DetectionResult",
+    "concat_timelines",
+    "detect",
+    "plan_channels",
+    "run_detection",
+]
+
+
+class ChannelPlan(NamedTuple):
+    """Which channels run on a table, on which dimensions, and why not the others."""
+
+    channels: tuple[str, ...]
+    dims: dict[str, tuple[str, ...]]
+    excluded: dict[str, tuple[str, ...]]  # channel -> robots left out (column null)
+    notes: tuple[str, ...]
+
+
+class DetectionResult(NamedTuple):
+    """What an offline pass produces."""
+
+    timeline: pd.DataFrame
+    candidates: list[Candidate]
+    plan: ChannelPlan
+    computations: list[Computation]
+
+
+def _col(table: pd.DataFrame, name: str) -> np.ndarray:
+    return table[name].to_numpy(dtype=np.float64, na_value=np.nan)
+
+
+def plan_channels(table: pd.DataFrame, channels: Sequence[str]) -> ChannelPlan:
+    """Decide the channels and dimensions that can run on ``table`` (module docstring).
+
+    Raises:
+        ModelError: no requested channel can run, or an unknown channel.
+    """
+    for c in channels:
+        if c not in CHANNEL_COLUMNS:
+            msg = f"unknown channel {c!r} (motor or sensor)"
+            raise ModelError(msg)
+    robots = table["robot"].to_numpy(dtype=object)
+    run, dims, excluded, notes, why = [], {}, {}, [], []
+    for ch in channels:
+        use, missing = [], []
+        for col in CHANNEL_COLUMNS[ch]:
+            if col in table.columns and np.isfinite(_col(table, col)).any():
+                use.append(col)
+            else:
+                missing.append(col)
+        required = [c for c in missing if c not in OPTIONAL_COLUMNS[ch]]
+        if required:
+            why.append(f"{ch} channel cannot run: column {required[0]!r} is null throughout")
+            continue
+        for col in missing:
+            notes.append(
+                f"{ch} channel runs on {tuple(use)} only: column {col!r} is null throughout"
+            )
+        out = []
+        for col in use:
+            vals = _col(table, col)
+            ok = pd.Series(np.isfinite(vals)).groupby(robots).any()
+            out.extend(str(r) for r in ok.index[~ok.to_numpy()])
+        if out:
+            out = sorted(set(out))
+            notes.append(f"{ch} channel leaves out {', '.join(out)}: no data in {tuple(use)}")
+        run.append(ch)
+        dims[ch] = tuple(use)
+        excluded[ch] = tuple(out)
+    if not run:
+        msg = "; ".join(why) if why else "no channel to run"
+        raise ModelError(msg)
+    return ChannelPlan(tuple(run), dims, excluded, tuple(why + notes))
+
+
+def _dense(table: pd.DataFrame, robots: list[str]):
+    """Place the table on the grid: times [T], present [T, robot], row index [T, robot]."""
+    cats = np.asarray(table["robot"].cat.categories, dtype=object)
+    remap = np.array([robots.index(str(c)) if str(c) in robots else -1 for c in cats])
+    codes = remap[table["robot"].cat.codes.to_numpy()]
+    t = table["t_ns"].to_numpy()
+    k = grid_index(t)
+    k0 = int(k.min())
+    n_t = int(k.max()) - k0 + 1
+    rowidx = np.full((n_t, len(robots)), -1, dtype=np.int64)
+    if np.any(np.abs(grid_ns(k) - t) > 2_000_000):
+        msg = "telemetry is not on the 6 Hz grid (resample it with aapd ingest)"
+        raise ModelError(msg)
+    flat = (k - k0) * len(robots) + codes
+    if np.unique(flat).size != flat.size:
+        msg = "telemetry has two samples of one robot on one 6 Hz grid point"
+        raise ModelError(msg)
+    rowidx.reshape(-1)[flat] = np.arange(len(table))
+    return grid_ns(np.arange(k0, k0 + n_t)), rowidx >= 0, rowidx
+
+
+def run_detection(
+    table: pd.DataFrame,
+    config: ModelConfig | None = None,
+    repertoire: Repertoire | None = None,
+    channels: Sequence[str] = ("motor", "sensor"),
+    run: str = "run",
+    *,
+    engine: str = "numba",
+) -> DetectionResult:
+    """Run the AAPD monitor over a recorded telemetry table.
+
+    Args:
+        table: a telemetry table (`aapd_tools.telemetry` contract).
+        config: model parameters (default: the paper's).
+        repertoire: learned Y for an order ≥ 1 run (None: order 0).
+        channels: channels to run ("motor", "sensor").
+        run: recording id written in the ``run`` column.
+        engine: "numba" (default) or "numpy" (reference).
+
+    Returns:
+        The timeline, the candidates for Y_(order+1), the channel plan and the raw
+        computations.
+
+    Raises:
+        ModelError: fewer than 2 robots, no channel can run, a repertoire that does not fit.
+        TelemetryError: the table breaks the telemetry contract.
+    """
+    config = config or ModelConfig()
+    validate(table)
+    if len(table) == 0:
+        msg = "telemetry table is empty"
+        raise ModelError(msg)
+    plan = plan_channels(table, channels)
+    for note in plan.notes:
+        warnings.warn(note, ModelWarning, stacklevel=2)
+    robots = sorted({str(r) for r in table["robot"].astype(object).unique()})
+    monitor = Monitor(
+        robots, config=config, repertoire=repertoire, channels=plan.channels,
+        dims=plan.dims, engine=engine,
+    )  # fmt: skip
+    for ch, out in plan.excluded.items():
+        for r in out:
+            monitor.exclude(r, ch)
+    times, present, rowidx = _dense(table, robots)
+    safe = np.where(present, rowidx, 0)
+    samples = {}
+    for col in ("v", "omega", "power", "gamma"):
+        vals = _col(table, col)[safe]  # [T, robot]
+        vals[~present] = np.nan
+        samples[col] = fill_hold(vals)
+    samples["moving"] = table["moving"].to_numpy(dtype=bool)[safe] & present
+    comps = monitor.feed(times, samples, present)
+    timeline = _timeline(table, comps, plan.channels, run)
+    cands = _candidates(table, comps, run)
+    return DetectionResult(timeline, cands, plan, comps)
+
+
+def detect(
+    table: pd.DataFrame,
+    config: ModelConfig | None = None,
+    repertoire: Repertoire | None = None,
+    channels: Sequence[str] = ("motor", "sensor"),
+    run: str = "run",
+    *,
+    engine: str = "numba",
+) -> pd.DataFrame:
+    """The detections timeline of a recorded table (see `run_detection`)."""
+    return run_detection(table, config, repertoire, channels, run, engine=engine).timeline
+
+
+_DIAG_NAMES = ("both", "false-positive", "left", "right", "sensor", "undiagnosed")
+_DIAG = {name: i for i, name in enumerate(_DIAG_NAMES)}
+
+
+def _truth(table: pd.DataFrame) -> dict[str, np.ndarray]:
+    return {c: _col(table, c) for c in ("d_l", "d_r", "d_s")}
+
+
+def _candidates(table: pd.DataFrame, comps: list[Computation], run: str) -> list[Candidate]:
+    robots = table["robot"].to_numpy(dtype=object)
+    t = table["t_ns"].to_numpy()
+    key = pd.MultiIndex.from_arrays([robots, t])
+    where = pd.Series(np.arange(len(table)), index=key)
+    truth = _truth(table)
+    seen: set[tuple[str, str, int]] = set()
+    out = []
+    for comp in sorted(comps, key=lambda c: (c.t_ns, c.robot, c.channel)):
+        row = int(where[(comp.robot, comp.t_ns)])
+        for a in comp.above:
+            ident = (comp.robot, comp.channel, a.population_id)
+            if ident in seen:
+                continue
+            seen.add(ident)
+            out.append(
+                Candidate(
+                    run,
+                    comp.robot,
+                    comp.channel,
+                    comp.t_ns,
+                    a.population_id,
+                    a.x,
+                    a.paratope,
+                    truth["d_l"][row],
+                    truth["d_r"][row],
+                    truth["d_s"][row],
+                )
+            )
+    return out
+
+
+def _timeline(
+    table: pd.DataFrame, comps: list[Computation], channels: Sequence[str], run: str
+) -> pd.DataFrame:
+    """Expand computations to one row per robot, channel and sample (state held)."""
+    robots_col = table["robot"].to_numpy(dtype=object)
+    t_all = table["t_ns"].to_numpy()
+    truth = _truth(table)
+    names = sorted({str(r) for r in robots_col})
+    chan_cats = sorted(channels)
+    bounds = np.flatnonzero(np.r_[True, robots_col[1:] != robots_col[:-1], True])
+    by_key: dict[tuple[str, str], list[Computation]] = {}
+    for comp in comps:
+        by_key.setdefault((comp.robot, comp.channel), []).append(comp)
+    parts: dict[str, list[np.ndarray]] = {c.name: [] for c in DETECTION_COLUMNS}
+    diag_parts: list[np.ndarray] = []
+    for lo, hi in itertools.pairwise(bounds):
+        robot = str(robots_col[lo])
+        t = t_all[lo:hi]
+        n = hi - lo
+        for ch in channels:
+            cs = by_key.get((robot, ch), [])
+            rows = np.searchsorted(t, np.array([c.t_ns for c in cs], dtype=np.int64))
+            last = np.searchsorted(rows, np.arange(n), side="right") - 1  # [n] comp idx
+            has = last >= 0
+            li = np.where(has, last, 0)
+
+            def held(values, default, dtype, li=li, has=has, n=n):
+                arr = np.asarray(values, dtype=dtype)
+                if arr.size == 0:
+                    return np.full(n, default, dtype=dtype)
+                return np.where(has, arr[li], default).astype(dtype)
+
+            computed = np.zeros(n, dtype=bool)
+            computed[rows] = True
+            onset = np.zeros(n, dtype=bool)
+            onset[rows] = [c.onset for c in cs]
+            parts["computed"].append(computed)
+            parts["onset"].append(onset)
+            parts["detected"].append(held([c.detected for c in cs], False, bool))
+            parts["n_populations"].append(held([c.n_populations for c in cs], 0, np.int64))
+            parts["population_id"].append(held([c.population_id for c in cs], -1, np.int64))
+            parts["x"].append(held([c.x for c in cs], np.nan, np.float64))
+            dg = np.array([_DIAG.get(c.diagnosis, -1) for c in cs] + [-1], dtype=np.int32)
+            diag_parts.append(np.where(has, dg[li], -1))
+            parts["t_ns"].append(t)
+            parts["robot"].append(np.full(n, names.index(robot), dtype=np.int32))
+            parts["channel"].append(np.full(n, chan_cats.index(ch), dtype=np.int32))
+            dl, dr, ds = truth["d_l"][lo:hi], truth["d_r"][lo:hi], truth["d_s"][lo:hi]
+            sev = np.fmin(dl, dr) if ch == "motor" else ds
+            if ch == "motor":
+                sev = np.where(np.isnan(dl) | np.isnan(dr), np.nan, sev)
+            parts["severity"].append(sev)
+            parts["d_l"].append(dl)
+            parts["d_r"].append(dr)
+            parts["d_s"].append(ds)
+    if not parts["t_ns"]:
+        return empty_timeline()
+    n_all = sum(len(a) for a in parts["t_ns"])
+
+    def cat(codes, cats):
+        return pd.Categorical.from_codes(codes, categories=pd.Index(cats, dtype=object))
+
+    diag = np.concatenate(diag_parts)
+    used = sorted({int(c) for c in np.unique(diag) if c >= 0})
+    remap = np.full(len(_DIAG_NAMES) + 1, -1, dtype=np.int32)
+    remap[used] = np.arange(len(used))
+    data = {
+        "run": cat(np.zeros(n_all, dtype=np.int32), [run]),
+        "robot": cat(np.concatenate(parts["robot"]), names),
+        "channel": cat(np.concatenate(parts["channel"]), chan_cats),
+        "t_ns": np.concatenate(parts["t_ns"]).astype(np.int64),
+    }
+    for c in ("computed", "detected", "onset"):
+        data[c] = np.concatenate(parts[c]).astype(bool)
+    for c in ("n_populations", "population_id"):
+        data[c] = np.concatenate(parts[c]).astype(np.int64)
+    data["x"] = np.concatenate(parts["x"]).astype(np.float64)
+    data["diagnosis"] = cat(remap[diag], [_DIAG_NAMES[i] for i in used])
+    for c in ("severity", "d_l", "d_r", "d_s"):
+        data[c] = np.concatenate(parts[c]).astype(np.float64)
+    df = pd.DataFrame(data)[[c.name for c in DETECTION_COLUMNS]]
+    return df.sort_values(["robot", "channel", "t_ns"], kind="stable").reset_index(drop=True)
+
+
+def concat_timelines(frames: Sequence[pd.DataFrame]) -> pd.DataFrame:
+    """Concatenate detections tables, keeping categorical columns categorical."""
+    frames = [f for f in frames if len(f)]
+    if not frames:
+        return empty_timeline()
+    data = {}
+    for col in DETECTION_COLUMNS:
+        if col.kind == "category":
+            u = union_categoricals([f[col.name].array for f in frames], sort_categories=True)
+            cats = pd.Index(np.asarray(u.categories, dtype=object), dtype=object)
+            data[col.name] = pd.Categorical.from_codes(u.codes, categories=cats)
+        else:
+            data[col.name] = np.concatenate([f[col.name].to_numpy() for f in frames])
+    return pd.DataFrame(data)

@@ -1,0 +1,295 @@
+"""Compiled (numba) kernels for equ:ok_spec and equ:ok, the model's hot loops.
+
+They compute exactly what `aapd_tools.model.matching.specificity` computes, and skip
+only work whose result is known without doing it:
+
+- sum bound: |Σ A[o:o+η] − Σ B[0:η]| ≤ Σ |A − B| per dimension, from prefix sums
+  computed once per window per computation; an offset whose bound is ≥ s (plus 1e-9 for
+  rounding of the prefix sums) has G = 0 and is skipped;
+- early exit: a residual that reaches s (per dimension; s·dim for the joint reading)
+  while being summed has G = 0;
+- population pruning (equ:ok): max m(p_i, Y) ≤ s_Y, so if x_i + m_self·(1 + k1·s_Y) − k3
+  minus the suppression summed so far is already < 0, x_i is removed whatever the rest
+  would add; its exact x is never needed (removed populations leave no trace).
+
+The first call compiles (``cache=True`` keeps the machine code in ``__pycache__``);
+`warm_up` triggers it on tiny inputs.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+__all__ = ["admit", "admit_all", "prefix", "spec_bound", "spec_one", "update", "warm_up"]
+
+_EPS = 1e-9
+
+
+def prefix(a: np.ndarray) -> np.ndarray:
+    """Prefix sums along the last axis: [..., L] -> [..., L + 1] with a leading 0."""
+    a = np.asarray(a, dtype=np.float64)
+    out = np.zeros((*a.shape[:-1], a.shape[-1] + 1))
+    np.cumsum(a, axis=-1, out=out[..., 1:])
+    return out
+
+
+@njit(cache=True)
+def spec_one(a, b, ca, cb, s, g, k, joint, use_max):
+    """m(A, B) of equ:ok_spec; A [dim, L_A] is the longer (A = p when equal), B [dim, L_B].
+
+    ``ca``/``cb`` are their prefix sums [dim, L + 1]. ``use_max`` reduces offsets by max.
+    """
+    dim = a.shape[0]
+    len_a = a.shape[1]
+    len_b = b.shape[1]
+    tau = len_a - len_b + k + 1
+    n_off = (tau - 1) // g + 1
+    acc = np.zeros(dim)  # per-dimension sum (or max) of G over offsets
+    jacc = 0.0
+    for io in range(n_off):
+        o = io * g
+        eta = min(len_b, len_a - o)
+        if joint:
+            lb = 0.0
+            for d in range(dim):
+                lb += abs((ca[d, o + eta] - ca[d, o]) - cb[d, eta])
+            lim = s * dim
+            if lb >= lim + _EPS:
+                continue
+            r = 0.0
+            hit = False
+            for d in range(dim):
+                for n in range(eta):
+                    r += abs(a[d, o + n] - b[d, n])
+                if r >= lim:
+                    hit = True
+                    break
+            if hit:
+                continue
+            gv = s - r / dim
+            if gv > 0.0:
+                if use_max:
+                    jacc = max(jacc, gv)
+                else:
+                    jacc += gv
+        else:
+            for d in range(dim):
+                lb = abs((ca[d, o + eta] - ca[d, o]) - cb[d, eta])
+                if lb >= s + _EPS:
+                    continue
+                r = 0.0
+                for n in range(eta):
+                    r += abs(a[d, o + n] - b[d, n])
+                    if r >= s:
+                        break
+                gv = s - r
+                if gv > 0.0:
+                    if use_max:
+                        acc[d] = max(acc[d], gv)
+                    else:
+                        acc[d] += gv
+    if joint:
+        return jacc if use_max else jacc / n_off
+    tot = 0.0
+    for d in range(dim):
+        tot += acc[d] if use_max else acc[d] / n_off
+    return tot / dim
+
+
+@njit(cache=True)
+def spec_bound(a, b, ca, cb, s, g, k, joint, use_max):
+    """An upper bound of `spec_one` from the sum bound alone (no residuals)."""
+    dim = a.shape[0]
+    len_a = a.shape[1]
+    len_b = b.shape[1]
+    tau = len_a - len_b + k + 1
+    n_off = (tau - 1) // g + 1
+    tot = 0.0
+    for io in range(n_off):
+        o = io * g
+        eta = min(len_b, len_a - o)
+        if joint:
+            lb = 0.0
+            for d in range(dim):
+                lb += abs((ca[d, o + eta] - ca[d, o]) - cb[d, eta])
+            gv = s - lb / dim
+            if gv > 0.0:
+                tot = max(tot, gv) if use_max else tot + gv
+        else:
+            acc = 0.0
+            for d in range(dim):
+                gv = s - abs((ca[d, o + eta] - ca[d, o]) - cb[d, eta])
+                if gv > 0.0:
+                    acc += gv
+            acc /= dim
+            tot = max(tot, acc) if use_max else tot + acc
+    return (tot if use_max else tot / n_off) + _EPS
+
+
+@njit(cache=True)
+def admit(p, cp, members, cmembers, count, s, g, k, u, joint, use_max):
+    """True when no member j < count has m(p, member_j) > u (A = p: equal lengths)."""
+    for j in range(count):
+        if spec_one(p, members[j], cp, cmembers[j], s, g, k, joint, use_max) > u:
+            return False
+    return True
+
+
+@njit(cache=True)
+def admit_all(buf, pos, robots, length, pops, cpops, xs, ids, count, next_id, s, g, k, u,
+              joint, use_max):  # fmt: skip
+    """Offer each robot's last block as a candidate paratope to its X (u test).
+
+    Args:
+        buf: [R, dim, cap] sample buffers; ``pos`` [R] their filled lengths.
+        robots: rows whose block just completed.
+        length: l.
+        pops, cpops, xs, ids: X of every robot, [R, cap_x, dim, l] (prefix sums
+            [R, cap_x, dim, l + 1]), populations and ids [R, cap_x]; ``count``/``next_id``
+            [R] updated in place. The caller guarantees room for one more per robot.
+    """
+    dim = buf.shape[1]
+    for ii in range(robots.shape[0]):
+        r = robots[ii]
+        end = pos[r]
+        p = np.ascontiguousarray(buf[r, :, end - length : end])
+        cp = np.zeros((dim, length + 1))
+        for d in range(dim):
+            acc = 0.0
+            for n in range(length):
+                acc += p[d, n]
+                cp[d, n + 1] = acc
+        if admit(p, cp, pops[r], cpops[r], count[r], s, g, k, u, joint, use_max):
+            c = count[r]
+            pops[r, c] = p
+            cpops[r, c] = cp
+            xs[r, c] = 0.0
+            ids[r, c] = next_id[r]
+            next_id[r] += 1
+            count[r] = c + 1
+
+
+@njit(cache=True)
+def _suppression(p, cp, windows, cwindows, others, s_w, g_w, k_w, joint, limit, prune):
+    """Σ_j m(p, W_j) over ``others`` in index order; with ``prune``, the most similar
+    windows (by mean) go first and the sum stops (returning -1) once it exceeds ``limit``
+    (the x_i is then doomed: no decision changes). A survivor's sum is redone in index
+    order so its value does not depend on the pruning."""
+    n_o = others.shape[0]
+    if prune:
+        dim = p.shape[0]
+        len_p = p.shape[1]
+        len_w = windows.shape[2]
+        key = np.empty(n_o)
+        for jj in range(n_o):
+            j = others[jj]
+            dist = 0.0
+            for d in range(dim):
+                dist += abs(cwindows[j, d, len_w] / len_w - cp[d, len_p] / len_p)
+            key[jj] = dist
+        order = np.argsort(key)
+        acc = 0.0
+        for jj in range(n_o):
+            j = others[order[jj]]
+            acc += spec_one(windows[j], p, cwindows[j], cp, s_w, g_w, k_w, joint, False)
+            if acc > limit:
+                return -1.0
+    acc = 0.0
+    for jj in range(n_o):
+        j = others[jj]
+        acc += spec_one(windows[j], p, cwindows[j], cp, s_w, g_w, k_w, joint, False)
+    return acc
+
+
+@njit(cache=True)
+def update(pops, cpops, xs, n, windows, cwindows, self_i, others, y, cy, n_y, s_w, g_w,
+           k_w, s_y, g_y, k_y, k1, k2hat, k3, joint, prune, y_best, y_max):  # fmt: skip
+    """One equ:ok step for one robot's X, compacting survivors in place.
+
+    Args:
+        pops: [cap, dim, l] paratopes (first ``n`` used), ``cpops`` prefix sums,
+            ``xs`` [cap] populations.
+        windows: [R, dim, |W|] every robot's W, ``cwindows`` their prefix sums.
+        self_i: this robot's row in ``windows``; ``others``: rows whose W suppress.
+        y: [n_y_cap, dim, l] repertoire Y (first ``n_y`` rows used), ``cy`` prefix sums.
+        y_best, y_max: [cap] outputs: best-matching ŷ (-1 if none > 0) and its m, for
+            the survivors in their new order.
+
+    Returns:
+        keep [n] bool (x_i ≥ 0 after the step); ``xs`` holds the new values of survivors
+        (the caller compacts paratopes and ids with ``keep``).
+    """
+    keep = np.zeros(n, dtype=np.bool_)
+    newx = np.zeros(n)
+    yb = np.full(n, -1, dtype=np.int64)
+    ym = np.zeros(n)
+    y_cap = s_y if n_y > 0 else 0.0
+    wself = windows[self_i]
+    cself = cwindows[self_i]
+    for i in range(n):
+        p = pops[i]
+        cp = cpops[i]
+        ms = spec_one(wself, p, cself, cp, s_w, g_w, k_w, joint, False)
+        ub = xs[i] + ms * (1.0 + k1 * y_cap) - k3  # max m(p, Y) <= s_Y
+        if prune and ub < 0.0:
+            continue
+        limit = ub / k2hat if k2hat > 0.0 else np.inf
+        supp = _suppression(p, cp, windows, cwindows, others, s_w, g_w, k_w, joint, limit,
+                            prune)  # fmt: skip
+        if supp < 0.0:
+            continue
+        base = xs[i] + ms - k2hat * supp - k3
+        # the Y term: survival needs best >= need; a ŷ whose bound is below both the
+        # best so far and need can be neither the max of a survivor nor make it survive
+        need = 0.0
+        if prune and base < 0.0:
+            need = -base / (ms * k1) if ms * k1 > 0.0 else np.inf
+        best = 0.0
+        arg = -1
+        for j in range(n_y):
+            if prune:
+                bnd = spec_bound(p, y[j], cp, cy[j], s_y, g_y, k_y, joint, False)
+                if bnd < need or bnd <= best:
+                    continue
+            m = spec_one(p, y[j], cp, cy[j], s_y, g_y, k_y, joint, False)
+            if m > best:
+                best = m
+                arg = j
+        if prune and base < 0.0 and best < need:
+            continue  # cannot survive; its exact value is not needed
+        xi = xs[i] + ms * (1.0 + k1 * best) - k2hat * supp - k3
+        newx[i] = xi
+        keep[i] = xi >= 0.0
+        yb[i] = arg
+        ym[i] = best
+    m = 0
+    for i in range(n):
+        if keep[i]:
+            xs[m] = newx[i]
+            y_best[m] = yb[i]
+            y_max[m] = ym[i]
+            m += 1
+    return keep
+
+
+def warm_up() -> None:
+    """Compile (or load from cache) every kernel on tiny inputs."""
+    a = np.zeros((2, 4, 3, 4))  # [R, cap, dim, l]
+    ca = prefix(a)
+    w = np.zeros((2, 3, 8))
+    cw = prefix(w)
+    i64 = np.int64
+    for joint in (True, False):
+        spec_one(w[0], a[0, 0], cw[0], ca[0, 0], 1.0, 1, 0, joint, False)
+        spec_bound(a[0, 0], a[0, 1], ca[0, 0], ca[0, 1], 1.0, 1, 2, joint, False)
+        admit_all(
+            w.copy(), np.array([8, 8], dtype=i64), np.array([0], dtype=i64), 4, a.copy(),
+            ca.copy(), np.zeros((2, 4)), np.zeros((2, 4), dtype=i64), np.zeros(2, dtype=i64),
+            np.zeros(2, dtype=i64), 1.0, 1, 2, 0.5, joint, True,
+        )  # fmt: skip
+        update(
+            a[0].copy(), ca[0].copy(), np.zeros(4), 1, w, cw, 0, np.array([1], dtype=i64),
+            a[0], ca[0], 1, 1.0, 1, 0, 1.0, 1, 2, 0.1, 0.1, 0.1, joint, True,
+            np.zeros(4, dtype=i64), np.zeros(4),
+        )  # fmt: skip

@@ -1,0 +1,541 @@
+"""Detection quality metrics from a detections timeline: Ψ_T, Ψ_F, δ, onsets, F_β (DESIGN.md §6).
+
+Everything is counted on the timeline's 6 Hz grid: one row is one sample of 1/6 s, so
+"time" is a number of samples (reported in seconds, samples / 6). Per (run, robot,
+channel) group of the timeline (`aapd_tools.model.timeline`):
+
+- counted(t): from the group's first ``computed`` row on (the model sees nothing earlier;
+  ``count_from=0`` counts every row of the run);
+- faulty(t): ``severity`` ≤ d0, where severity is min(d_l, d_r) for the motor channel and
+  d_s for the sensor channel (the paper's Ψ_T definition, "one or more d ≤ 0.75");
+  healthy(t): ``severity`` > d0. A sample whose severity is null (no ground truth) is
+  neither faulty nor healthy and enters no ratio (a choice: the paper always knows d);
+- Ψ_T = time(detected ∧ faulty) / time(faulty);  Ψ_F = time(detected ∧ healthy) /
+  time(healthy); undefined (NaN, ``None`` in JSON) when the denominator is 0;
+- δ = severity at each detection onset (``onset`` rows: rising edges of ``detected``);
+  an onset is a true positive (TP) when faulty at that sample, a false positive (FP)
+  when healthy; an onset without ground truth is neither (a choice);
+- F_β = (1 + β²)PR / (β²P + R) from time-pooled TP = detected ∧ faulty, FP = detected ∧
+  healthy, FN = ¬detected ∧ faulty, computed as the equivalent
+  (1 + β²)TP / ((1 + β²)TP + β²FN + FP). So a detector that never fires on a robot that
+  is faulty at some time scores F_β = 0 (as scikit-learn's ``zero_division=0``); F_β is
+  undefined when TP + FP + FN = 0 (nothing faulty, nothing detected: nothing to score).
+
+Diagnosis (DESIGN.md §5 Diagnosis) is judged on motor onsets only (the sensor channel
+has no sub-classes; its "diagnosis" is innate): the true category at the onset sample
+is "both" (d_l ≤ d0 and d_r ≤ d0), "left" (d_l ≤ d0 < d_r), "right" (d_r ≤ d0 < d_l) or
+"false-positive" (both > d0); a detection is *diagnosed* when its ``diagnosis`` is one
+of those four labels (not null, "undiagnosed" or "sensor"), and *correct* when the label
+equals the true category. ``accuracy`` is correct / diagnosed over all diagnosed
+onsets; ``accuracy_without_fp`` leaves out the diagnosed onsets whose true category is
+"false-positive" (the paper's Fig. 9B: 79 % with, ~87 % without FP detections).
+
+Summaries (`summarise`): medians and interquartile ranges over rows, as the paper's
+boxplots: Ψ_T over the rows where it is defined (the robots that were faulty at some
+time, i.e. the degrading robots: the paper's Table 2 reading); Ψ_F over all rows where
+it is defined (every robot that was healthy at some time); ``psi_f_degrading`` is Ψ_F
+over the rows where Ψ_T is defined too, for a like-for-like look at Table 2. δ medians
+are over onsets (every onset one value, pooled over robots and runs). Pooled Ψ_T, Ψ_F and
+F_β are time-pooled (sums of times over all rows, then the ratio); the quality floors use
+those.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from aapd_tools.errors import ConfigError
+from aapd_tools.model.timeline import CHANNELS, validate_timeline
+from aapd_tools.telemetry import SAMPLE_RATE_HZ
+
+__all__ = [
+    "DIAGNOSIS_CATEGORIES",
+    "FIRST_COMPUTATION",
+    "ONSET_COLUMNS",
+    "ROW_COLUMNS",
+    "Metrics",
+    "MetricsConfig",
+    "compute_metrics",
+    "has_ground_truth",
+    "jsonable",
+    "summarise",
+    "true_category",
+]
+
+#: Sub-class categories of a motor detection (DESIGN.md §5 Diagnosis).
+DIAGNOSIS_CATEGORIES = ("both", "left", "right", "false-positive")
+
+#: ``count_from`` value: count time from each robot/channel's first computation.
+FIRST_COMPUTATION = "first-computation"
+
+#: Columns of `Metrics.rows`, one row per (run, robot, channel).
+ROW_COLUMNS = (
+    "run",
+    "robot",
+    "channel",
+    "time_s",  # counted time
+    "time_faulty_s",
+    "time_healthy_s",
+    "time_tp_s",  # detected ∧ faulty
+    "time_fp_s",  # detected ∧ healthy
+    "time_fn_s",  # ¬detected ∧ faulty
+    "psi_t",
+    "psi_f",
+    "fbeta",
+    "onsets",
+    "tp_onsets",
+    "fp_onsets",
+    "first_onset_s",  # time of the first counted onset since recording start
+    "delta_first",  # severity at the first onset
+    "min_severity",  # lowest severity over the counted time
+    "diagnosed",
+    "correct",
+)
+
+#: Columns of `Metrics.onsets`, one row per counted detection onset.
+ONSET_COLUMNS = (
+    "run",
+    "robot",
+    "channel",
+    "t_ns",
+    "t_s",
+    "delta",  # severity at the onset
+    "d_l",
+    "d_r",
+    "d_s",
+    "tp",
+    "fp",
+    "x",
+    "diagnosis",
+    "true_category",
+    "diagnosed",
+    "correct",
+)
+
+
+@dataclass(frozen=True)
+class MetricsConfig:
+    """Parameters of the metrics (DESIGN.md §6).
+
+    Attributes:
+        d0: degradation threshold: faulty when severity ≤ d0 (paper: 0.75).
+        beta: β of F_β (> 0; 1 weighs precision and recall equally).
+        count_from: ``"first-computation"`` (count each robot/channel from its first
+            computation, the default) or ``0`` (count the whole run).
+    """
+
+    d0: float = 0.75
+    beta: float = 1.0
+    count_from: str | int = FIRST_COMPUTATION
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.d0, int | float) or not (0.0 <= float(self.d0) <= 1.0):
+            msg = f"d0 must be a number in [0, 1], got {self.d0!r}"
+            raise ConfigError(msg)
+        if not isinstance(self.beta, int | float) or not math.isfinite(self.beta) or self.beta <= 0:
+            msg = f"beta must be a finite number > 0, got {self.beta!r}"
+            raise ConfigError(msg)
+        count_from = self.count_from
+        if isinstance(count_from, str) and count_from.strip() == "0":
+            count_from = 0
+        if count_from not in (FIRST_COMPUTATION, 0) or isinstance(count_from, bool):
+            msg = f"count_from must be {FIRST_COMPUTATION!r} or 0, got {self.count_from!r}"
+            raise ConfigError(msg)
+        object.__setattr__(self, "count_from", count_from)
+        object.__setattr__(self, "d0", float(self.d0))
+        object.__setattr__(self, "beta", float(self.beta))
+
+
+@dataclass(frozen=True)
+class Metrics:
+    """What `compute_metrics` found.
+
+    Attributes:
+        rows: one row per (run, robot, channel), columns `ROW_COLUMNS`, sorted.
+        onsets: one row per counted detection onset, columns `ONSET_COLUMNS`.
+        config: the parameters used.
+        ground_truth: whether any sample had ground truth (severity not null).
+        summary: per channel present in the timeline, the `summarise` dict.
+    """
+
+    rows: pd.DataFrame
+    onsets: pd.DataFrame
+    config: MetricsConfig
+    ground_truth: bool
+    summary: dict[str, dict[str, Any]] = field(default_factory=dict)
+
+    def to_json(self) -> dict[str, Any]:
+        """The metrics as a JSON-able dict (DESIGN.md §9 ``metrics.json``).
+
+        Shape: ``{"d0", "beta", "count_from", "ground_truth", "summary": {<channel>:
+        {...}}, "robots": [one dict per ROW_COLUMNS row]}``; NaN becomes ``None``.
+        """
+        return {
+            "d0": self.config.d0,
+            "beta": self.config.beta,
+            "count_from": self.config.count_from,
+            "ground_truth": self.ground_truth,
+            "summary": jsonable(self.summary),
+            "robots": rows_json(self.rows),
+        }
+
+
+def rows_json(rows: pd.DataFrame) -> list[dict[str, Any]]:
+    """`Metrics.rows`-like table as a list of JSON-able dicts (NaN -> None)."""
+    cols = {c: rows[c].to_numpy() for c in rows.columns}
+    return [jsonable({c: cols[c][i] for c in cols}) for i in range(len(rows))]
+
+
+__all__ += ["rows_json"]
+
+
+def jsonable(obj: Any) -> Any:
+    """Turn numpy scalars/arrays and NaN/inf into plain JSON values (NaN, ±inf -> None)."""
+    if isinstance(obj, Mapping):
+        return {str(k): jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple | np.ndarray):
+        return [jsonable(v) for v in obj]
+    if isinstance(obj, np.generic):
+        obj = obj.item()
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if obj is pd.NA or obj is pd.NaT:
+        return None
+    return obj
+
+
+def true_category(d_l: np.ndarray, d_r: np.ndarray, d0: float = 0.75) -> np.ndarray:
+    """True sub-class of motor detections from ground truth (DESIGN.md §5 Diagnosis).
+
+    Args:
+        d_l: left motor degradation at the detections, shape ``[n]``.
+        d_r: right motor degradation, shape ``[n]``.
+        d0: the threshold.
+
+    Returns:
+        Object array ``[n]`` of "both" / "left" / "right" / "false-positive", ``None``
+        where either coefficient is null.
+    """
+    d_l = np.asarray(d_l, dtype=float)
+    d_r = np.asarray(d_r, dtype=float)
+    left = d_l <= d0
+    right = d_r <= d0
+    out = np.full(d_l.shape, "false-positive", dtype=object)
+    out[left & right] = "both"
+    out[left & ~right] = "left"
+    out[~left & right] = "right"
+    out[np.isnan(d_l) | np.isnan(d_r)] = None
+    return out
+
+
+def has_ground_truth(timeline: pd.DataFrame) -> bool:
+    """Whether any row of a detections timeline has a non-null ``severity``."""
+    return bool(timeline["severity"].notna().any())
+
+
+def _codes(s: pd.Series) -> tuple[np.ndarray, np.ndarray]:
+    cat = s.cat
+    return cat.codes.to_numpy().astype(np.int64), np.asarray(cat.categories, dtype=object)
+
+
+def _ratio(num: np.ndarray, den: np.ndarray) -> np.ndarray:
+    out = np.full(num.shape, np.nan)
+    ok = den > 0
+    out[ok] = num[ok] / den[ok]
+    return out
+
+
+def _fbeta(tp: np.ndarray, fp: np.ndarray, fn: np.ndarray, beta: float) -> np.ndarray:
+    """F_β from TP/FP/FN times: (1 + β²)TP / ((1 + β²)TP + β²FN + FP); NaN when all are 0."""
+    b2 = beta * beta
+    return _ratio((1.0 + b2) * tp, (1.0 + b2) * tp + b2 * fn + fp)
+
+
+def compute_metrics(
+    timeline: pd.DataFrame,
+    *,
+    d0: float = 0.75,
+    beta: float = 1.0,
+    count_from: str | int = FIRST_COMPUTATION,
+) -> Metrics:
+    """Ψ_T, Ψ_F, δ, onset counts, F_β and diagnosis accuracy of a detections timeline.
+
+    Vectorised: one pass of numpy reductions over contiguous (run, robot, channel) blocks
+    (the table is sorted first if the blocks are not contiguous and time-ordered).
+
+    Args:
+        timeline: a detections table (`aapd_tools.model.timeline.DETECTION_COLUMNS`).
+        d0: faulty when severity ≤ d0.
+        beta: β of F_β.
+        count_from: ``"first-computation"`` or ``0`` (see `MetricsConfig`).
+
+    Returns:
+        The `Metrics` (rows, onsets, summary per channel).
+
+    Raises:
+        TelemetryError: the table is not a detections timeline.
+        ConfigError: a bad ``d0``, ``beta`` or ``count_from``.
+    """
+    cfg = MetricsConfig(d0=d0, beta=beta, count_from=count_from)
+    validate_timeline(timeline)
+    if len(timeline) == 0:
+        rows = pd.DataFrame({c: [] for c in ROW_COLUMNS})
+        onsets = pd.DataFrame({c: [] for c in ONSET_COLUMNS})
+        return Metrics(rows, onsets, cfg, False, {})
+
+    run_c, run_names = _codes(timeline["run"])
+    rob_c, rob_names = _codes(timeline["robot"])
+    ch_c, ch_names = _codes(timeline["channel"])
+    t = timeline["t_ns"].to_numpy()
+    # one int64 key per (run, robot, channel) block
+    key = (run_c * len(rob_names) + rob_c) * len(ch_names) + ch_c  # [n]
+    order = _block_order(key, t)
+    if order is not None:
+        key, t, run_c, rob_c, ch_c = (a[order] for a in (key, t, run_c, rob_c, ch_c))
+
+    def col(name: str, kind: str = "float") -> np.ndarray:
+        s = timeline[name]
+        a = s.to_numpy(dtype=float, na_value=np.nan) if kind == "float" else s.to_numpy()
+        return a if order is None else a[order]
+
+    computed = col("computed", "bool")  # [n]
+    detected = col("detected", "bool")
+    onset = col("onset", "bool")
+    sev = col("severity")
+
+    n = len(key)
+    starts = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])  # [g]
+    ng = len(starts)
+    g = np.cumsum(np.r_[False, key[1:] != key[:-1]])  # [n] block index per row
+
+    if cfg.count_from == 0:
+        counted = np.ones(n, dtype=bool)
+    else:
+        c = np.cumsum(computed, dtype=np.int64)  # [n]
+        base = c[starts] - computed[starts]  # [g] computations before each block
+        counted = (c - base[g]) > 0
+
+    faulty = sev <= cfg.d0  # NaN -> False
+    healthy = sev > cfg.d0
+
+    def per_block(mask: np.ndarray) -> np.ndarray:
+        return np.add.reduceat(mask, starts, dtype=np.int64).astype(float)
+
+    n_count = per_block(counted)  # [g] samples
+    n_faulty = per_block(counted & faulty)
+    n_healthy = per_block(counted & healthy)
+    n_tp = per_block(counted & detected & faulty)
+    n_fp = per_block(counted & detected & healthy)
+    n_fn = n_faulty - n_tp
+    min_sev = np.fmin.reduceat(np.where(counted, sev, np.nan), starts)  # [g]
+
+    # onsets (counted ones; onsets only happen at computations, so all of them by default)
+    idx = np.flatnonzero(onset & counted)  # [k]
+    og = g[idx]  # [k] block of each onset
+    o_tp = faulty[idx]
+    o_fp = healthy[idx]
+    o_delta = sev[idx]
+    o_ch = ch_names[ch_c[idx]]
+    is_motor = o_ch == "motor"
+    d_l, d_r, d_s = (col(name)[idx] for name in ("d_l", "d_r", "d_s"))
+    truth = true_category(d_l, d_r, cfg.d0)
+    truth[~is_motor] = None
+    diag = _labels(timeline["diagnosis"], idx, order)
+    diagnosed = is_motor & np.isin(diag, DIAGNOSIS_CATEGORIES) & (truth != None)  # noqa: E711
+    correct = diagnosed & (diag == truth)
+
+    first_k = np.unique(og, return_index=True)[1] if len(og) else np.array([], dtype=int)
+    first_onset_s = np.full(ng, np.nan)
+    delta_first = np.full(ng, np.nan)
+    first_onset_s[og[first_k]] = t[idx[first_k]] / 1e9
+    delta_first[og[first_k]] = o_delta[first_k]
+
+    blk_run, blk_rob, blk_ch = run_c[starts], rob_c[starts], ch_c[starts]  # [g]
+    hz = float(SAMPLE_RATE_HZ)
+    rows = pd.DataFrame(
+        {
+            "run": run_names[blk_run],
+            "robot": rob_names[blk_rob],
+            "channel": ch_names[blk_ch],
+            "time_s": n_count / hz,
+            "time_faulty_s": n_faulty / hz,
+            "time_healthy_s": n_healthy / hz,
+            "time_tp_s": n_tp / hz,
+            "time_fp_s": n_fp / hz,
+            "time_fn_s": n_fn / hz,
+            "psi_t": _ratio(n_tp, n_faulty),
+            "psi_f": _ratio(n_fp, n_healthy),
+            "fbeta": _fbeta(n_tp, n_fp, n_fn, cfg.beta),
+            "onsets": np.bincount(og, minlength=ng).astype(np.int64),
+            "tp_onsets": np.bincount(og[o_tp], minlength=ng).astype(np.int64),
+            "fp_onsets": np.bincount(og[o_fp], minlength=ng).astype(np.int64),
+            "first_onset_s": first_onset_s,
+            "delta_first": delta_first,
+            "min_severity": min_sev,
+            "diagnosed": np.bincount(og[diagnosed], minlength=ng).astype(np.int64),
+            "correct": np.bincount(og[correct], minlength=ng).astype(np.int64),
+        }
+    )
+    rows = rows.sort_values(["run", "robot", "channel"], kind="stable", ignore_index=True)
+    onsets = pd.DataFrame(
+        {
+            "run": run_names[blk_run[og]],
+            "robot": rob_names[blk_rob[og]],
+            "channel": o_ch,
+            "t_ns": t[idx],
+            "t_s": t[idx] / 1e9,
+            "delta": o_delta,
+            "d_l": d_l,
+            "d_r": d_r,
+            "d_s": d_s,
+            "tp": o_tp,
+            "fp": o_fp,
+            "x": col("x")[idx],
+            "diagnosis": diag,
+            "true_category": truth,
+            "diagnosed": diagnosed,
+            "correct": correct,
+        }
+    )
+    onsets = onsets.sort_values(["run", "robot", "channel", "t_ns"], ignore_index=True)
+    gt = bool(np.isfinite(sev).any())
+    return Metrics(rows, onsets, cfg, gt, summarise(rows, onsets, cfg))
+
+
+def _block_order(key: np.ndarray, t: np.ndarray) -> np.ndarray | None:
+    """None when blocks are contiguous and time-ordered, else the sorting permutation."""
+    change = key[1:] != key[:-1]
+    heads = key[np.r_[True, change]]
+    if len(np.unique(heads)) == len(heads) and not np.any(~change & (t[1:] <= t[:-1])):
+        return None
+    return np.lexsort((t, key))
+
+
+def _labels(s: pd.Series, idx: np.ndarray, order: np.ndarray | None) -> np.ndarray:
+    codes, names = _codes(s)
+    if order is not None:
+        codes = codes[order]
+    c = codes[idx]
+    out = np.full(len(c), None, dtype=object)
+    ok = c >= 0
+    out[ok] = names[c[ok]]
+    return out
+
+
+def _stats(values: np.ndarray) -> tuple[float, list[float | None], int]:
+    """(median, [q25, q75], n) over the finite values; NaN/None when there are none."""
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    if len(v) == 0:
+        return math.nan, [None, None], 0
+    q25, q50, q75 = np.quantile(v, [0.25, 0.5, 0.75])
+    return float(q50), [float(q25), float(q75)], len(v)
+
+
+def _accuracy(correct: int, diagnosed: int) -> float:
+    return correct / diagnosed if diagnosed else math.nan
+
+
+def summarise(
+    rows: pd.DataFrame, onsets: pd.DataFrame, config: MetricsConfig | None = None
+) -> dict[str, dict[str, Any]]:
+    """Medians, IQRs, pooled values, counts and diagnosis accuracy per channel.
+
+    Works on any subset or concatenation of `Metrics.rows` / `Metrics.onsets` (the
+    report groups them by scenario and model order). Which rows enter each median is in
+    the module docstring.
+
+    Args:
+        rows: rows with `ROW_COLUMNS`.
+        onsets: onsets with `ONSET_COLUMNS`.
+        config: for β (pooled F_β) and to echo d0; defaults to `MetricsConfig()`.
+
+    Returns:
+        ``{channel: {...}}`` for each channel present in ``rows``, keys: ``psi_t``,
+        ``psi_f``, ``psi_f_degrading``, ``delta_tp``, ``delta_all`` (medians), ``iqr``
+        (``{name: [q25, q75]}``), ``n`` (``{name: values entering}``), ``tp_onsets``,
+        ``fp_onsets``, ``onsets``, ``robots``/``runs`` (row and run counts),
+        ``pooled`` (``psi_t``, ``psi_f``, ``fbeta``, ``precision``, ``recall`` and
+        the times in s), ``fbeta`` (pooled) and ``fbeta_median`` (over rows),
+        ``diagnosis`` (counts, ``accuracy``, ``accuracy_without_fp``, ``categories``).
+    """
+    cfg = config or MetricsConfig()
+    out: dict[str, dict[str, Any]] = {}
+    ch_rows = rows["channel"].astype(object).to_numpy()
+    ch_ons = onsets["channel"].astype(object).to_numpy()
+    for ch in CHANNELS:
+        r = rows[ch_rows == ch]
+        if len(r) == 0:
+            continue
+        o = onsets[ch_ons == ch]
+        psi_t = r["psi_t"].to_numpy(dtype=float)
+        psi_f = r["psi_f"].to_numpy(dtype=float)
+        stats = {
+            "psi_t": _stats(psi_t),
+            "psi_f": _stats(psi_f),
+            "psi_f_degrading": _stats(psi_f[np.isfinite(psi_t)]),
+            "delta_tp": _stats(o["delta"].to_numpy(dtype=float)[o["tp"].to_numpy(dtype=bool)]),
+            "delta_all": _stats(o["delta"].to_numpy(dtype=float)),
+            "fbeta": _stats(r["fbeta"].to_numpy(dtype=float)),
+        }
+        tp, fp, fn = (float(r[f"time_{k}_s"].sum()) for k in ("tp", "fp", "fn"))
+        faulty = float(r["time_faulty_s"].sum())
+        healthy = float(r["time_healthy_s"].sum())
+        fbeta = float(_fbeta(np.array([tp]), np.array([fp]), np.array([fn]), cfg.beta)[0])
+        summary: dict[str, Any] = {k: v[0] for k, v in stats.items() if k != "fbeta"}
+        summary.update(
+            {
+                "iqr": {k: v[1] for k, v in stats.items()},
+                "n": {k: v[2] for k, v in stats.items()},
+                "tp_onsets": int(o["tp"].sum()),
+                "fp_onsets": int(o["fp"].sum()),
+                "onsets": len(o),
+                "robots": len(r),
+                "runs": int(r["run"].nunique()),
+                "fbeta": fbeta,
+                "fbeta_median": stats["fbeta"][0],
+                "pooled": {
+                    "psi_t": tp / faulty if faulty > 0 else math.nan,
+                    "psi_f": fp / healthy if healthy > 0 else math.nan,
+                    "fbeta": fbeta,
+                    "precision": tp / (tp + fp) if tp + fp > 0 else math.nan,
+                    "recall": tp / (tp + fn) if tp + fn > 0 else math.nan,
+                    "time_s": float(r["time_s"].sum()),
+                    "time_faulty_s": faulty,
+                    "time_healthy_s": healthy,
+                    "time_tp_s": tp,
+                    "time_fp_s": fp,
+                    "time_fn_s": fn,
+                },
+                "diagnosis": _diagnosis_summary(o),
+                "d0": cfg.d0,
+                "beta": cfg.beta,
+            }
+        )
+        out[ch] = summary
+    return out
+
+
+def _diagnosis_summary(o: pd.DataFrame) -> dict[str, Any]:
+    diagnosed = o["diagnosed"].to_numpy(dtype=bool)
+    correct = o["correct"].to_numpy(dtype=bool)
+    truth = o["true_category"].astype(object).to_numpy()
+    tp_diag = diagnosed & (truth != "false-positive")
+    n_diag, n_corr = int(diagnosed.sum()), int(correct.sum())
+    n_diag_tp, n_corr_tp = int(tp_diag.sum()), int((correct & tp_diag).sum())
+    return {
+        "diagnosed": n_diag,
+        "correct": n_corr,
+        "accuracy": _accuracy(n_corr, n_diag),
+        "diagnosed_without_fp": n_diag_tp,
+        "correct_without_fp": n_corr_tp,
+        "accuracy_without_fp": _accuracy(n_corr_tp, n_diag_tp),
+        "undiagnosed": int(len(o) - n_diag),
+        "categories": {c: int((truth == c).sum()) for c in DIAGNOSIS_CATEGORIES},
+    }

@@ -1,0 +1,228 @@
+"""Write a report folder: ``report.md``, ``metrics.json`` and the PNG figures, atomically.
+
+`write_report` is what ``aapd report`` calls: read the detections files, compute the
+metrics per (scenario, order, channel), draw the figures into a temporary sibling of the
+output folder and rename it into place (`aapd_tools.atomic.atomic_dir`), so a failure
+leaves no half report. An existing folder is refused before any work unless ``force``.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any, NamedTuple
+
+from aapd_tools import __version__
+from aapd_tools.atomic import atomic_dir, check_writable
+from aapd_tools.model.metrics import FIRST_COMPUTATION, MetricsConfig, jsonable
+from aapd_tools.report import figures, tables
+from aapd_tools.report.collect import ReportData, collect, metrics_document
+from aapd_tools.report.inputs import load_detections
+
+__all__ = ["MAX_TIMELINES", "ReportResult", "render_markdown", "summary_json", "write_report"]
+
+#: Timeline figures drawn at most (one per run); the report says how many were left out.
+MAX_TIMELINES = 12
+
+
+class ReportResult(NamedTuple):
+    """What `write_report` wrote.
+
+    Attributes:
+        out: the report folder.
+        files: names of the files in it.
+        summary: ``metrics.json``'s ``summary`` (per channel, all inputs).
+        groups: ``metrics.json``'s ``groups``.
+        ground_truth: whether metrics could be computed.
+    """
+
+    out: Path
+    files: list[str]
+    summary: dict[str, Any]
+    groups: list[dict[str, Any]]
+    ground_truth: bool
+
+
+def _slug(text: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_.-]+", "_", text).strip("_") or "run"
+
+
+def _draw_all(data: ReportData, tmp: Path, max_timelines: int) -> tuple[list[str], str]:
+    """Draw every figure into ``tmp``; return (file names, a note on timelines left out)."""
+    names: list[str] = []
+    for fn, name in (
+        (figures.draw_orders, "orders.png"),
+        (figures.draw_groups, "groups.png"),
+        (figures.draw_diagnosis, "diagnosis.png"),
+    ):
+        if fn(data, tmp / name) is not None:
+            names.append(name)
+    runs = [(i, r) for i in data.inputs for r in i.runs]
+    cut = runs[:max_timelines]
+    for inp, run in cut:
+        rows = data.rows[(data.rows["file"] == inp.name) & (data.rows["run"] == run)]
+        name = f"timeline-{_slug(inp.name)}-{_slug(run)}.png"
+        figures.draw_timeline(inp, run, rows, tmp / name, d0=data.config.d0)
+        names.append(name)
+    note = ""
+    if len(runs) > len(cut):
+        note = (
+            f"Timelines drawn for the first {len(cut)} of {len(runs)} runs "
+            f"(raise --max-timelines for more)."
+        )
+    return names, note
+
+
+def render_markdown(data: ReportData, figure_names: Sequence[str], timeline_note: str) -> str:
+    """The ``report.md`` text."""
+    cfg = data.config
+    count = (
+        "from each robot's first computation"
+        if cfg.count_from == FIRST_COMPUTATION
+        else "over the whole run"
+    )
+    matching = sorted({_matching(i.meta.get("aapd.config", "")) for i in data.inputs} - {""})
+    lines = [
+        "# AAPD detection report",
+        "",
+        f"aapd-tools {__version__}. d0 = {cfg.d0:g}, β = {cfg.beta:g}, time counted {count}"
+        + (f", matching reading: {', '.join(matching)}" if matching else "")
+        + ".",
+        "",
+        "## What was read",
+        "",
+        tables.inputs_table(data),
+        "",
+    ]
+    if not data.ground_truth:
+        lines += [
+            "**Metrics need ground truth** (d_l, d_r, d_s in the telemetry, as the "
+            "simulator writes); these detections have none (real bags?), so Ψ_T, Ψ_F, δ "
+            "and diagnosis accuracy are not computed. The detections and per-robot "
+            "timelines follow.",
+            "",
+        ]
+    else:
+        lines += [
+            "## Medians (layout of the paper's Table 2)",
+            "",
+            "Medians over robots and runs, as the paper's boxplots: Ψ_T over the rows "
+            "(run × robot) where it is defined, i.e. robots that were faulty "
+            f"(severity ≤ {cfg.d0:g}) at some time; Ψ_F over every row where it is "
+            "defined (robots healthy at some time); δ over detection onsets. The paper's "
+            "Table 2 takes its medians over the degrading robot's per-run values.",
+            "",
+            tables.table2(data),
+            "",
+            "## Every group: medians [IQR], pooled values",
+            "",
+            "Pooled values are time-pooled over all rows of the group (the quality floors "
+            "use these); F_β from pooled TP/FP/FN time.",
+            "",
+            tables.groups_table(data.groups),
+            "",
+        ]
+        diag = tables.diagnosis_table(data.groups)
+        if diag:
+            lines += [
+                "## Diagnosis (motor sub-class)",
+                "",
+                "True category at each onset from d_l/d_r (both, left, right, "
+                "false-positive); accuracy over diagnosed onsets, with and without the "
+                "onsets whose true category is false-positive.",
+                "",
+                diag,
+                "",
+            ]
+    lines += [
+        "## Per robot",
+        "",
+        tables.robots_table(data),
+        "",
+        "## Detections (onsets)",
+        "",
+        tables.onsets_table(data),
+        "",
+        "## Figures",
+        "",
+    ]
+    captions = {
+        "orders.png": "Ψ_T/Ψ_F (row i) and δ (row ii) per model order (paper Fig. 6).",
+        "groups.png": "δ and TP/FP onset counts against the grouping variable (Figs. 7-8).",
+        "diagnosis.png": "True categories and diagnoses of motor detections (Fig. 9).",
+    }
+    for name in figure_names:
+        cap = captions.get(name, f"Run timeline: {name[len('timeline-') : -4]}.")
+        lines += [f"![{name}]({name})", "", cap, ""]
+    if timeline_note:
+        lines += [timeline_note, ""]
+    return "\n".join(lines)
+
+
+def _matching(config_json: str) -> str:
+    try:
+        doc = json.loads(config_json)
+    except (json.JSONDecodeError, TypeError):
+        return ""
+    if isinstance(doc, dict):
+        value = doc.get("matching", "")
+        return value if isinstance(value, str) else ""
+    return ""
+
+
+def write_report(
+    paths: Sequence[Path | str],
+    out: Path | str,
+    *,
+    d0: float = 0.75,
+    beta: float = 1.0,
+    count_from: str | int = FIRST_COMPUTATION,
+    force: bool = False,
+    max_timelines: int = MAX_TIMELINES,
+) -> ReportResult:
+    """Read detections files and write ``out/`` with report.md, metrics.json and PNGs.
+
+    Args:
+        paths: detections Parquet files (`aapd_tools.model.timeline`).
+        out: the report folder (must not exist unless ``force``).
+        d0: faulty when severity ≤ d0.
+        beta: β of F_β.
+        count_from: ``"first-computation"`` or ``0``.
+        force: replace an existing folder.
+        max_timelines: at most this many per-run timeline figures.
+
+    Raises:
+        ReportError, TelemetryError: an input is missing or not a detections file.
+        OutputError: ``out`` exists (without ``force``) or cannot be written.
+        ConfigError: bad d0 / beta / count_from.
+    """
+    cfg = MetricsConfig(d0=d0, beta=beta, count_from=count_from)
+    out = check_writable(Path(out), force=force)
+    data = collect(load_detections(paths), cfg)
+    doc = metrics_document(data)
+    with atomic_dir(out, force=force) as tmp:
+        names, note = _draw_all(data, tmp, max(0, int(max_timelines)))
+        (tmp / "metrics.json").write_text(
+            json.dumps(doc, indent=1, sort_keys=True, allow_nan=False) + "\n"
+        )
+        (tmp / "report.md").write_text(render_markdown(data, names, note))
+    files = sorted(["report.md", "metrics.json", *names])
+    return ReportResult(out, files, doc["summary"], doc["groups"], data.ground_truth)
+
+
+def summary_json(result: ReportResult) -> dict[str, Any]:
+    """The ``--json`` object of ``aapd report``: where, what, and the summaries."""
+    return jsonable(
+        {
+            "out": str(result.out),
+            "files": result.files,
+            "ground_truth": result.ground_truth,
+            "summary": result.summary,
+            "groups": [
+                {k: g[k] for k in ("scenario", "order", "order_name", "channel", "summary")}
+                for g in result.groups
+            ],
+        }
+    )

@@ -1,0 +1,217 @@
+"""Closed loop: the AAPD `Monitor` run live inside the simulator as a maintenance policy.
+
+`AapdPolicy` implements the simulator's ``decide(t_ns, sample) -> recalls`` protocol
+(`aapd_tools.sim.policy.MaintenancePolicy`); the simulator never imports the model, this
+adapter lives on the reproduction side and imports both. Per sample it feeds every
+robot's v, ω, ΔP, γ (and ``moving``) to one `Monitor`; a robot detected on a channel at
+a computation is recalled on that channel (``motor``, ``sensor``, or ``all`` when both
+fire at once); when the repair happens its X and W on that channel are cleared
+(`Monitor.repair`) and it is monitored afresh.
+
+Choices the paper does not make (written down here):
+
+- instant recalls (Figs. 7-8, "reset and reinitialised with its original d") clear the
+  monitor in the same sample; recalls to base clear it at the sample the simulator
+  reports the repair (the robot's ``recalled`` flag falls while it is not lost);
+- while a recall is pending the robot is still fed to the monitor (it is a member of the
+  swarm that the others see), but its detections do not recall it again;
+- lost robots are absent from the monitor from the sample they are lost (their counters
+  stop, their W leaves the others' suppression);
+- a robot is recalled at most once per computation; the channel recalled is the channel
+  whose computation detected it.
+
+Speed: detections change only at computations, so samples are buffered and fed to the
+monitor as one block ending at the next sample where any robot's computation can be due
+(the monitor's own schedule, read from its counters); a repair flushes the buffer first.
+Block feeding gives the same result as feeding sample by sample (`Monitor.feed`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from aapd_tools.model.config import ModelConfig
+from aapd_tools.model.monitor import Monitor
+from aapd_tools.model.repertoire import Repertoire
+from aapd_tools.sim.policy import Recall, Sample
+from aapd_tools.sim.scenario import Scenario
+
+__all__ = ["AapdPolicy", "AapdPolicyFactory", "RecallRecord"]
+
+
+@dataclass(frozen=True)
+class RecallRecord:
+    """One recall the monitor made: sample time, robot index, channel, diagnosis."""
+
+    t_ns: int
+    robot: int
+    channel: str
+    diagnosis: str | None
+    d_l: float
+    d_r: float
+    d_s: float
+
+
+class AapdPolicy:
+    """The AAPD monitor as a maintenance policy (module docstring).
+
+    Args:
+        robots: swarm size N (robots tb3_0 … tb3_{N−1}).
+        config: model parameters.
+        repertoires: per channel the learned Y it uses (None: order 0 on that channel).
+            A channel's Y must hold that channel (a single Repertoire may serve both).
+        channels: channels monitored.
+        instant: reset in place (True) or return to base (False).
+    """
+
+    def __init__(
+        self,
+        robots: int,
+        *,
+        config: ModelConfig | None = None,
+        repertoires: dict[str, Repertoire | None] | None = None,
+        channels: Sequence[str] = ("motor", "sensor"),
+        instant: bool = False,
+    ) -> None:
+        self.names = [f"tb3_{i}" for i in range(robots)]
+        self.config = config or ModelConfig()
+        reps = repertoires or {}
+        self.channels = tuple(channels)
+        # one monitor per channel, so each channel can use its own order's Y
+        self.monitors = {
+            ch: Monitor(
+                self.names,
+                config=self.config,
+                repertoire=_only(reps.get(ch), ch),
+                channels=(ch,),
+            )
+            for ch in self.channels
+        }
+        self.instant = instant
+        self.pending = np.zeros(robots, dtype=np.int8)  # [robot] recall bits
+        self.recalls: list[RecallRecord] = []
+        self._buf: list[tuple[int, dict[str, np.ndarray], np.ndarray]] = []
+        self._due = 1
+
+    def _next_due(self) -> int:
+        """Samples until the earliest computation any channel can make (≥ 1)."""
+        due = self.config.window_len
+        for name, mon in self.monitors.items():
+            ch = mon.channels[name]
+            if ch.active.any():
+                due = min(due, int((self.config.window_len - ch.since[ch.active]).min()))
+        return max(1, due)
+
+    def _flush(self) -> list[tuple[str, object]]:
+        """Feed the buffered samples; the computations per channel."""
+        if not self._buf:
+            return []
+        t = np.array([b[0] for b in self._buf], dtype=np.int64)  # [T]
+        cols = self._buf[0][1].keys()
+        block = {c: np.stack([b[1][c] for b in self._buf]) for c in cols}  # [T, robot]
+        present = np.stack([b[2] for b in self._buf])  # [T, robot]
+        self._buf.clear()
+        out = []
+        for ch, mon in self.monitors.items():
+            out.extend((ch, comp) for comp in mon.feed(t, block, present))
+        self._due = self._next_due()
+        return out
+
+    def decide(self, t_ns: int, sample: Sample) -> Sequence[Recall]:
+        """Feed one sample, repair what the simulator repaired, recall detections."""
+        recalled = np.asarray(sample.recalled, dtype=bool)  # [robot]
+        done = (self.pending > 0) & ~recalled & ~np.asarray(sample.lost, dtype=bool)
+        bits = np.zeros(len(self.names), dtype=np.int8)
+        diag: dict[int, str | None] = {}
+        comps = []
+        if done.any():
+            comps.extend(self._flush())  # computations before the repair (none recall)
+            for i in np.flatnonzero(done):
+                self._repair(int(i), int(self.pending[i]))
+            self._due = self._next_due()
+        self.pending[~recalled] = 0
+        present = ~np.asarray(sample.lost, dtype=bool)  # [robot]
+        values = {
+            "v": np.array(sample.v),
+            "omega": np.array(sample.omega),
+            "power": np.array(sample.power),
+            "gamma": np.array(sample.gamma),
+            "moving": np.array(sample.moving),
+        }
+        self._buf.append((int(t_ns), values, present))
+        if len(self._buf) >= self._due:
+            comps.extend(self._flush())
+        for ch, comp in comps:
+            if comp.detected:
+                i = self.names.index(comp.robot)
+                bits[i] |= 1 if ch == "motor" else 2
+                if ch == "motor":
+                    diag[i] = comp.diagnosis
+        bits[(self.pending > 0) | ~present] = 0
+        out = []
+        for i in np.flatnonzero(bits):
+            channel = ("", "motor", "sensor", "all")[int(bits[i])]
+            out.append(Recall(int(i), channel, self.instant))
+            self.recalls.append(
+                RecallRecord(
+                    int(t_ns), int(i), channel, diag.get(int(i)),
+                    float(sample.d_l[i]), float(sample.d_r[i]), float(sample.d_s[i]),
+                )  # fmt: skip
+            )
+            if self.instant:
+                self._repair(int(i), int(bits[i]))
+                self._due = self._next_due()
+            else:
+                self.pending[i] = bits[i]
+        return out
+
+    def _repair(self, i: int, bits: int) -> None:
+        for ch, bit in (("motor", 1), ("sensor", 2)):
+            if bits & bit and ch in self.monitors:
+                self.monitors[ch].repair(self.names[i], ch)
+
+
+def _only(rep: Repertoire | None, channel: str) -> Repertoire | None:
+    """The repertoire restricted to one channel (None when it holds no ŷ there)."""
+    if rep is None or channel not in rep.channels or rep.size(channel) == 0:
+        return None
+    return Repertoire(
+        order=rep.order,
+        channels=(channel,),
+        dims={channel: rep.dims[channel]},
+        paratopes={channel: rep.paratopes[channel]},
+        info={channel: rep.info[channel]},
+        config_hash=rep.config_hash,
+        encoding_hash=rep.encoding_hash,
+        model_version=rep.model_version,
+        config=rep.config,
+    )
+
+
+@dataclass
+class AapdPolicyFactory:
+    """Picklable ``(scenario, replicate) -> AapdPolicy`` for `aapd_tools.sim.simulate`.
+
+    Keeps the policies it made (``made``) so the caller can read their recalls.
+    """
+
+    config: ModelConfig = field(default_factory=ModelConfig)
+    repertoires: dict[str, Repertoire | None] = field(default_factory=dict)
+    channels: tuple[str, ...] = ("motor", "sensor")
+    instant: bool = False
+    made: dict[int, AapdPolicy] = field(default_factory=dict)
+
+    def __call__(self, scenario: Scenario, replicate: int) -> AapdPolicy:
+        """A fresh policy for one replicate."""
+        pol = AapdPolicy(
+            scenario.robots,
+            config=self.config,
+            repertoires=self.repertoires,
+            channels=self.channels,
+            instant=self.instant,
+        )
+        self.made[replicate] = pol
+        return pol

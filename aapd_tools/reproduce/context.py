@@ -1,0 +1,230 @@
+"""What every experiment gets: executor, cache, replicate counts, run helpers, figures.
+
+`Context.offline` is the paper's offline protocol (Table 2, Figs. 10-11): simulate and
+run order 0 on every replicate, then for n = 1, 2 give replicate i the Y_n built from
+every *other* replicate's order-(n−1) detections (leave-one-out, paper line 315) and run
+order n on it; Y_n built from all replicates is returned too (for deployment on other
+experiments).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from aapd_tools.model.config import ModelConfig
+from aapd_tools.model.metrics import MetricsConfig, summarise
+from aapd_tools.model.paratopes import CHANNEL_COLUMNS
+from aapd_tools.model.repertoire import Candidate, Repertoire, build_repertoire
+from aapd_tools.reproduce.cache import Cache
+from aapd_tools.reproduce.executor import Executor, run_tasks
+from aapd_tools.reproduce.tasks import Task, candidates_from, run_task
+
+__all__ = ["Context", "Offline", "Section", "summary_of"]
+
+
+@dataclass
+class Section:
+    """One section of REPRODUCTION.md.
+
+    Attributes:
+        name: experiment target name.
+        title: heading.
+        body: markdown (tables, notes).
+        figures: file names under ``figures/``.
+        data: JSON-able numbers (``--json`` and reproduction.json).
+        checks: (bar, passed) pairs of the DESIGN.md §8 fidelity bars it tests.
+    """
+
+    name: str
+    title: str
+    body: str
+    figures: list[str] = field(default_factory=list)
+    data: dict[str, Any] = field(default_factory=dict)
+    checks: list[tuple[str, bool]] = field(default_factory=list)
+
+
+@dataclass
+class Offline:
+    """Results of `Context.offline`: per order the task results, the Ys used."""
+
+    results: dict[int, list[dict[str, Any]]]
+    loo: dict[int, dict[str, Repertoire]]
+    full: dict[int, Repertoire]
+    base: list[Task] = field(default_factory=list)
+
+
+def summary_of(results: Sequence[dict[str, Any]], channel: str, **filters: Any) -> dict[str, Any]:
+    """`aapd_tools.model.metrics.summarise` of task results for one channel ({} if none).
+
+    ``filters``: ``robot="tb3_0"`` keeps only that robot's rows and onsets.
+    """
+    rows = [r for res in results for r in res.get("rows", [])]
+    ons = [o for res in results for o in res.get("onsets", [])]
+    for k, v in filters.items():
+        rows = [r for r in rows if r.get(k) == v]
+        ons = [o for o in ons if o.get(k) == v]
+    if not rows:
+        return {}
+    rdf = pd.DataFrame(rows)
+    for c in ("psi_t", "psi_f", "fbeta"):
+        rdf[c] = pd.to_numeric(rdf[c], errors="coerce").astype(float)
+    odf = pd.DataFrame(ons, columns=["run", "robot", "channel", "t_s", "delta", "tp", "fp",
+                                     "diagnosis", "true_category", "diagnosed", "correct"])  # fmt: skip
+    odf["delta"] = pd.to_numeric(odf["delta"], errors="coerce").astype(float)
+    for c in ("tp", "fp", "diagnosed", "correct"):
+        odf[c] = odf[c].fillna(False).astype(bool)
+    return summarise(rdf, odf, MetricsConfig()).get(channel, {})
+
+
+@dataclass
+class Context:
+    """Shared state of one reproduction run.
+
+    Attributes:
+        executor: where replicate tasks run.
+        cache: the result cache (``OUT/cache``).
+        out: output folder (figures go to ``out/figures``).
+        replicates: R (paper: 10).
+        quick: fewer replicates, shorter runs, coarser grids.
+        seed: base run seed.
+        config: model parameters (the paper's, joint reading).
+        advance: progress callback (tasks finished).
+        grow: progress callback (tasks added).
+        store: results shared between experiments of one run (training Ys, Fig. 12).
+    """
+
+    executor: Executor
+    cache: Cache
+    out: Path
+    replicates: int = 10
+    quick: bool = False
+    seed: int = 0
+    config: ModelConfig = field(default_factory=ModelConfig)
+    advance: Callable[[int], None] | None = None
+    grow: Callable[[int], None] | None = None
+    store: dict[str, Any] = field(default_factory=dict)
+
+    # -- sizes ------------------------------------------------------------------
+    @property
+    def duration_s(self) -> float:
+        """Simulated seconds per replicate: 900 (paper), 450 in quick mode."""
+        return 450.0 if self.quick else 900.0
+
+    def reps(self, fraction: float = 1.0, minimum: int = 1) -> int:
+        """Replicates for a grid: ``fraction`` of R (at least ``minimum``)."""
+        return max(minimum, round(self.replicates * fraction))
+
+    def grid(self, full: Sequence[Any], quick: Sequence[Any]) -> list[Any]:
+        """The full grid, or the quick one."""
+        return list(quick if self.quick else full)
+
+    @property
+    def figures(self) -> Path:
+        """Folder of the figures (created)."""
+        p = self.out / "figures"
+        p.mkdir(parents=True, exist_ok=True)
+        return p
+
+    # -- running ----------------------------------------------------------------
+    def task(self, cell: str, scenario: str, overrides: dict[str, Any] | None = None,
+             **kwargs: Any) -> Task:  # fmt: skip
+        """A task with the run's seed, config and duration filled in."""
+        ov = {"duration_s": self.duration_s, **(overrides or {})}
+        kwargs.setdefault("seed", self.seed)
+        kwargs.setdefault("config", self.config)
+        return Task(cell, scenario, tuple(sorted(ov.items())), **kwargs)
+
+    def run(self, tasks: Sequence[Task]) -> list[dict[str, Any]]:
+        """Results of the tasks (cached ones are not run again), in task order."""
+        if self.grow:
+            self.grow(len(tasks))
+        return run_tasks(
+            run_task, tasks, executor=self.executor, cache=self.cache, experiment="tasks",
+            keys=[t.key() for t in tasks], advance=self.advance,
+        )  # fmt: skip
+
+    def telemetry_path(self, task: Task) -> str | None:
+        """Where a replicate's telemetry is kept between offline orders."""
+        if self.cache.root is None:
+            return None
+        return str(self.cache.root / "telemetry" / f"{task.sim_key()}.parquet")
+
+    def offline(
+        self,
+        cell: str,
+        scenario: str,
+        overrides: dict[str, Any] | None,
+        channels: Sequence[str],
+        max_order: int,
+        *,
+        reps: int | None = None,
+        seed: int | None = None,
+        config: ModelConfig | None = None,
+        keep: Callable[[Candidate], bool] | None = None,
+        fixed: dict[int, Repertoire | None] | None = None,
+        cleanup: bool = True,
+    ) -> Offline:
+        """The offline protocol of the module docstring.
+
+        Args:
+            cell: cell label.
+            scenario: scenario name; ``overrides`` its ``--set`` values.
+            channels: channels detected.
+            max_order: highest order run (0-2).
+            reps: replicates (default R).
+            seed: run seed (default the context's).
+            config: model config (default the context's).
+            keep: which candidates may enter Y (default all).
+            fixed: per order a given Y for every replicate instead of leave-one-out
+                (e.g. the training Ys).
+            cleanup: delete the kept telemetry at the end (else call `cleanup`).
+        """
+        cfg = config or self.config
+        n = reps or self.replicates
+        base = [
+            self.task(cell, scenario, overrides, replicate=k, order=0, channels=tuple(channels),
+                      seed=self.seed if seed is None else seed, config=cfg)  # fmt: skip
+            for k in range(n)
+        ]
+        base = [dataclasses.replace(t, telemetry_path=self.telemetry_path(t)) for t in base]
+        results = {0: self.run(base)}
+        loo: dict[int, dict[str, Repertoire]] = {}
+        full: dict[int, Repertoire] = {}
+        dims = {c: CHANNEL_COLUMNS[c] for c in channels}
+        for order in range(1, max_order + 1):
+            if fixed is not None:
+                y = fixed[order]
+                tasks = [dataclasses.replace(t, order=order, repertoire=y) for t in base]
+                results[order] = self.run(tasks)
+                continue
+            cands = [c for c in candidates_from(results[order - 1]) if keep is None or keep(c)]
+            kw = {"order": order, "config": cfg, "channels": tuple(channels), "dims": dims}
+            full[order] = build_repertoire(cands, **kw)
+            loo[order] = {t.run: build_repertoire(cands, exclude_runs=(t.run,), **kw) for t in base}
+            tasks = [dataclasses.replace(t, order=order, repertoire=loo[order][t.run]) for t in base]
+            results[order] = self.run(tasks)
+        off = Offline(results, loo, full, base)
+        if cleanup:
+            self.cleanup(off)
+        return off
+
+    def cleanup(self, off: Offline) -> None:
+        """Delete the telemetry an offline run kept for its later orders."""
+        for t in off.base:
+            if t.telemetry_path:
+                Path(t.telemetry_path).unlink(missing_ok=True)
+
+
+def mean_size(reps: dict[str, Repertoire], channel: str) -> float:
+    """Mean |Y| over leave-one-out repertoires."""
+    return float(np.mean([r.size(channel) for r in reps.values()])) if reps else float("nan")
+
+
+__all__ += ["mean_size"]

@@ -1,0 +1,163 @@
+"""`reproduce`: run the named experiments and write OUT/REPRODUCTION.md (+ figures, JSON)."""
+
+from __future__ import annotations
+
+import json
+import shlex
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+from aapd_tools.atomic import atomic_file
+from aapd_tools.errors import ConfigError, OutputError
+from aapd_tools.model.config import ModelConfig
+from aapd_tools.reproduce.cache import Cache, to_json
+from aapd_tools.reproduce.context import Context, Section
+from aapd_tools.reproduce.executor import Executor, make_executor
+from aapd_tools.reproduce.experiments import EXPERIMENTS, ORDER
+from aapd_tools.reproduce.writer import render
+
+__all__ = ["ReproduceResult", "reproduce", "resolve_targets"]
+
+#: Default replicates per mode.
+DEFAULT_REPLICATES = {False: 10, True: 2}
+
+
+@dataclass(frozen=True)
+class ReproduceResult:
+    """What a reproduction wrote."""
+
+    report: Path
+    sections: list[Section]
+    elapsed_s: float
+    tasks: int
+    cache_hits: int
+
+
+def resolve_targets(names: Sequence[str]) -> list[str]:
+    """Experiment names in report order; ``all`` (or none) means every one.
+
+    Raises:
+        ConfigError: an unknown name (the known ones are listed).
+    """
+    if not names or "all" in names:
+        return list(ORDER)
+    unknown = [n for n in names if n not in EXPERIMENTS]
+    if unknown:
+        msg = f"unknown experiment {unknown[0]!r} (known: all, {', '.join(ORDER)})"
+        raise ConfigError(msg)
+    return [n for n in ORDER if n in set(names)]
+
+
+def reproduce(
+    names: Sequence[str],
+    *,
+    out: Path | str,
+    replicates: int | None = None,
+    quick: bool = False,
+    workers: int | None = None,
+    seed: int = 0,
+    config: ModelConfig | None = None,
+    executor: Executor | None = None,
+    force: bool = False,
+    progress: Callable[[int, int], None] | None = None,
+    command: str | None = None,
+) -> ReproduceResult:
+    """Run experiments and write ``out/REPRODUCTION.md``, ``out/reproduction.json``.
+
+    Args:
+        names: experiment targets (`EXPERIMENTS` keys) or ``all``.
+        out: output folder (created); ``out/cache`` keeps per-replicate results, so a
+            rerun (or an interrupted run) only computes what is missing.
+        replicates: R (default 10, quick 2).
+        quick: shorter runs and coarser grids (the CI smoke test).
+        workers: processes (default: one per core; 1 runs in this process).
+        seed: base run seed.
+        config: model parameters (default: the paper's).
+        executor: an `Executor` to use instead of a local pool (not closed here).
+        force: replace an existing REPRODUCTION.md (the cache is always reused).
+        progress: ``(done, total)`` callback per finished task.
+        command: the command line written at the top of the report.
+
+    Raises:
+        ConfigError: unknown experiment or bad replicates.
+        OutputError: the report exists and ``force`` is not set, or ``out`` is a file.
+    """
+    targets = resolve_targets(names)
+    reps = DEFAULT_REPLICATES[quick] if replicates is None else replicates
+    if not isinstance(reps, int) or reps < 1:
+        msg = f"replicates must be an integer ≥ 1, got {reps!r}"
+        raise ConfigError(msg)
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        msg = f"{out}: exists and is not a directory"
+        raise OutputError(msg)
+    report = out / "REPRODUCTION.md"
+    if report.exists() and not force:
+        msg = f"{report} exists already, not overwriting (use --force)"
+        raise OutputError(msg)
+    out.mkdir(parents=True, exist_ok=True)
+    cache = Cache(out / "cache")
+    own = executor is None
+    ex = executor or make_executor(workers)
+    count = {"done": 0, "total": 0}
+
+    def grow(n: int) -> None:
+        count["total"] += n
+        if progress:
+            progress(count["done"], count["total"])
+
+    def advance(n: int) -> None:
+        count["done"] += n
+        if progress:
+            progress(count["done"], count["total"])
+
+    ctx = Context(ex, cache, out, replicates=reps, quick=quick, seed=seed,
+                  config=config or ModelConfig(), advance=advance, grow=grow)  # fmt: skip
+    t0 = time.perf_counter()
+    sections = []
+    try:
+        for name in targets:
+            sections.append(EXPERIMENTS[name](ctx))
+    finally:
+        if own:
+            ex.close()
+    elapsed = time.perf_counter() - t0
+    header = {
+        "command": command or "aapd reproduce " + shlex.join(sys.argv[2:]),
+        "date": datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC"),
+        "replicates": reps,
+        "quick": quick,
+        "workers": ex.workers,
+        "elapsed_s": elapsed,
+        "tasks": count["total"],
+        "cache_hits": cache.hits,
+        "matching": ctx.config.matching,
+    }
+    text = render(sections, header)
+    with atomic_file(report, force=True) as tmp:
+        tmp.write_text(text, encoding="utf-8")
+    doc = {"header": header, "sections": {s.name: {"title": s.title, "data": s.data,
+           "checks": [[b, ok] for b, ok in s.checks]} for s in sections}}  # fmt: skip
+    with atomic_file(out / "reproduction.json", force=True) as tmp:
+        tmp.write_text(json.dumps(to_json(doc), sort_keys=True, indent=1), encoding="utf-8")
+    return ReproduceResult(report, sections, elapsed, count["total"], cache.hits)
+
+
+def summary(result: ReproduceResult) -> dict[str, Any]:
+    """The ``--json`` object of a run."""
+    return to_json({
+        "report": str(result.report),
+        "elapsed_s": result.elapsed_s,
+        "tasks": result.tasks,
+        "cache_hits": result.cache_hits,
+        "sections": [s.name for s in result.sections],
+        "checks": {f"{s.name}: {b}": ok for s in result.sections for b, ok in s.checks},
+    })  # fmt: skip
+
+
+__all__ += ["summary"]

@@ -1,0 +1,456 @@
+"""A bulk MCAP writer for pre-encoded ROS 2 messages (ros2 profile, zstd chunks).
+
+`mcap.writer.Writer.add_message` costs several µs of Python per message; a 15-minute,
+20-robot bag has ~650k. `McapRos2Writer` takes whole blocks of messages (a byte matrix
+``[n, size]`` per call), sorts every message of the file by (log time, channel) once,
+builds the Message records' 31-byte headers as a numpy structured array, and writes fixed
+size chunks with their Message Index records computed by numpy. The rare records
+(header, schemas, channels, metadata, statistics, chunk indexes, footer) go through
+`mcap.records`, so their byte format is mcap's own.
+
+File layout (MCAP spec; read back in the tests by mcap's seeking and CRC-validating
+linear readers, mcap_ros2's decoder and rosbags):
+magic, Header(profile ``ros2``), Schemas, Channels, Metadata, then Chunks each followed by
+its Message Indexes (one per channel, channel id order), DataEnd (with the data-section
+CRC), and a summary: Schemas, Channels, Statistics, Chunk Indexes, Metadata Indexes,
+Summary Offsets, Footer (with summary CRC), magic.
+
+Choices the spec leaves open: messages are in non-decreasing log time across the whole
+file (ties in channel id order, then insertion order); a chunk is closed once its
+uncompressed records exceed ``chunk_size`` bytes (1 MiB, as mcap's writer and
+rosbag2 do); Message ``sequence`` is the message's index on its channel; schemas and
+channels are written once before the first chunk (not inside chunks) and repeated in the
+summary. Nothing depends on the wall clock: same input, same bytes.
+"""
+
+from __future__ import annotations
+
+import struct
+import zlib
+from collections.abc import Mapping
+from pathlib import Path
+from typing import BinaryIO, NamedTuple
+
+import numpy as np
+import zstandard
+from mcap.data_stream import RecordBuilder
+from mcap.opcode import Opcode
+from mcap.records import (
+    Channel,
+    ChunkIndex,
+    DataEnd,
+    Footer,
+    Header,
+    Metadata,
+    MetadataIndex,
+    Schema,
+    Statistics,
+    SummaryOffset,
+)
+
+from aapd_tools import __version__
+from aapd_tools.errors import OutputError
+from aapd_tools.sim.bags.cdr import msgdef
+from aapd_tools.sim.bags.records import gather_records
+
+__all__ = ["MCAP_MAGIC", "McapRos2Writer", "McapSummary"]
+
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+
+#: Message record header: opcode, record length, channel id, sequence, log/publish time.
+_MSG_HEADER = np.dtype(
+    [
+        ("op", "u1"),
+        ("length", "<u8"),
+        ("channel", "<u2"),
+        ("sequence", "<u4"),
+        ("log_time", "<u8"),
+        ("publish_time", "<u8"),
+    ]
+)  # itemsize 31, packed
+_MSG_HEADER_SIZE = _MSG_HEADER.itemsize
+
+
+class McapSummary(NamedTuple):
+    """What a finished MCAP file holds.
+
+    Attributes:
+        message_count: number of messages.
+        start_ns: earliest log time (ns since the Unix epoch; 0 if no messages).
+        end_ns: latest log time (ns; 0 if no messages).
+        topic_counts: topic -> number of messages, for every channel (0 allowed).
+        chunk_count: number of chunks.
+    """
+
+    message_count: int
+    start_ns: int
+    end_ns: int
+    topic_counts: dict[str, int]
+    chunk_count: int
+
+
+class _Block(NamedTuple):
+    channel: int
+    log_time: np.ndarray  # [n] int64
+    publish_time: np.ndarray  # [n] int64
+    data: np.ndarray  # [n, size] uint8
+
+
+def _record(build: RecordBuilder, record) -> bytes:
+    record.write(build)
+    return build.end()
+
+
+class McapRos2Writer:
+    """Write an MCAP file (ros2 profile) from blocks of pre-encoded CDR messages.
+
+    Usage::
+
+        with McapRos2Writer(path) as w:
+            cid = w.add_channel("/tb3_0/odom", "nav_msgs/msg/Odometry")
+            w.add_messages(cid, log_time_ns, data)  # data [n, size] uint8
+            w.add_metadata("aapd", {"aapd.seed": "1"})
+
+    Everything is held in memory and written by `finish` (called by ``__exit__`` when no
+    exception occurred), so the output is sorted globally by log time.
+
+    Args:
+        output: a path (must not exist) or a binary stream positioned at offset 0.
+        chunk_size: uncompressed bytes after which a chunk is closed.
+        compression: ``"zstd"`` (default), ``"lz4"`` or ``""`` (none).
+        zstd_level: zstd compression level (1: on these messages about as small as the
+            default 3, and ~1.5× faster).
+    """
+
+    def __init__(
+        self,
+        output: Path | str | BinaryIO,
+        *,
+        chunk_size: int = 1 << 20,
+        compression: str = "zstd",
+        zstd_level: int = 1,
+    ) -> None:
+        if compression not in ("zstd", "lz4", ""):
+            msg = f"unknown MCAP chunk compression {compression!r} (zstd, lz4 or none)"
+            raise OutputError(msg)
+        if chunk_size < 1:
+            msg = f"chunk_size must be positive, got {chunk_size}"
+            raise OutputError(msg)
+        self._output = output
+        self._chunk_size = chunk_size
+        self._compression = compression
+        self._zstd = zstandard.ZstdCompressor(level=zstd_level)
+        self._schemas: dict[str, Schema] = {}
+        self._channels: dict[int, Channel] = {}
+        self._topics: dict[str, int] = {}
+        self._metadata: list[Metadata] = []
+        self._blocks: list[_Block] = []
+        self._summary: McapSummary | None = None
+
+    def __enter__(self) -> McapRos2Writer:
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if exc_type is None:
+            self.finish()
+
+    # -- registration -----------------------------------------------------------------
+
+    def add_schema(self, typename: str, text: str | None = None) -> int:
+        """Register a ``ros2msg`` schema once per type; return its id.
+
+        Args:
+            typename: ROS 2 type name, e.g. ``nav_msgs/msg/Odometry``.
+            text: the full definition (dependencies appended as ``MSG:`` blocks); by
+                default generated from the rosbags type store (`cdr.msgdef`).
+        """
+        if typename not in self._schemas:
+            data = (text if text is not None else msgdef(typename, "cdr")[0]).encode()
+            sid = len(self._schemas) + 1
+            self._schemas[typename] = Schema(id=sid, name=typename, encoding="ros2msg", data=data)
+        return self._schemas[typename].id
+
+    def add_channel(
+        self, topic: str, typename: str, *, metadata: Mapping[str, str] | None = None
+    ) -> int:
+        """Register a topic (``cdr`` encoding) and its type's schema; return the channel id.
+
+        Raises:
+            OutputError: the topic is registered already.
+        """
+        if topic in self._topics:
+            msg = f"topic {topic!r} is registered already"
+            raise OutputError(msg)
+        sid = self.add_schema(typename)
+        cid = len(self._channels) + 1
+        self._channels[cid] = Channel(
+            id=cid,
+            topic=topic,
+            message_encoding="cdr",
+            schema_id=sid,
+            metadata=dict(metadata or {}),
+        )
+        self._topics[topic] = cid
+        return cid
+
+    def add_metadata(self, name: str, data: Mapping[str, str]) -> None:
+        """Add a Metadata record (string keys and values), written before the chunks."""
+        items = {str(k): str(v) for k, v in sorted(data.items())}
+        self._metadata.append(Metadata(name=name, metadata=items))
+
+    def add_messages(
+        self,
+        channel_id: int,
+        log_time: np.ndarray,
+        data: np.ndarray,
+        *,
+        publish_time: np.ndarray | None = None,
+    ) -> None:
+        """Queue ``n`` messages of one channel, all ``size`` bytes long.
+
+        Args:
+            channel_id: from `add_channel`.
+            log_time: ``[n]`` ns since the Unix epoch (any order).
+            data: ``[n, size]`` uint8, row i the serialised message i.
+            publish_time: ``[n]`` ns; defaults to ``log_time``.
+        """
+        if channel_id not in self._channels:
+            msg = f"unknown channel id {channel_id}"
+            raise OutputError(msg)
+        t = np.asarray(log_time, dtype=np.int64).reshape(-1)
+        d = np.asarray(data, dtype=np.uint8)
+        if d.ndim != 2 or d.shape[0] != t.shape[0]:
+            msg = f"data must be [n, size] uint8 with n = {t.shape[0]}, got shape {d.shape}"
+            raise OutputError(msg)
+        if t.size and t.min() < 0:
+            msg = "MCAP log times must be non-negative (ns since the epoch)"
+            raise OutputError(msg)
+        p = t if publish_time is None else np.asarray(publish_time, dtype=np.int64).reshape(-1)
+        if t.size:
+            self._blocks.append(_Block(channel_id, t, p, d))
+
+    def planned(self) -> McapSummary:
+        """What the file will hold if finished now (``chunk_count`` is 0: not yet known)."""
+        counts = dict.fromkeys(self._channels, 0)
+        start, end = None, None
+        for b in self._blocks:
+            counts[b.channel] += int(b.log_time.size)
+            lo, hi = int(b.log_time.min()), int(b.log_time.max())
+            start = lo if start is None else min(start, lo)
+            end = hi if end is None else max(end, hi)
+        topic_counts = {ch.topic: counts[cid] for cid, ch in self._channels.items()}
+        return McapSummary(sum(counts.values()), start or 0, end or 0, topic_counts, 0)
+
+    # -- writing -------------------------------------------------------------------------
+
+    def _compress(self, data: bytes) -> bytes:
+        if self._compression == "zstd":
+            return self._zstd.compress(data)
+        if self._compression == "lz4":
+            import lz4.frame
+
+            return lz4.frame.compress(data)
+        return data
+
+    def _records(self) -> tuple[list[bytes], np.ndarray, np.ndarray, np.ndarray]:
+        """All Message records in file order: (records, log_time, channel, record size)."""
+        if not self._blocks:
+            empty = np.zeros(0, dtype=np.int64)
+            return [], empty, empty, empty
+        log = np.concatenate([b.log_time for b in self._blocks])  # [M]
+        chan = np.concatenate([np.full(b.log_time.size, b.channel, np.int64) for b in self._blocks])
+        order = np.lexsort((chan, log))  # stable: ties keep insertion order
+        # sequence = index of the message on its channel, in file order
+        sorted_chan = chan[order]
+        by_chan = np.argsort(sorted_chan, kind="stable")
+        counts = np.bincount(sorted_chan, minlength=len(self._channels) + 1)
+        first = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        seq_sorted = np.empty(order.size, dtype=np.int64)
+        seq_sorted[by_chan] = np.arange(order.size) - first[sorted_chan[by_chan]]
+        seq = np.empty_like(seq_sorted)
+        seq[order] = seq_sorted
+        mats: list[np.ndarray] = []
+        at = 0
+        for b in self._blocks:
+            n, size = b.data.shape
+            head = np.empty(n, dtype=_MSG_HEADER)  # [n]
+            head["op"] = int(Opcode.MESSAGE)
+            head["length"] = size + _MSG_HEADER_SIZE - 9
+            head["channel"] = b.channel
+            head["sequence"] = seq[at : at + n]
+            head["log_time"] = b.log_time
+            head["publish_time"] = b.publish_time
+            width = size + _MSG_HEADER_SIZE
+            rec = np.empty((n, width), dtype=np.uint8)  # [n, 31 + size]
+            rec[:, :_MSG_HEADER_SIZE] = head.view(np.uint8).reshape(n, _MSG_HEADER_SIZE)
+            rec[:, _MSG_HEADER_SIZE:] = b.data
+            mats.append(rec)
+            at += n
+        records, sizes = gather_records(mats, order)
+        return records, log[order], sorted_chan, sizes
+
+    def finish(self) -> McapSummary:
+        """Write the whole file; return what it holds. Idempotent."""
+        if self._summary is not None:
+            return self._summary
+        if isinstance(self._output, (str, Path)):
+            path = Path(self._output)
+            try:
+                stream = path.open("xb")
+            except OSError as err:
+                msg = f"{path}: cannot create the MCAP file ({err.strerror or err})"
+                raise OutputError(msg) from err
+            with stream:
+                self._summary = self._write(stream)
+        else:
+            self._summary = self._write(self._output)
+        self._blocks.clear()
+        return self._summary
+
+    def _write(self, out: BinaryIO) -> McapSummary:
+        rb = RecordBuilder()
+        pos = 0
+        crc = 0
+
+        def emit(data: bytes) -> int:
+            nonlocal pos, crc
+            start = pos
+            out.write(data)
+            crc = zlib.crc32(data, crc)
+            pos += len(data)
+            return start
+
+        emit(MCAP_MAGIC)
+        emit(_record(rb, Header(profile="ros2", library=f"aapd-tools {__version__}")))
+        for schema in self._schemas.values():
+            emit(_record(rb, schema))
+        for channel in self._channels.values():
+            emit(_record(rb, channel))
+        metadata_indexes = []
+        for meta in self._metadata:
+            data = _record(rb, meta)
+            start = emit(data)
+            metadata_indexes.append(MetadataIndex(offset=start, length=len(data), name=meta.name))
+
+        records, log, chan, sizes = self._records()
+        chunk_indexes: list[ChunkIndex] = []
+        ends = np.cumsum(sizes)  # [M] end of record i in a virtual concatenation
+        m = len(records)
+        a = 0
+        while a < m:
+            base = int(ends[a - 1]) if a else 0
+            # close the chunk after the first record that takes it past chunk_size
+            b = min(int(np.searchsorted(ends, base + self._chunk_size, side="right")) + 1, m)
+            chunk_indexes.append(
+                self._write_chunk(emit, records[a:b], log[a:b], chan[a:b], ends[a:b] - base)
+            )
+            a = b
+
+        emit(_record(rb, DataEnd(data_section_crc=crc)))
+
+        counts = np.bincount(chan, minlength=len(self._channels) + 1) if m else None
+        stats = Statistics(
+            message_count=m,
+            schema_count=len(self._schemas),
+            channel_count=len(self._channels),
+            attachment_count=0,
+            metadata_count=len(self._metadata),
+            chunk_count=len(chunk_indexes),
+            message_start_time=int(log.min()) if m else 0,
+            message_end_time=int(log.max()) if m else 0,
+            channel_message_counts={
+                cid: int(counts[cid]) if counts is not None else 0 for cid in self._channels
+            },
+        )
+        summary_start = pos
+        summary = bytearray()
+        offsets: list[SummaryOffset] = []
+
+        def group(opcode: Opcode, recs) -> None:
+            start = len(summary)
+            for r in recs:
+                summary.extend(_record(rb, r))
+            if len(summary) > start:
+                offsets.append(
+                    SummaryOffset(
+                        group_opcode=opcode,
+                        group_start=summary_start + start,
+                        group_length=len(summary) - start,
+                    )
+                )
+
+        group(Opcode.SCHEMA, self._schemas.values())
+        group(Opcode.CHANNEL, self._channels.values())
+        group(Opcode.STATISTICS, [stats])
+        group(Opcode.CHUNK_INDEX, chunk_indexes)
+        group(Opcode.METADATA_INDEX, metadata_indexes)
+        summary_offset_start = summary_start + len(summary)
+        for off in offsets:
+            summary.extend(_record(rb, off))
+        summary_crc = zlib.crc32(bytes(summary))
+        summary_crc = zlib.crc32(
+            struct.pack("<BQQQ", int(Opcode.FOOTER), 20, summary_start, summary_offset_start),
+            summary_crc,
+        )
+        out.write(bytes(summary))
+        footer = Footer(
+            summary_start=summary_start,
+            summary_offset_start=summary_offset_start,
+            summary_crc=summary_crc,
+        )
+        out.write(_record(rb, footer))
+        out.write(MCAP_MAGIC)
+
+        topic_counts = {
+            ch.topic: stats.channel_message_counts[cid] for cid, ch in self._channels.items()
+        }
+        return McapSummary(
+            m,
+            stats.message_start_time,
+            stats.message_end_time,
+            topic_counts,
+            len(chunk_indexes),
+        )
+
+    def _write_chunk(self, emit, records, log, chan, ends) -> ChunkIndex:
+        """Write one Chunk and its Message Indexes; return its Chunk Index."""
+        data = b"".join(records)
+        compressed = self._compress(data)
+        comp = self._compression.encode()
+        body = struct.pack("<QQQI", int(log.min()), int(log.max()), len(data), zlib.crc32(data))
+        body += struct.pack("<I", len(comp)) + comp + struct.pack("<Q", len(compressed))
+        head = struct.pack("<BQ", int(Opcode.CHUNK), len(body) + len(compressed))
+        chunk_start = emit(head + body)
+        emit(compressed)
+        chunk_length = 9 + len(body) + len(compressed)
+
+        offsets_in_chunk = np.concatenate([[0], ends[:-1]]).astype(np.uint64)  # [k]
+        by_chan = np.argsort(chan, kind="stable")
+        uniq, first = np.unique(chan[by_chan], return_index=True)
+        last = np.append(first[1:], by_chan.size)
+        entries = np.empty((by_chan.size, 2), dtype="<u8")  # [k, (log_time, offset)]
+        entries[:, 0] = log[by_chan]
+        entries[:, 1] = offsets_in_chunk[by_chan]
+        flat = entries.tobytes()
+        index_start = emit(b"")
+        index_offsets: dict[int, int] = {}
+        parts: list[bytes] = []
+        at = index_start
+        for cid, i, j in zip(uniq.tolist(), first.tolist(), last.tolist(), strict=True):
+            size = 16 * (j - i)
+            parts.append(struct.pack("<BQHI", int(Opcode.MESSAGE_INDEX), 6 + size, cid, size))
+            parts.append(flat[16 * i : 16 * j])
+            index_offsets[cid] = at
+            at += 15 + size
+        emit(b"".join(parts))
+        return ChunkIndex(
+            message_start_time=int(log.min()),
+            message_end_time=int(log.max()),
+            chunk_start_offset=chunk_start,
+            chunk_length=chunk_length,
+            message_index_offsets=index_offsets,
+            message_index_length=at - index_start,
+            compression=self._compression,
+            compressed_size=len(compressed),
+            uncompressed_size=len(data),
+        )

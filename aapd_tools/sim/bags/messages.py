@@ -1,0 +1,281 @@
+"""Telemetry + events tables -> blocks of serialised ROS messages, one topic at a time.
+
+What each topic carries (DESIGN.md §4; all stamps are ``t_ns + BAG_EPOCH_NS``, one message
+per table row, i.e. at the table's 6 Hz samples; events at their own times):
+
+- ``/<robot>/odom`` nav_msgs/Odometry: ``header.frame_id = "odom"``, ``child_frame_id =
+  "<robot>/base_footprint"``, ``pose.pose.position`` = (x, y, 0), orientation the yaw
+  quaternion (0, 0, sin θ/2, cos θ/2), ``twist.twist.linear.x = v``,
+  ``twist.twist.angular.z = ω``; every other field and both covariances zero.
+- ``/<robot>/battery_state`` sensor_msgs/BatteryState (float32 fields): ``voltage =
+  BATTERY_VOLTAGE_V``; ``current = −ΔP · P_max / V = −ΔP · Ah · 3600`` A (the
+  `aapd_tools.well_known` convention; NaN when ΔP is null); ``percentage = P`` (inf for
+  P = ∞); ``charge = P · Ah``; ``capacity = design_capacity = Ah``; ``temperature`` NaN
+  (not measured); ``power_supply_status`` DISCHARGING, health UNKNOWN, technology LIPO,
+  ``present`` true; no cells, empty location and serial number.
+- ``/<robot>/cmd_vel`` geometry_msgs/TwistStamped: the command. ``moving = False`` -> the
+  zero twist; ``moving = True`` -> ``twist.linear.x = CMD_VEL_LINEAR_MPS`` (the TurtleBot3
+  Burger's nominal 0.22 m/s: the controllers command full speed and degradation lowers
+  what is achieved, which odom shows), everything else zero. A reader derives ``moving``
+  as "any component non-zero".
+- ``/<robot>/handshake`` aapd_msgs/Handshake: ``gamma`` (NaN when null).
+- ``/<robot>/ground_truth`` aapd_msgs/Degradation: ``d_l, d_r, d_s`` (NaN when null);
+  the topic is left out of the bag when ``d_*`` are null in every row of the table.
+- ``/<robot>/controller_state`` aapd_msgs/ControllerState: ``state`` ("" when null) and
+  ``moving``.
+- ``/swarm/events`` aapd_msgs/SwarmEvent: ``robot``, ``kind``, ``detail`` ("" when null),
+  ``header.frame_id = ""``.
+
+Per-robot messages have ``header.frame_id = "<robot>/base_footprint"`` except odom. ROS 1
+headers get ``seq`` = the message's index on its topic.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from typing import NamedTuple
+
+import numpy as np
+import pandas as pd
+
+from aapd_tools import telemetry as tm
+from aapd_tools.sim.bags.cdr import Encoding, compile_layout, quaternion_z
+from aapd_tools.well_known import (
+    BAG_EPOCH_NS,
+    BATTERY_DESIGN_CAPACITY_AH,
+    BATTERY_VOLTAGE_V,
+    EVENTS_TOPIC,
+    ROBOT_TOPICS,
+    TYPE_BATTERY,
+    TYPE_CONTROLLER_STATE,
+    TYPE_DEGRADATION,
+    TYPE_HANDSHAKE,
+    TYPE_ODOMETRY,
+    TYPE_SWARM_EVENT,
+    TYPE_TWIST_STAMPED,
+    robot_topic,
+)
+
+__all__ = [
+    "CMD_VEL_LINEAR_MPS",
+    "MessageBlock",
+    "Topic",
+    "encode_tables",
+    "plan_topics",
+]
+
+#: Forward speed (m/s) published on cmd_vel while a robot is commanded to move.
+CMD_VEL_LINEAR_MPS = 0.22
+
+_POWER_SUPPLY_STATUS_DISCHARGING = 2
+_POWER_SUPPLY_TECHNOLOGY_LIPO = 3
+
+
+class Topic(NamedTuple):
+    """A topic of the bag: name and ROS 2 type name (``pkg/msg/Type``)."""
+
+    name: str
+    typename: str
+
+
+class MessageBlock(NamedTuple):
+    """Messages of one topic with one fixed length, in time order.
+
+    Attributes:
+        topic: topic name.
+        log_time: ``[n]`` int64, ns since the Unix epoch.
+        data: ``[n, size]`` uint8, row i the serialised message i.
+    """
+
+    topic: str
+    log_time: np.ndarray
+    data: np.ndarray
+
+
+def _has_ground_truth(telemetry: pd.DataFrame) -> bool:
+    return bool(any(telemetry[c].notna().any() for c in ("d_l", "d_r", "d_s")))
+
+
+def _robots(telemetry: pd.DataFrame) -> list[tuple[str, slice]]:
+    """Robot names in table order with their row ranges (the table is sorted by robot)."""
+    codes = telemetry["robot"].cat.codes.to_numpy()
+    if codes.size == 0:
+        return []
+    cats = np.asarray(telemetry["robot"].cat.categories, dtype=object)
+    starts = np.flatnonzero(np.concatenate([[True], codes[1:] != codes[:-1]]))
+    ends = np.append(starts[1:], codes.size)
+    return [(str(cats[codes[a]]), slice(int(a), int(b))) for a, b in zip(starts, ends, strict=True)]
+
+
+def plan_topics(telemetry: pd.DataFrame, events: pd.DataFrame) -> list[Topic]:
+    """The topics a bag of these tables has, in channel order.
+
+    Per robot (table order, i.e. sorted by name) the `ROBOT_TOPICS` in their order,
+    ``ground_truth`` only when some ``d_*`` is not null; then ``/swarm/events`` (always
+    present, possibly with no messages).
+    """
+    gt = _has_ground_truth(telemetry)
+    out: list[Topic] = []
+    for robot, _ in _robots(telemetry):
+        for suffix, typename in ROBOT_TOPICS.items():
+            if suffix == "ground_truth" and not gt:
+                continue
+            out.append(Topic(robot_topic(robot, suffix), typename))
+    if events is not None:
+        out.append(Topic(EVENTS_TOPIC, TYPE_SWARM_EVENT))
+    return out
+
+
+def _floats(df: pd.DataFrame, name: str) -> np.ndarray:
+    return df[name].to_numpy(dtype=np.float64, na_value=np.nan)
+
+
+def _header(frame_id: str) -> dict[str, str]:
+    return {"header.frame_id": frame_id}
+
+
+def _seq(encoding: Encoding, rows: np.ndarray) -> dict[str, np.ndarray]:
+    return {"header.seq": rows} if encoding == "ros1" else {}
+
+
+def _robot_blocks(
+    robot: str,
+    cols: dict[str, np.ndarray],
+    state_names: np.ndarray,
+    rows: slice,
+    encoding: Encoding,
+    gt: bool,
+) -> Iterator[MessageBlock]:
+    t = cols["t_ns"][rows] + BAG_EPOCH_NS  # [n] ns since the Unix epoch
+    n = t.shape[0]
+    seq = np.arange(n, dtype=np.int64)
+    base = f"{robot}/base_footprint"
+    c = {k: v[rows] for k, v in cols.items()}
+
+    odom = compile_layout(TYPE_ODOMETRY, encoding, {**_header("odom"), "child_frame_id": base})
+    q = quaternion_z(c["theta"])
+    values = {
+        "pose.pose.position.x": c["x"],
+        "pose.pose.position.y": c["y"],
+        "pose.pose.orientation.z": q["z"],
+        "pose.pose.orientation.w": q["w"],
+        "twist.twist.linear.x": c["v"],
+        "twist.twist.angular.z": c["omega"],
+        **_seq(encoding, seq),
+    }
+    yield MessageBlock(robot_topic(robot, "odom"), t, odom.encode(n, values, stamp_ns=t))
+
+    ah = BATTERY_DESIGN_CAPACITY_AH
+    battery = compile_layout(
+        TYPE_BATTERY,
+        encoding,
+        {
+            **_header(base),
+            "voltage": BATTERY_VOLTAGE_V,
+            "temperature": float("nan"),
+            "capacity": ah,
+            "design_capacity": ah,
+            "power_supply_status": _POWER_SUPPLY_STATUS_DISCHARGING,
+            "power_supply_technology": _POWER_SUPPLY_TECHNOLOGY_LIPO,
+            "present": True,
+        },
+    )
+    values = {
+        "current": -c["power"] * (ah * 3600.0),
+        "charge": c["battery"] * ah,
+        "percentage": c["battery"],
+        **_seq(encoding, seq),
+    }
+    yield MessageBlock(
+        robot_topic(robot, "battery_state"), t, battery.encode(n, values, stamp_ns=t)
+    )
+
+    cmd = compile_layout(TYPE_TWIST_STAMPED, encoding, _header(base))
+    values = {
+        "twist.linear.x": np.where(c["moving"], CMD_VEL_LINEAR_MPS, 0.0),
+        **_seq(encoding, seq),
+    }
+    yield MessageBlock(robot_topic(robot, "cmd_vel"), t, cmd.encode(n, values, stamp_ns=t))
+
+    hs = compile_layout(TYPE_HANDSHAKE, encoding, _header(base))
+    values = {"gamma": c["gamma"], **_seq(encoding, seq)}
+    yield MessageBlock(robot_topic(robot, "handshake"), t, hs.encode(n, values, stamp_ns=t))
+
+    if gt:
+        deg = compile_layout(TYPE_DEGRADATION, encoding, _header(base))
+        values = {"d_l": c["d_l"], "d_r": c["d_r"], "d_s": c["d_s"], **_seq(encoding, seq)}
+        yield MessageBlock(robot_topic(robot, "ground_truth"), t, deg.encode(n, values, stamp_ns=t))
+
+    # controller state: one fixed layout per state string
+    codes = c["state_code"]
+    names = state_names
+    topic = robot_topic(robot, "controller_state")
+    for code in np.unique(codes):
+        sel = np.flatnonzero(codes == code)
+        text = "" if code < 0 else str(names[code])
+        lay = compile_layout(TYPE_CONTROLLER_STATE, encoding, {**_header(base), "state": text})
+        values = {"moving": c["moving"][sel], **_seq(encoding, seq[sel])}
+        yield MessageBlock(topic, t[sel], lay.encode(sel.size, values, stamp_ns=t[sel]))
+
+
+def _event_blocks(events: pd.DataFrame, encoding: Encoding) -> Iterator[MessageBlock]:
+    if len(events) == 0:
+        return
+    t = events["t_ns"].to_numpy().astype(np.int64) + BAG_EPOCH_NS  # [n_events]
+    order = np.argsort(t, kind="stable")  # seq follows time order
+    seq = np.empty_like(order)
+    seq[order] = np.arange(order.size)
+    parts = {}
+    for name in ("robot", "kind", "detail"):
+        s = events[name]
+        parts[name] = s.cat.codes.to_numpy().astype(np.int64)
+        parts[f"{name}_names"] = np.asarray(s.cat.categories, dtype=object)
+    keys = np.stack([parts["robot"], parts["kind"], parts["detail"]], axis=1)  # [n, 3]
+    uniq, inverse = np.unique(keys, axis=0, return_inverse=True)
+    inverse = inverse.reshape(-1)
+    for g, key in enumerate(uniq):
+        sel = np.flatnonzero(inverse == g)
+        strings = {
+            name: "" if key[i] < 0 else str(parts[f"{name}_names"][key[i]])
+            for i, name in enumerate(("robot", "kind", "detail"))
+        }
+        lay = compile_layout(TYPE_SWARM_EVENT, encoding, {**_header(""), **strings})
+        data = lay.encode(sel.size, _seq(encoding, seq[sel]), stamp_ns=t[sel])
+        yield MessageBlock(EVENTS_TOPIC, t[sel], data)
+
+
+def encode_tables(
+    telemetry: pd.DataFrame, events: pd.DataFrame, encoding: Encoding
+) -> list[MessageBlock]:
+    """Serialise every message of a bag, topic by topic (not yet in global time order).
+
+    Args:
+        telemetry: a telemetry table (validated here).
+        events: an events table (validated here).
+        encoding: ``"cdr"`` (ROS 2) or ``"ros1"``.
+
+    Returns:
+        The blocks; a topic may span several blocks (one per controller-state string or
+        per distinct event text).
+
+    Raises:
+        TelemetryError: a table breaks its contract.
+    """
+    tm.validate(telemetry)
+    tm.validate_events(events)
+    gt = _has_ground_truth(telemetry)
+    cols: dict[str, np.ndarray] = {
+        "t_ns": telemetry["t_ns"].to_numpy().astype(np.int64),
+        "moving": telemetry["moving"].to_numpy().astype(bool),
+        "state_code": telemetry["state"].cat.codes.to_numpy().astype(np.int64),
+    }
+    for name in ("x", "y", "theta", "v", "omega", "power", "gamma", "battery"):
+        cols[name] = _floats(telemetry, name)
+    for name in ("d_l", "d_r", "d_s"):
+        cols[name] = _floats(telemetry, name)
+    state_names = np.asarray(telemetry["state"].cat.categories, dtype=object)
+    blocks: list[MessageBlock] = []
+    for robot, rows in _robots(telemetry):
+        blocks.extend(_robot_blocks(robot, cols, state_names, rows, encoding, gt))
+    blocks.extend(_event_blocks(events, encoding))
+    return blocks

@@ -1,0 +1,171 @@
+"""`write_bag`: a telemetry table and its events as an MCAP file, rosbag2 directory or ROS 1 bag.
+
+Timestamps: every message's log time = publish time = ``header.stamp`` = the row's
+``t_ns + BAG_EPOCH_NS`` (`aapd_tools.well_known`), so the ingester subtracts the bag's
+start (or `BAG_EPOCH_NS`) to recover ``t_ns``. What each topic carries is documented in
+`aapd_tools.sim.bags.messages`.
+
+Metadata: the ``meta`` mapping (scenario, seed, source, ...) becomes ``aapd.*`` string
+keys exactly as `aapd_tools.telemetry.write_table` stores them (prefix ``aapd.`` added when
+missing; non-string values as JSON with sorted keys), plus ``aapd.schema_version``,
+``aapd.sample_rate_hz`` and ``aapd.bag_epoch_ns``. MCAP and rosbag2 keep them in a Metadata
+record named ``aapd`` (`METADATA_RECORD`; rosbag2 also in metadata.yaml ``custom_data``);
+ROS 1 in the latched `METADATA_TOPIC` message. The ``BAG_WRITERS`` adapters pass a
+SimResult's ``parquet_meta()`` (not its raw ``meta``), so a replicate's bag and its
+Parquet file carry the same ``aapd.*`` keys.
+
+Outputs are atomic (temporary sibling, then rename) and byte-identical for equal inputs.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from aapd_tools.atomic import atomic_dir, atomic_file, check_writable
+from aapd_tools.errors import OutputError
+from aapd_tools.sim.bags.mcap_writer import McapRos2Writer, McapSummary
+from aapd_tools.sim.bags.messages import encode_tables, plan_topics
+from aapd_tools.sim.bags.rosbag1_writer import write_rosbag1
+from aapd_tools.sim.bags.rosbag2_writer import metadata_yaml, qos_yaml, storage_name
+from aapd_tools.telemetry import SAMPLE_RATE_HZ, SCHEMA_VERSION
+from aapd_tools.well_known import BAG_EPOCH_NS, METADATA_RECORD
+
+__all__ = ["BAG_FORMATS", "bag_meta", "build_bag_writers", "write_bag", "write_mcap"]
+
+#: The formats `write_bag` accepts.
+BAG_FORMATS = ("mcap", "rosbag2", "rosbag1")
+
+
+def bag_meta(meta: Mapping[str, Any] | None) -> dict[str, str]:
+    """The ``aapd.*`` strings stored in a bag (same convention as Parquet metadata)."""
+    out = {
+        "aapd.schema_version": SCHEMA_VERSION,
+        "aapd.sample_rate_hz": str(SAMPLE_RATE_HZ),
+        "aapd.bag_epoch_ns": str(BAG_EPOCH_NS),
+    }
+    for key, value in (meta or {}).items():
+        name = key if key.startswith("aapd.") else f"aapd.{key}"
+        out[name] = (
+            value if isinstance(value, str) else json.dumps(value, sort_keys=True, default=str)
+        )
+    return dict(sorted(out.items()))
+
+
+def write_mcap(
+    telemetry: pd.DataFrame,
+    events: pd.DataFrame,
+    stream,
+    *,
+    meta: Mapping[str, str],
+    rosbag2_storage: str | None = None,
+    chunk_size: int = 1 << 20,
+) -> McapSummary:
+    """Encode the tables and write one MCAP file (ros2 profile) to a binary stream.
+
+    Args:
+        telemetry: the telemetry table.
+        events: the events table.
+        stream: binary stream at offset 0.
+        meta: ``aapd.*`` strings (`bag_meta`).
+        rosbag2_storage: when the file is a rosbag2 storage file, its name in the bag
+            directory: also write the ``rosbag2`` Metadata record rosbag2's MCAP storage
+            carries.
+        chunk_size: uncompressed bytes per chunk.
+    """
+    topics = plan_topics(telemetry, events)
+    blocks = encode_tables(telemetry, events, "cdr")
+    writer = McapRos2Writer(stream, chunk_size=chunk_size)
+    qos = {"offered_qos_profiles": qos_yaml()}
+    ids = {t.name: writer.add_channel(t.name, t.typename, metadata=qos) for t in topics}
+    for b in blocks:
+        writer.add_messages(ids[b.topic], b.log_time, b.data)
+    writer.add_metadata(METADATA_RECORD, meta)
+    if rosbag2_storage is not None:
+        types = {t.name: t.typename for t in topics}
+        _, inner = metadata_yaml(rosbag2_storage, writer.planned(), types, meta)
+        writer.add_metadata("rosbag2", {"serialized_metadata": inner})
+    return writer.finish()
+
+
+def write_bag(
+    telemetry: pd.DataFrame,
+    events: pd.DataFrame,
+    path: Path,
+    *,
+    fmt: str,
+    meta: Mapping[str, Any] | None = None,
+) -> Path:
+    """Write a telemetry table and its events as a bag.
+
+    Args:
+        telemetry: the telemetry table (`aapd_tools.telemetry` contract; validated).
+        events: the events table (may be empty).
+        path: the output; must not exist. ``mcap``: a ``.mcap`` file; ``rosbag2``: a
+            directory (created) holding ``metadata.yaml`` and ``<name>_0.mcap``;
+            ``rosbag1``: a ``.bag`` file.
+        fmt: ``"mcap"``, ``"rosbag2"`` or ``"rosbag1"``.
+        meta: table metadata (scenario, seed, source, ...), stored as ``aapd.*`` strings.
+
+    Returns:
+        ``path``.
+
+    Raises:
+        OutputError: unknown format, ``path`` exists or its folder is not writable.
+        TelemetryError: a table breaks its contract.
+    """
+    if fmt not in BAG_FORMATS:
+        msg = f"unknown bag format {fmt!r} (choose from {', '.join(BAG_FORMATS)})"
+        raise OutputError(msg)
+    path = check_writable(Path(path))
+    strings = bag_meta(meta)
+    if fmt == "mcap":
+        with atomic_file(path) as tmp, tmp.open("wb") as stream:
+            write_mcap(telemetry, events, stream, meta=strings)
+    elif fmt == "rosbag2":
+        with atomic_dir(path) as tmp:
+            name = storage_name(path)
+            with (tmp / name).open("xb") as stream:
+                summary = write_mcap(telemetry, events, stream, meta=strings, rosbag2_storage=name)
+            topics = {t.name: t.typename for t in plan_topics(telemetry, events)}
+            text, _ = metadata_yaml(name, summary, topics, strings)
+            (tmp / "metadata.yaml").write_text(text, encoding="utf-8")
+    else:
+        topics = plan_topics(telemetry, events)
+        blocks = encode_tables(telemetry, events, "ros1")
+        with atomic_file(path) as tmp, tmp.open("wb") as stream:
+            write_rosbag1(stream, topics, blocks, strings)
+    return path
+
+
+def _sim_meta(result: Any) -> Mapping[str, Any]:
+    """A SimResult's metadata as its Parquet files carry it (``parquet_meta()`` when it has
+    one: ``aapd.scenario`` JSON of name + params, ``aapd.seed``, ``aapd.source``, ...), so a
+    bag and a Parquet file of the same replicate hold the same ``aapd.*`` keys."""
+    to_parquet = getattr(result, "parquet_meta", None)
+    return to_parquet() if callable(to_parquet) else result.meta
+
+
+def build_bag_writers() -> dict[Any, Callable[[Any, Path], Path]]:
+    """``OutputFormat`` member -> adapter ``(SimResult, path) -> path`` for the bag formats.
+
+    Each adapter calls ``write_bag(result.telemetry, result.events, path, fmt=...,
+    meta=...)`` with the replicate's Parquet metadata (`_sim_meta`). Imports
+    `aapd_tools.sim.output` when called (the simulator owns it), so importing this
+    package never depends on the simulator.
+    """
+    from aapd_tools.sim.output import OutputFormat
+
+    def adapter(fmt: str) -> Callable[[Any, Path], Path]:
+        def write(result: Any, path: Path) -> Path:
+            return write_bag(result.telemetry, result.events, path, fmt=fmt, meta=_sim_meta(result))
+
+        write.__name__ = f"write_{fmt}"
+        write.__doc__ = f"Write a SimResult as a {fmt} bag at ``path`` (`write_bag`)."
+        return write
+
+    return {OutputFormat(fmt): adapter(fmt) for fmt in BAG_FORMATS}

@@ -1,0 +1,383 @@
+"""One simulator step, compiled with numba (the default engine).
+
+Computes exactly what the reference `aapd_tools.sim.step_numpy.step` computes, in the
+same order, as loops over [rep, robot] instead of whole-array numpy calls: the model's
+equations are the same (``equ:velocity``, ``equ:power_wheels``, ``equ:P_S``,
+``equ:range_2``), as are the behaviour choices documented in
+`aapd_tools.sim.controllers`. A step is ~250 small array operations in numpy; here it
+is one call, which is what makes a 900 s, N = 20 replicate take well under a second.
+The first call compiles (``cache=True`` keeps the machine code in ``__pycache__``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from aapd_tools.sim.state import (
+    EV_COLLECT,
+    EV_DEPOSIT,
+    EV_LOST_BATTERY,
+    EV_LOST_IMMOBILE,
+    EV_RECHARGE_ARRIVE,
+    EV_RECHARGE_EMPTY,
+    EV_REPAIR,
+    StepConstants,
+    SwarmState,
+)
+from aapd_tools.sim.states import State
+
+__all__ = ["step"]
+
+_LOST, _SERVICE, _WAIT = int(State.lost), int(State.service), int(State.wait)
+_AVOID, _RET, _DEPLOY = int(State.avoid), int(State.ret), int(State.deploy)
+_COLLECT, _APPROACH, _EXPLORE = int(State.collect), int(State.approach), int(State.explore)
+_DT = 1.0 / 6.0
+_PI = math.pi
+
+
+@njit(cache=True, inline="always")
+def _wrap(a):
+    return (a + _PI) % (2 * _PI) - _PI
+
+
+@njit(cache=True)
+def _kernel(  # noqa: PLR0913, PLR0915
+    k, fp, ip, nests, walls, corridors,
+    x, y, th, bat, d, d_init, z_robot, carrying, lost, dead, recall, st, turning_prev,
+    avoid_dir, commit, turn_left, turn_dir, deploy_h, service, flags, rep_bits,
+    z, u, recf, recm, recs,
+):  # fmt: skip
+    (r_max, nf, rad, axle, v_max, dp_motor, ps_base, avoid_d, cos_cone, touch_m, bump_m,
+     turn_p, te, gain, collect_m, link_m, battery_low, immobile, size, base_y, p_max,
+     c_bottom, c_top) = (
+        fp[0], fp[1], fp[2], fp[3], fp[4], fp[5], fp[6], fp[7], fp[8], fp[9], fp[10],
+        fp[11], fp[12], fp[13], fp[14], fp[15], fp[16], fp[17], fp[18], fp[19], fp[20],
+        fp[21], fp[22],
+    )  # fmt: skip
+    lpf, finite, per_robot, lost_immobile = ip[0] != 0, ip[1] != 0, ip[2] != 0, ip[3] != 0
+    commit_steps, service_steps, turn_max = ip[4], ip[5], ip[6]
+    R, N = x.shape
+    W = walls.shape[0]
+    C = corridors.shape[0]
+    rr = np.empty(N)
+    dist = np.empty((N, N))
+    fwd = np.empty((N, N))
+    cs = np.empty(N)
+    sn = np.empty(N)
+    net = np.zeros(N, np.bool_)
+    nx = np.empty(N)
+    ny = np.empty(N)
+    vv = np.empty(N)
+    om = np.empty(N)
+    pw = np.empty(N)
+    for r in range(R):
+        # -- sense: range equ:range_2, pairwise distances, γ ------------------------------
+        for i in range(N):
+            zr = z_robot[r, i] if per_robot else z[r, 5, i]
+            v_ = r_max * math.sqrt(d[r, 2, i]) * (1.0 + nf * zr)
+            rr[i] = -1.0 if dead[r, i] else max(v_, 0.0)
+            cs[i] = math.cos(th[r, i])
+            sn[i] = math.sin(th[r, i])
+        for i in range(N):
+            for j in range(N):
+                if i == j:
+                    dist[i, j] = np.inf
+                    fwd[i, j] = 0.0
+                else:
+                    dx = x[r, j] - x[r, i]
+                    dy = y[r, j] - y[r, i]
+                    dist[i, j] = math.hypot(dx, dy)
+                    fwd[i, j] = dx * cs[i] + dy * sn[i]
+        if lpf:
+            for i in range(N):
+                reach = min(rr[i], link_m)
+                net[i] = (y[r, i] - base_y <= reach) and not dead[r, i]
+            for _ in range(N):
+                changed = False
+                for i in range(N):
+                    if net[i] or dead[r, i]:
+                        continue
+                    for j in range(N):
+                        if net[j] and not dead[r, j] and dist[j, i] <= min(rr[j], link_m):
+                            net[i] = True
+                            changed = True
+                            break
+                if not changed:
+                    break
+        for i in range(N):
+            gamma = r_max
+            side = 0.0
+            obst = False
+            for j in range(N):
+                if j == i:
+                    continue
+                dd = dist[i, j]
+                if dd <= rr[j] and dd > rr[i] and dd < gamma:
+                    gamma = dd
+                f = fwd[i, j]
+                hit = (dd - rad <= avoid_d and f >= dd * cos_cone) or (dd < touch_m and f > 0.0)
+                if hit:
+                    dx = x[r, j] - x[r, i]
+                    dy = y[r, j] - y[r, i]
+                    side += dy * cs[i] - dx * sn[i]
+                    obst = True
+            xi = x[r, i]
+            yi = y[r, i]
+            for w in range(4 + W):
+                if w == 0:
+                    px, py = 0.0, yi
+                elif w == 1:
+                    px, py = size, yi
+                elif w == 2:
+                    px, py = xi, 0.0
+                elif w == 3:
+                    px, py = xi, size
+                else:
+                    px = min(max(xi, walls[w - 4, 0]), walls[w - 4, 2])
+                    py = min(max(yi, walls[w - 4, 1]), walls[w - 4, 3])
+                wdx = px - xi
+                wdy = py - yi
+                wd = math.hypot(wdx, wdy)
+                wf = wdx * cs[i] + wdy * sn[i]
+                if (wd <= avoid_d and wf >= wd * cos_cone) or (wd < touch_m - rad and wf > 0.0):
+                    side += wdy * cs[i] - wdx * sn[i]
+                    obst = True
+            # nearest nest
+            best = np.inf
+            near = 0
+            for q in range(nests.shape[0]):
+                ddx = nests[q, 0] - xi
+                ddy = nests[q, 1] - yi
+                d2 = ddx * ddx + ddy * ddy
+                if d2 < best:
+                    best = d2
+                    near = q
+            dn = math.sqrt(best)
+            in_base = yi <= base_y
+
+            # -- decide: priority order of alg_fo / alg_fo_2 -------------------------------
+            active = (not lost[r, i]) and service[r, i] == 0
+            waiting = False
+            free = active
+            if lpf:
+                waiting = active and not net[i]
+                free = active and net[i]
+            turning = free and obst
+            if turning and not turning_prev[r, i]:
+                avoid_dir[r, i] = -1.0 if side > 0 else 1.0
+            if turning_prev[r, i] and not turning and free:
+                commit[r, i] = commit_steps
+            committed = free and (not turning) and commit[r, i] > 0
+            avoiding = turning or committed
+            low = finite and bat[r, i] < battery_low
+            want_home = carrying[r, i] or low or recall[r, i] > 0
+            returning = free and (not avoiding) and want_home
+            arrive = returning and in_base
+            deploying = free and (not avoiding) and (not want_home) and st[r, i] == _DEPLOY
+            rest = free and (not avoiding) and (not want_home) and (not deploying)
+            collecting = rest and dn <= collect_m
+            approaching = rest and (not collecting) and dn <= rr[i]
+            exploring = rest and (not collecting) and (not approaching)
+            state = _LOST
+            if service[r, i] > 0:
+                state = _SERVICE
+            if waiting:
+                state = _WAIT
+            if avoiding:
+                state = _AVOID
+            if returning:
+                state = _RET
+            if deploying:
+                state = _DEPLOY
+            if collecting:
+                state = _COLLECT
+            if approaching:
+                state = _APPROACH
+            if exploring:
+                state = _EXPLORE
+
+            # heading target: approach -> nest, return -> waypoint, deploy -> deploy_h
+            ty_base = base_y / 2
+            if C == 0:
+                tx, ty = xi, ty_base
+            else:
+                xc = corridors[0]
+                for q in range(1, C):
+                    if abs(xi - corridors[q]) < abs(xi - xc):
+                        xc = corridors[q]
+                tx = xc if yi > c_bottom - 0.25 else xi
+                ty = c_top + 0.5 if (yi > c_top and abs(xi - xc) > 0.5) else ty_base
+            if approaching:
+                tx = nests[near, 0]
+                ty = nests[near, 1]
+            target = deploy_h[r, i] if deploying else math.atan2(ty - yi, tx - xi)
+            err = _wrap(target - th[r, i])
+            if abs(err) > _PI / 3:
+                turn = te if err >= 0 else -te
+                ul, ur = -turn, turn
+            else:
+                ul = min(max(1.0 - gain * err, -1.0), 1.0)
+                ur = min(max(1.0 + gain * err, -1.0), 1.0)
+            if not (returning or approaching or deploying):
+                ul, ur = 0.0, 0.0
+            if turning:
+                ul, ur = -avoid_dir[r, i] * te, avoid_dir[r, i] * te
+            straight = committed or collecting
+            if lpf:
+                if exploring and turn_left[r, i] == 0 and u[r, 0, i] < turn_p:
+                    turn_left[r, i] = 1 + int(u[r, 1, i] * turn_max)
+                    turn_dir[r, i] = -1.0 if u[r, 2, i] < 0.5 else 1.0
+                spin = exploring and turn_left[r, i] > 0
+                if spin:
+                    ul, ur = -turn_dir[r, i] * te, turn_dir[r, i] * te
+                    turn_left[r, i] -= 1
+                elif exploring:
+                    straight = True
+                else:
+                    turn_left[r, i] = 0
+            elif exploring:
+                straight = True
+            if straight:
+                ul, ur = 1.0, 1.0
+
+            # -- fault model: equ:velocity, equ:power_wheels, equ:P_S -----------------------
+            dl = d[r, 0, i]
+            dr = d[r, 1, i]
+            vbl = v_max / (1.0 + math.exp(-5.0 * (2.0 * dl - 1.0)))
+            vbr = v_max / (1.0 + math.exp(-5.0 * (2.0 * dr - 1.0)))
+            pbl = dp_motor / (1.0 + math.exp(-10.0 * ((1.0 - dl) + 0.11)))
+            pbr = dp_motor / (1.0 + math.exp(-10.0 * ((1.0 - dr) + 0.11)))
+            vl = ul * vbl * (1.0 + nf * z[r, 0, i])
+            vr = ur * vbr * (1.0 + nf * z[r, 1, i])
+            power = (
+                abs(ul) * pbl * (1.0 + nf * z[r, 2, i])
+                + abs(ur) * pbr * (1.0 + nf * z[r, 3, i])
+                + ps_base * (1.0 + nf * z[r, 4, i])
+            )
+            if dead[r, i]:
+                power = 0.0
+                gamma = np.nan
+            v = 0.5 * (vl + vr)
+            omega = (vr - vl) / axle
+
+            # -- record sample k -------------------------------------------------------
+            recf[0, r, k, i] = xi
+            recf[1, r, k, i] = yi
+            recf[2, r, k, i] = th[r, i]
+            recf[3, r, k, i] = v
+            recf[4, r, k, i] = omega
+            recf[5, r, k, i] = power
+            recf[6, r, k, i] = gamma
+            recf[7, r, k, i] = bat[r, i]
+            recf[8, r, k, i] = dl
+            recf[9, r, k, i] = dr
+            recf[10, r, k, i] = d[r, 2, i]
+            recm[r, k, i] = ul != 0.0 or ur != 0.0
+            recs[r, k, i] = state
+
+            # -- events: collect, arrival at base -----------------------------------------
+            fl = 0
+            rb = 0
+            if collecting:
+                carrying[r, i] = True
+                fl |= EV_COLLECT
+            new_st = state
+            if arrive:
+                if carrying[r, i]:
+                    fl |= EV_DEPOSIT
+                carrying[r, i] = False
+                rb = recall[r, i]
+                if rb > 0:
+                    fl |= EV_REPAIR
+                    if rb & 1:
+                        d[r, 0, i] = d_init[r, 0, i]
+                        d[r, 1, i] = d_init[r, 1, i]
+                    if rb & 2:
+                        d[r, 2, i] = d_init[r, 2, i]
+                if finite and (low or rb > 0):
+                    fl |= EV_RECHARGE_ARRIVE
+                    bat[r, i] = p_max
+                recall[r, i] = 0
+                service[r, i] = service_steps
+                deploy_h[r, i] = _PI / 4 + u[r, 3, i] * (_PI / 2)
+                new_st = _DEPLOY
+            if deploying and abs(err) < 0.2:
+                new_st = _EXPLORE
+            if service[r, i] > 0:
+                service[r, i] -= 1
+            turning_prev[r, i] = turning
+            if committed:
+                commit[r, i] -= 1
+
+            # -- battery, loss ----------------------------------------------------------
+            if finite:
+                bat[r, i] -= power * _DT
+                if bat[r, i] <= 0.0 and not dead[r, i]:
+                    if in_base:
+                        fl |= EV_RECHARGE_EMPTY
+                        bat[r, i] = p_max
+                    else:
+                        if not lost[r, i]:
+                            fl |= EV_LOST_BATTERY
+                        lost[r, i] = True
+                        dead[r, i] = True
+                if dead[r, i]:
+                    bat[r, i] = 0.0
+            if lost_immobile and max(vbl, vbr) < immobile and not in_base and not lost[r, i]:
+                fl |= EV_LOST_IMMOBILE
+                lost[r, i] = True
+            if lost[r, i]:
+                new_st = _LOST
+            st[r, i] = new_st
+            flags[r, i] = fl
+            rep_bits[r, i] = rb
+
+            # -- motion (committed after all robots of this replicate) ---------------------
+            mid = th[r, i] + 0.5 * _DT * omega
+            nx[i] = min(max(xi + _DT * v * math.cos(mid), rad), size - rad)
+            ny[i] = min(max(yi + _DT * v * math.sin(mid), rad), size - rad)
+            vv[i] = v
+            om[i] = omega
+            pw[i] = power
+        for i in range(N):
+            block = False
+            for w in range(W):
+                if (
+                    nx[i] > walls[w, 0] - rad
+                    and nx[i] < walls[w, 2] + rad
+                    and ny[i] > walls[w, 1] - rad
+                    and ny[i] < walls[w, 3] + rad
+                ):
+                    block = True
+            stepm = _DT * vv[i]
+            for j in range(N):
+                dd = dist[i, j]
+                if dd < bump_m and dd - fwd[i, j] * stepm / dd < 2 * rad:
+                    block = True
+            if not block:
+                x[r, i] = nx[i]
+                y[r, i] = ny[i]
+            th[r, i] = _wrap(th[r, i] + _DT * om[i])
+
+
+def step(k: int, s: SwarmState, c: StepConstants, z, u, recf, recm, recs) -> None:
+    """Advance every replicate one sample and record sample ``k`` (see `step_numpy`)."""
+    fp = np.array(
+        [c.r_max, c.nf, c.rad, c.axle, c.v_max, c.dp_motor, c.ps_base, c.avoid_d,
+         c.cos_cone, c.touch_m, c.bump_m, c.turn_p, c.turn_effort, c.gain, c.collect_m,
+         c.link_m, c.battery_low, c.immobile, c.size, c.base_y,
+         c.p_max if c.finite else 0.0, c.corridor_bottom, c.corridor_top]
+    )  # fmt: skip
+    ip = np.array(
+        [c.lpf, c.finite, c.per_robot_noise, c.lost_when_immobile, c.commit_steps,
+         c.service_steps, c.turn_max], dtype=np.int64
+    )  # fmt: skip
+    _kernel(
+        k, fp, ip, c.nests, c.walls, c.corridors,
+        s.x, s.y, s.th, s.bat, s.d, s.d_init, s.z_robot, s.carrying, s.lost, s.dead,
+        s.recall, s.st, s.turning_prev, s.avoid_dir, s.commit, s.turn_left, s.turn_dir,
+        s.deploy_h, s.service, s.flags, s.rep_bits, z, u, recf, recm, recs,
+    )  # fmt: skip

@@ -1,0 +1,69 @@
+"""Synthetic telemetry tables for model tests (no simulator): smoothed random walks."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from aapd_tools.telemetry import COLUMNS, grid_ns
+
+__all__ = ["synthetic_table"]
+
+
+def synthetic_table(
+    n_robots: int = 10,
+    seconds: float = 300.0,
+    *,
+    seed: int = 0,
+    faulty: int | None = 0,
+    fault_at_s: float = 60.0,
+    power: bool = True,
+    gamma: bool = True,
+) -> pd.DataFrame:
+    """A telemetry table of ``n_robots`` driving smoothed random walks at 6 Hz.
+
+    Robot ``faulty`` (None: none) slows to a crawl and turns from ``fault_at_s`` on, with
+    its sensor range (γ) shrinking; ground truth d_* falls to 0.3 then.
+    """
+    rng = np.random.default_rng(seed)
+    n_t = int(seconds * 6)
+    t = grid_ns(np.arange(n_t))
+    v = 0.2 + 0.02 * rng.standard_normal((n_robots, n_t))
+    turn = rng.random((n_robots, n_t)) < 0.05
+    omega = np.where(turn, 1.5, 0.0) + 0.1 * rng.standard_normal((n_robots, n_t))
+    pw = 0.002 + 0.0002 * rng.standard_normal((n_robots, n_t))
+    gam = np.full((n_robots, n_t), 4.0)
+    near = rng.random((n_robots, n_t)) < 0.05
+    gam[near] = 1.0 + rng.random(near.sum())
+    d = np.ones((n_robots, n_t))
+    ds = np.ones((n_robots, n_t))
+    if faulty is not None:
+        f = np.arange(n_t) >= fault_at_s * 6
+        v[faulty, f] = 0.05 + 0.01 * rng.standard_normal(f.sum())
+        omega[faulty, f] = 0.8 + 0.05 * rng.standard_normal(f.sum())
+        pw[faulty, f] = 0.0008
+        gam[faulty, f] = 2.0 + 0.1 * rng.standard_normal(f.sum())
+        d[faulty, f] = 0.3
+        ds[faulty, f] = 0.3
+    names = [f"tb3_{i:02d}" for i in range(n_robots)]
+    data = {
+        "t_ns": np.tile(t, n_robots),
+        "robot": pd.Categorical(np.repeat(names, n_t), categories=pd.Index(names, dtype=object)),
+        "x": np.zeros(n_robots * n_t),
+        "y": np.zeros(n_robots * n_t),
+        "theta": np.zeros(n_robots * n_t),
+        "v": v.ravel(),
+        "omega": omega.ravel(),
+        "power": pw.ravel() if power else np.full(n_robots * n_t, np.nan),
+        "gamma": gam.ravel() if gamma else np.full(n_robots * n_t, np.nan),
+        "battery": np.ones(n_robots * n_t),
+        "moving": np.ones(n_robots * n_t, dtype=bool),
+        "d_l": d.ravel(),
+        "d_r": d.ravel(),
+        "d_s": ds.ravel(),
+        "state": pd.Categorical(
+            np.full(n_robots * n_t, "explore", dtype=object),
+            categories=pd.Index(["explore"], dtype=object),
+        ),
+    }
+    return pd.DataFrame(data)[[c.name for c in COLUMNS]]
