@@ -50,6 +50,13 @@ def check_writable(path: Path, *, force: bool = False) -> Path:
     return path
 
 
+def _umask_mode(base: int) -> int:
+    """``base`` (0o666 files, 0o777 folders) less the process umask, as open() would give."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return base & ~mask
+
+
 def _replace(tmp: Path, path: Path) -> None:
     if path.is_dir() and not path.is_symlink():
         old = path.with_name(f".{path.name}.old-{os.getpid()}")
@@ -72,6 +79,8 @@ def atomic_file(path: Path | str, *, force: bool = False) -> Iterator[Path]:
     tmp = Path(name)
     try:
         yield tmp
+        if tmp.exists():  # mkstemp makes 0600; give the output the mode open() would
+            tmp.chmod(_umask_mode(0o777 if tmp.is_dir() else 0o666))
         _replace(tmp, path)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
@@ -89,6 +98,7 @@ def atomic_dir(path: Path | str, *, force: bool = False) -> Iterator[Path]:
     tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent))
     try:
         yield tmp
+        tmp.chmod(_umask_mode(0o777))  # mkdtemp makes 0700
         _replace(tmp, path)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)

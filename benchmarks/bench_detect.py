@@ -5,9 +5,9 @@ time (numba compile or cache load), the repertoire sizes, and the scalar referen
 time on a small case beside the compiled kernels' on the same case (speed-up as a ratio
 measured in this run).
 
-Input: a simulated single-degrading recording when `aapd_tools.sim.simulate` is
-available (Y_1, Y_2 trained on separate simulated replicates), else a synthetic table
-(smoothed random walks, one degrading robot).
+Input: a simulated single-degrading recording (N = 20, every channel of R1 degrades),
+with Y_1 built from 4 simulated training replicates at order 0 and Y_2 from 4 others at
+order 1; a synthetic table (smoothed random walks) when the simulator is missing.
 
 Run: ``/work/venv/bin/python benchmarks/bench_detect.py [--repeats 5]``
 """
@@ -28,24 +28,20 @@ from aapd_tools.model.matching import specificity
 from aapd_tools.model.repertoire import build_repertoire
 
 
-def _tables(n_robots: int, seconds: float, seeds: list[int]):
+def _tables():
+    """(kind, training tables for Y_1, training tables for Y_2, the test table)."""
     try:
         from aapd_tools.sim import simulate
 
-        out = []
-        for s in seeds:
-            res = simulate(
-                "single-degrading", robots=n_robots, duration=seconds, seed=s, replicates=1
-            )
-            out.append(res[0] if isinstance(res, list | tuple) else res)
-        return "simulated single-degrading", [getattr(t, "telemetry", t) for t in out]
-    except Exception:
+        train = [r.telemetry for r in simulate("training", seed=7, replicates=8)]
+        test = simulate("single-degrading", robots=20, seed=8, overrides={"channel": "all"})
+        return "simulated", train[:4], train[4:], test[0].telemetry
+    except ImportError:
         sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "model"))
         from synth import synthetic_table
 
-        return "synthetic", [
-            synthetic_table(n_robots, seconds, seed=s, fault_at_s=200.0) for s in seeds
-        ]
+        tabs = [synthetic_table(20, 900.0, seed=s, fault_at_s=200.0) for s in range(5)]
+        return "synthetic", tabs[:2], tabs[2:4], tabs[4]
 
 
 def main() -> None:
@@ -56,8 +52,7 @@ def main() -> None:
     t0 = time.perf_counter()
     kernels.warm_up()
     first = time.perf_counter() - t0
-    kind, tables = _tables(20, 900.0, [101, 102, 103, 104, 105])
-    train1, train2, test = tables[:2], tables[2:4], tables[4]
+    kind, train1, train2, test = _tables()
     chans = ("motor", "sensor")
     dims = {"motor": ("v", "omega", "power"), "sensor": ("gamma",)}
     c1 = [c for i, t in enumerate(train1) for c in run_detection(t, run=f"a{i}").candidates]
@@ -67,20 +62,26 @@ def main() -> None:
         for i, t in enumerate(train2)
         for c in run_detection(t, repertoire=y1, run=f"b{i}").candidates
     ]
-    y2 = build_repertoire(c1 + c2, order=2, config=config, channels=chans, dims=dims)
-    times = []
+    y2 = build_repertoire(c2, order=2, config=config, channels=chans, dims=dims)
+    t0 = time.perf_counter()
+    run_detection(test)
+    t_order0 = time.perf_counter() - t0
+    times, cpu = [], []
     for _ in range(args.repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         run_detection(test, repertoire=y2)
         times.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
     best = min(times)
-    print(f"input: {kind}, N = 20, 900 s, both channels, order 2")
+    print(f"input: {kind} single-degrading (all channels), N = 20, 900 s, both channels")
+    print(f"Y_1 from {len(train1)} training runs at order 0, Y_2 from {len(train2)} at order 1")
     print(f"first kernel call (compile or cache load): {first:.2f} s")
     print(
         f"|Y_1| motor {y1.size('motor')} sensor {y1.size('sensor')}; "
         f"|Y_2| motor {y2.size('motor')} sensor {y2.size('sensor')}"
     )
-    print(f"order-2 pass: {best:.3f} s (min of {args.repeats}; bar 1 s)")
+    print(f"order-2 pass: {best:.3f} s wall, {min(cpu):.3f} s CPU (min of {args.repeats}; bar 1 s)")
+    print(f"order-0 pass (one run): {t_order0:.3f} s")
     # scalar reference vs kernel on a small case: 20 paratopes x 20 windows (motor)
     rng = np.random.default_rng(0)
     p = 0.5 + 0.05 * rng.standard_normal((20, 3, 30))

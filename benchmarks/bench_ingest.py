@@ -8,7 +8,8 @@ N = 20, 900 s) with the simulator's `write_bag` as MCAP, then times
 - ``rosbags``: ``rosbags.highlevel.AnyReader`` iterating every message and
   deserialising it (nothing else), once;
 
-and prints messages per second for both and the ratio. The bar (DESIGN.md §8) is
+and prints messages per second for both and the ratio (wall clock, and CPU time of the
+process, steadier on shared cores). The bar (DESIGN.md §8) is
 ≥ 150k msg/s for ours. Run: ``python benchmarks/bench_ingest.py [--robots N]
 [--duration S] [--repeats R]``.
 """
@@ -54,11 +55,12 @@ def main() -> None:
             run.telemetry, run.events, Path(tmp) / "bench.mcap", fmt="mcap", meta=run.parquet_meta()
         )
         size = path.stat().st_size
-        ours = []
+        ours, ours_cpu = [], []
         for _ in range(args.repeats):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             res = ingest([path])
             ours.append(time.perf_counter() - t0)
+            ours_cpu.append(time.process_time() - c0)
         n = res.report.messages
         assert len(res.telemetry) == len(run.telemetry)
         rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
@@ -69,13 +71,14 @@ def main() -> None:
         child_rss_mb = float(child.stdout.strip())
 
         store = get_typestore(Stores.LATEST)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         m = 0
         with AnyReader([path], default_typestore=store) as reader:
             for conn, _t, raw in reader.messages():
                 reader.deserialize(raw, conn.msgtype)
                 m += 1
         theirs = time.perf_counter() - t0
+        theirs_cpu = time.process_time() - c0
 
     best = min(ours)
     print(
@@ -88,6 +91,12 @@ def main() -> None:
     )
     print(f"rosbags: {m / theirs:10.0f} msg/s  (AnyReader + deserialize, {theirs:.3f} s)")
     print(f"ratio:   {(n / best) / (m / theirs):.1f}x")
+    # the cores are shared: CPU time of this process is steadier than the wall clock
+    cpu = min(ours_cpu)
+    print(
+        f"cpu:     ours {n / cpu:.0f} msg/s, rosbags {m / theirs_cpu:.0f} msg/s, "
+        f"ratio {(n / cpu) / (m / theirs_cpu):.1f}x"
+    )
     print(
         f"peak RSS: {child_rss_mb:.0f} MiB for ingest alone in a fresh process "
         f"({rss_mb:.0f} MiB in this one, simulation included)"

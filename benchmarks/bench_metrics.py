@@ -31,7 +31,7 @@ def make_table(runs: int, robots: int, samples: int, seed: int = 0) -> pd.DataFr
     held = np.maximum.accumulate(np.where(computed, k, 0), axis=-1)
     raw = d < rng.uniform(0.5, 0.8, (runs, robots, 2, 1))
     det = np.take_along_axis(raw, held, axis=-1) & (k >= 300)
-    onset = det & ~np.concatenate([np.zeros(shape[:-1] + (1,), bool), det[..., :-1]], -1)
+    onset = det & ~np.concatenate([np.zeros((*shape[:-1], 1), bool), det[..., :-1]], -1)
     n = d.size
 
     def cat(codes: np.ndarray, names: list[str]) -> pd.Categorical:

@@ -2,8 +2,9 @@
 
 Bars: one replicate ≤ 1 s, 10 replicates stepped together ≤ 3 s (in memory, tables
 built). Prints each figure (minimum of ``--repeats`` runs, wall time), its ratio to the
-bar, and the batching gain against the same-run baseline of 10 replicates stepped one
-at a time (10 × the single-replicate time).
+bar, and two same-run baselines: 10 replicates stepped one at a time (10 × the single
+time) and the whole-array numpy reference step (``engine="numpy"``, one replicate of a
+sixth of the duration, scaled × 6).
 
 Usage: ``python benchmarks/bench_sim.py [--repeats 3] [--duration 900] [--robots 20]``
 """
@@ -39,12 +40,18 @@ def main() -> None:
     simulate(args.scenario, duration_s=5, robots=args.robots)  # warm up imports
     one = _best(lambda: simulate(args.scenario, seed=1, **kw), args.repeats)
     ten = _best(lambda: simulate(args.scenario, seed=1, replicates=10, **kw), args.repeats)
+    short = {**kw, "duration_s": args.duration / 6}
+    ref = 6 * _best(lambda: simulate(args.scenario, seed=1, engine="numpy", **short), 1)
     print(f"scenario {args.scenario}, N = {args.robots}, {args.duration:g} s, GPF, empty arena")
     print(f"one replicate       : {one:7.3f} s  (bar {BAR_ONE_S:g} s, ratio {one / BAR_ONE_S:.2f})")
     print(f"10 batched          : {ten:7.3f} s  (bar {BAR_TEN_S:g} s, ratio {ten / BAR_TEN_S:.2f})")
     print(
         f"10 one at a time    : {10 * one:7.3f} s  (baseline, 10 × one; batching gain "
         f"{10 * one / ten:.1f}×)"
+    )
+    print(
+        f"numpy reference one : {ref:7.3f} s  (baseline, 6 × {args.duration / 6:g} s; "
+        f"numba step {ref / one:.1f}× faster)"
     )
 
 

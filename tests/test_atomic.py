@@ -72,3 +72,16 @@ def test_parent_that_is_a_file_is_an_error(tmp_path):
     (tmp_path / "file").write_text("x")
     with pytest.raises(OutputError, match="not a folder"):
         check_writable(tmp_path / "file" / "x.parquet")
+
+
+def test_outputs_get_the_umask_mode_not_0600(tmp_path):
+    mask = os.umask(0o022)
+    try:
+        with atomic_file(tmp_path / "f.bin") as tmp:
+            tmp.write_bytes(b"x")
+        with atomic_dir(tmp_path / "d"):
+            pass
+    finally:
+        os.umask(mask)
+    assert (tmp_path / "f.bin").stat().st_mode & 0o777 == 0o644
+    assert (tmp_path / "d").stat().st_mode & 0o777 == 0o755

@@ -186,9 +186,14 @@ def resolve_inputs(
     inputs: list[Path],
     config_path: Path | None,
     each: Callable[[str, pd.DataFrame, ModelConfig], Any],
+    metas: list[dict[str, str]] | None = None,
 ) -> list[Any]:
-    """Read every input, then call ``each(run, table, config)``; run names must differ."""
+    """Read every input, then call ``each(run, table, config)``; run names must differ.
+
+    The inputs' ``aapd.*`` metadata are appended to ``metas`` when given.
+    """
     runs = [p.stem if p.is_file() else p.name for p in inputs]
+    metas = metas if metas is not None else []
     if len(set(runs)) != len(runs):
         msg = "inputs must have different names (the file stem names the run)"
         raise ModelError(msg)
@@ -197,6 +202,7 @@ def resolve_inputs(
         table, meta = read_input(path)
         config = load_config(config_path, meta)
         out.append(each(run, table, config))
+        metas.append(meta)
     return out
 
 
@@ -268,11 +274,16 @@ def detect(
             )
         return run_detection(table, cfg, rep, chans, run).timeline
 
+    metas: list[dict[str, str]] = []
     with printed_warnings():
-        timelines = resolve_inputs(inputs, config, each)
+        timelines = resolve_inputs(inputs, config, each, metas)
     timeline = concat_timelines(timelines)
     cfg = configs[0]
-    meta = {
+    skip = {"aapd.schema_version", "aapd.sample_rate_hz"}
+    meta = {  # input metadata the inputs agree on (scenario, seed, source, ...)
+        k: v for k, v in metas[0].items() if k not in skip and all(m.get(k) == v for m in metas)
+    }
+    meta |= {
         "aapd.config": cfg.to_json(),
         "aapd.config_hash": cfg.config_hash(),
         "aapd.matching": cfg.matching,

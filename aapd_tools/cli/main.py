@@ -61,6 +61,31 @@ for _name in COMMAND_MODULES:
     _module.register(app)
 
 
-def main() -> None:
-    """Console-script entry point."""
-    app()
+def main(argv: list[str] | None = None) -> None:
+    """Console-script entry point.
+
+    Runs the app outside click's standalone mode so that a usage error (a bad option
+    value, an unknown option, a missing argument) prints one line ``error: ...`` on
+    stderr and exits 2, like every other user error, instead of a usage box.
+    """
+    from typer.exceptions import TyperException
+
+    command = typer.main.get_command(app)
+    try:
+        code = command.main(args=argv, prog_name="aapd", standalone_mode=False)
+    except TyperException as err:
+        if type(err).__name__ == "NoArgsIsHelpError":  # bare `aapd` (or group): the help
+            sys.stdout.write(err.format_message() + "\n")
+            raise SystemExit(0) from None
+        if hasattr(err, "format_message"):
+            text = " ".join(err.format_message().split())
+            ctx = getattr(err, "ctx", None)
+            if ctx is not None:
+                text = f"{text} (see '{ctx.command_path} --help')"
+            sys.stderr.write(f"error: {text}\n")
+            raise SystemExit(getattr(err, "exit_code", 2) or 2) from None
+        raise
+    except typer.Abort:
+        sys.stderr.write("error: aborted\n")
+        raise SystemExit(130) from None
+    raise SystemExit(code if isinstance(code, int) else 0)

@@ -38,8 +38,7 @@ def report(
 ) -> None:
     """Write DIR/report.md, DIR/metrics.json and DIR/*.png from detections files.
 
-    Metrics (Ψ_T, Ψ_F, δ, onset counts, F_β, diagnosis accuracy) need ground truth; on
-    detections of real bags the report lists the detections and draws the timelines.
+    Metrics need ground truth; for real bags the report lists detections and timelines.
     """
     result = write_report(
         detections,

@@ -22,9 +22,13 @@ def _bar() -> Iterator[Callable[[int, int], None] | None]:
         yield None
         return
     with Progress(
-        TextColumn("reproduce"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-        console=err_console, transient=True,
-    ) as bar:  # fmt: skip
+        TextColumn("reproduce"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        console=err_console,
+        transient=True,
+    ) as bar:
         task = bar.add_task("reproduce", total=None)
 
         def update(done: int, total: int) -> None:
@@ -39,13 +43,25 @@ def reproduce_command(
         list[str] | None,
         typer.Argument(help="Experiments to run (default: all); see the list below."),
     ] = None,
-    out: Annotated[Path | None, typer.Option("--out", help="Output folder (REPRODUCTION.md, figures, cache).")] = None,  # noqa: E501
-    replicates: Annotated[int | None, typer.Option(help="Replicates R (default 10; quick 2).")] = None,  # noqa: E501
-    quick: Annotated[bool, typer.Option("--quick", help="Fewer replicates, 450 s runs, coarse grids.")] = False,  # noqa: E501
-    workers: Annotated[int | None, typer.Option(help="Worker processes (default: one per core).")] = None,  # noqa: E501
+    out: Annotated[
+        Path | None, typer.Option("--out", help="Output folder (REPRODUCTION.md, figures, cache).")
+    ] = None,
+    replicates: Annotated[
+        int | None, typer.Option(help="Replicates R (default 10; quick 2).")
+    ] = None,
+    quick: Annotated[
+        bool, typer.Option("--quick", help="Fewer replicates, 450 s runs, coarse grids.")
+    ] = False,
+    workers: Annotated[
+        int | None, typer.Option(help="Worker processes (default: one per core).")
+    ] = None,
     seed: Annotated[int, typer.Option(help="Base run seed.")] = 0,
-    force: Annotated[bool, typer.Option("--force", help="Replace an existing REPRODUCTION.md.")] = False,  # noqa: E501
-    json_out: Annotated[bool, typer.Option("--json", help="Print a JSON summary on stdout.")] = False,  # noqa: E501
+    force: Annotated[
+        bool, typer.Option("--force", help="Replace an existing REPRODUCTION.md.")
+    ] = False,
+    json_out: Annotated[
+        bool, typer.Option("--json", help="Print a JSON summary on stdout.")
+    ] = False,
 ) -> None:
     """Run the paper's experiments on the simulator and write OUT/REPRODUCTION.md.
 
@@ -53,7 +69,7 @@ def reproduce_command(
     diagnosis, complete-failure, sudden, foraging, comparison, calibration (or all).
     Results are cached per replicate under OUT/cache, so a rerun resumes.
     """
-    from aapd_tools.reproduce.run import reproduce, summary  # noqa: PLC0415
+    from aapd_tools.reproduce.run import reproduce, summary
 
     if out is None:
         raise fail("--out DIR is required")
@@ -61,14 +77,22 @@ def reproduce_command(
         raise fail(f"--workers must be ≥ 1, got {workers}")
     with _bar() as update:
         result = reproduce(
-            experiments or ["all"], out=out, replicates=replicates, quick=quick,
-            workers=workers, seed=seed, force=force, progress=update,
-        )  # fmt: skip
+            experiments or ["all"],
+            out=out,
+            replicates=replicates,
+            quick=quick,
+            workers=workers,
+            seed=seed,
+            force=force,
+            progress=update,
+        )
     if json_out:
         print_json(summary(result))
     else:
-        err_console.print(f"wrote {result.report} ({result.elapsed_s:.0f} s, "
-                          f"{result.tasks} tasks, {result.cache_hits} cached)")  # fmt: skip
+        err_console.print(
+            f"wrote {result.report} ({result.elapsed_s:.0f} s, "
+            f"{result.tasks} tasks, {result.cache_hits} cached)"
+        )
 
 
 def register(app: typer.Typer) -> None:

@@ -325,6 +325,16 @@ class Collector:
                 out[q.name][sel] = vals
         done[sel] = True
 
+    def has_path(self, key: tuple[str, str], path: str) -> bool | None:
+        """Whether ``path`` (a leaf, or a quaternion's parent) is in a layout of ``key``.
+
+        None when no message of the channel went through a fixed layout.
+        """
+        layouts = [lay for (k, _n), lays in self._layouts.items() if k == key for lay in lays]
+        if not layouts:
+            return None
+        return any(path in lay.leaves or f"{path}.w" in lay.leaves for lay in layouts)
+
     def finish(self) -> dict[tuple[str, str], ChannelData]:
         """Decode what is pending and put each channel's columns in file order."""
         self.flush()

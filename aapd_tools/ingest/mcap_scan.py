@@ -21,6 +21,7 @@ caller sorts.
 
 from __future__ import annotations
 
+import os
 import struct
 import zlib
 from collections.abc import Iterator
@@ -38,6 +39,10 @@ __all__ = ["MAGIC", "McapScan"]
 MAGIC = b"\x89MCAP0\r\n"
 OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK = 1, 2, 3, 4, 5, 6
 OP_ATTACHMENT, OP_STATISTICS, OP_METADATA, OP_DATA_END = 9, 11, 12, 15
+
+#: Bytes read at most of a record that claims to run past the end of the file.
+MAX_PARTIAL = 256 * 2**20
+_MALFORMED = (struct.error, IndexError, ValueError, OverflowError)
 
 _U16 = struct.Struct("<H")
 _U32 = struct.Struct("<I")
@@ -113,10 +118,11 @@ class McapScan:
             if op == OP_MESSAGE:
                 if ln >= 22:
                     add(pos)
-            elif op == OP_SCHEMA:
-                self._schema(buf, pos + 9)
-            elif op == OP_CHANNEL:
-                self._channel(buf, pos + 9)
+            elif op == OP_SCHEMA or op == OP_CHANNEL:
+                try:
+                    (self._schema if op == OP_SCHEMA else self._channel)(buf, pos + 9)
+                except _MALFORMED:
+                    break
             pos = nxt
         if pos < end:
             self.warnings.append(f"{self.path}: {where} ends inside a record at byte {pos}")
@@ -150,11 +156,8 @@ class McapScan:
         try:
             if comp == "":
                 records = data
-            elif comp == "zstd":
-                if whole:
-                    records = zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
-                else:
-                    records = zstandard.ZstdDecompressor().decompressobj().decompress(data)
+            elif comp == "zstd":  # streaming: never trusts the stated size for allocation
+                records = zstandard.ZstdDecompressor().decompressobj().decompress(data)
             elif comp == "lz4":
                 if whole:
                     records = lz4.frame.decompress(data)
@@ -168,6 +171,12 @@ class McapScan:
         except (zstandard.ZstdError, RuntimeError, ValueError) as err:
             self.warnings.append(
                 f"{self.path}: chunk at byte {offset} does not decompress ({err}), skipped"
+            )
+            return None
+        if whole and len(records) != size:
+            self.warnings.append(
+                f"{self.path}: chunk at byte {offset} decompresses to {len(records)} bytes,"
+                f" not {size}; skipped"
             )
             return None
         if whole and crc != 0 and zlib.crc32(records) != crc:
@@ -195,6 +204,7 @@ class McapScan:
             if magic != MAGIC:
                 msg = f"{self.path}: not an MCAP file (bad magic)"
                 raise IngestError(msg)
+            size = os.fstat(f.fileno()).st_size
             offset = 8
             loose: list[int] = []  # offsets of whole message records in b"".join(loose_bufs)
             loose_bufs: list[bytes] = []
@@ -215,13 +225,24 @@ class McapScan:
                     f.seek(ln, 1)
                     offset += 9 + ln
                     continue
-                content = f.read(ln)
+                remaining = size - offset - 9
+                content = f.read(ln if ln <= remaining else min(remaining, MAX_PARTIAL))
                 complete = len(content) == ln
-                if op == OP_CHUNK:
-                    batch = self._chunk(content, offset, complete)
-                    if batch is not None:
-                        yield batch
-                elif complete and op == OP_MESSAGE:
+                try:
+                    if op == OP_CHUNK:
+                        batch = self._chunk(content, offset, complete)
+                    else:
+                        batch = None
+                        self._record(op, content, complete)
+                except _MALFORMED as err:
+                    self.warnings.append(
+                        f"{self.path}: malformed record at byte {offset} ({err}),"
+                        " reading stopped there"
+                    )
+                    break
+                if batch is not None:
+                    yield batch
+                if complete and op == OP_MESSAGE:
                     if ln >= 22:
                         loose.append(loose_size)
                         loose_bufs.append(head)
@@ -230,17 +251,6 @@ class McapScan:
                     if len(loose) >= 4096:
                         yield from self._flush(loose, loose_bufs)
                         loose, loose_bufs, loose_size = [], [], 0
-                elif complete and op == OP_SCHEMA:
-                    self._schema(content, 0)
-                elif complete and op == OP_CHANNEL:
-                    self._channel(content, 0)
-                elif complete and op == OP_METADATA:
-                    name, p = _string(content, 0)
-                    self.metadata[name], _ = _strmap(content, p)
-                elif complete and op == OP_STATISTICS:
-                    self.expected = _U64.unpack_from(content, 0)[0]
-                elif complete and op == OP_HEADER:
-                    self.profile, _ = _string(content, 0)
                 elif op == OP_DATA_END:
                     ended = True
                 if not complete:
@@ -251,6 +261,22 @@ class McapScan:
                     break
                 offset += 9 + ln
             yield from self._flush(loose, loose_bufs)
+
+    def _record(self, op: int, content: bytes, complete: bool) -> None:
+        """Schema, Channel, Metadata, Statistics and Header records of the file level."""
+        if not complete:
+            return
+        if op == OP_SCHEMA:
+            self._schema(content, 0)
+        elif op == OP_CHANNEL:
+            self._channel(content, 0)
+        elif op == OP_METADATA:
+            name, p = _string(content, 0)
+            self.metadata[name], _ = _strmap(content, p)
+        elif op == OP_STATISTICS:
+            self.expected = _U64.unpack_from(content, 0)[0]
+        elif op == OP_HEADER:
+            self.profile, _ = _string(content, 0)
 
     def _flush(self, loose: list[int], bufs: list[bytes]) -> Iterator[Batch]:
         if loose:

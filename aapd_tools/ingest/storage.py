@@ -80,14 +80,20 @@ class Db3Source:
             for typ, enc, text in con.execute(
                 "SELECT topic_type, encoding, encoded_message_definition FROM message_definitions"
             ):
-                defs[normalize_type(typ)] = (enc, text)
+                defs[normalize_type(str(typ or ""))] = (str(enc or ""), str(text or ""))
         for tid, name, typ, fmt in con.execute(
             "SELECT id, name, type, serialization_format FROM topics"
         ):
-            mtype = normalize_type(typ)
+            mtype = normalize_type(str(typ or ""))
             enc, text = defs.get(mtype, ("", ""))
-            self.channels[int(tid)] = Channel(name, mtype, fmt, enc, text)
-        cur = con.execute("SELECT topic_id, timestamp, data FROM messages ORDER BY id")
+            self.channels[int(tid or 0)] = Channel(
+                str(name or ""), mtype, str(fmt or ""), enc, text
+            )
+        self.expected = int(con.execute("SELECT count(*) FROM messages").fetchone()[0])
+        cur = con.execute(
+            "SELECT topic_id, timestamp, data FROM messages WHERE typeof(topic_id) = 'integer'"
+            " AND typeof(timestamp) = 'integer' AND typeof(data) = 'blob' ORDER BY id"
+        )
         while rows := cur.fetchmany(BATCH):
             cids = np.fromiter((r[0] for r in rows), dtype=np.int64, count=len(rows))
             times = np.fromiter((r[1] for r in rows), dtype=np.int64, count=len(rows))
@@ -106,8 +112,16 @@ class Bag1Source:
         self.metadata: dict[str, dict[str, str]] = {}
 
     def batches(self) -> Iterator[Batch]:
-        from rosbags.rosbag1 import Reader, ReaderError
+        """Yield the bag's messages in blocks of `BATCH`.
 
+        rosbags raises many kinds of exception on a damaged bag (``ReaderError``,
+        ``KeyError``, ``AssertionError``, ``struct.error``...): before any message they
+        become an `IngestError` naming the file; after some messages, a warning saying
+        where reading stopped (the messages read so far are kept).
+        """
+        from rosbags.rosbag1 import Reader
+
+        done = 0
         try:
             with Reader(self.path) as reader:
                 self.expected = reader.message_count
@@ -123,13 +137,20 @@ class Bag1Source:
                     times.append(t)
                     datas.append(raw)
                     if len(cids) >= BATCH:
+                        done += len(cids)
                         yield self._batch(cids, times, datas)
                         cids, times, datas = [], [], []
                 if cids:
+                    done += len(cids)
                     yield self._batch(cids, times, datas)
-        except ReaderError as err:
-            msg = f"{self.path}: not a readable ROS 1 bag ({err})"
-            raise IngestError(msg) from err
+        except Exception as err:  # (see the docstring)
+            why = f"{type(err).__name__}: {err}" if str(err) else type(err).__name__
+            if done == 0:
+                msg = f"{self.path}: not a readable ROS 1 bag ({why})"
+                raise IngestError(msg) from err
+            self.warnings.append(
+                f"{self.path}: damaged bag, reading stopped after {done} messages ({why})"
+            )
 
     @staticmethod
     def _batch(cids: list[int], times: list[int], datas: list[bytes]) -> Batch:

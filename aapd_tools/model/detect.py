@@ -121,7 +121,8 @@ def _dense(table: pd.DataFrame, robots: list[str]):
         msg = "telemetry is not on the 6 Hz grid (resample it with aapd ingest)"
         raise ModelError(msg)
     flat = (k - k0) * len(robots) + codes
-    if np.unique(flat).size != flat.size:
+    # rows are sorted by (robot, t_ns): a repeat is two neighbours on one grid point
+    if np.any((codes[1:] == codes[:-1]) & (k[1:] == k[:-1])):
         msg = "telemetry has two samples of one robot on one 6 Hz grid point"
         raise ModelError(msg)
     rowidx.reshape(-1)[flat] = np.arange(len(table))
@@ -163,7 +164,7 @@ def run_detection(
     plan = plan_channels(table, channels)
     for note in plan.notes:
         warnings.warn(note, ModelWarning, stacklevel=2)
-    robots = sorted({str(r) for r in table["robot"].astype(object).unique()})
+    robots = sorted(str(r) for r in table["robot"].cat.remove_unused_categories().cat.categories)
     monitor = Monitor(
         robots, config=config, repertoire=repertoire, channels=plan.channels,
         dims=plan.dims, engine=engine,
@@ -245,7 +246,7 @@ def _timeline(
     robots_col = table["robot"].to_numpy(dtype=object)
     t_all = table["t_ns"].to_numpy()
     truth = _truth(table)
-    names = sorted({str(r) for r in robots_col})
+    names = sorted(str(r) for r in table["robot"].cat.remove_unused_categories().cat.categories)
     chan_cats = sorted(channels)
     bounds = np.flatnonzero(np.r_[True, robots_col[1:] != robots_col[:-1], True])
     by_key: dict[tuple[str, str], list[Computation]] = {}

@@ -49,7 +49,7 @@ def spec_one(a, b, ca, cb, s, g, k, joint, use_max):
     jacc = 0.0
     for io in range(n_off):
         o = io * g
-        eta = min(len_b, len_a - o)
+        eta = max(min(len_b, len_a - o), 0)
         if joint:
             lb = 0.0
             for d in range(dim):
@@ -108,7 +108,7 @@ def spec_bound(a, b, ca, cb, s, g, k, joint, use_max):
     tot = 0.0
     for io in range(n_off):
         o = io * g
-        eta = min(len_b, len_a - o)
+        eta = max(min(len_b, len_a - o), 0)
         if joint:
             lb = 0.0
             for d in range(dim):
@@ -283,6 +283,7 @@ def warm_up() -> None:
     for joint in (True, False):
         spec_one(w[0], a[0, 0], cw[0], ca[0, 0], 1.0, 1, 0, joint, False)
         spec_bound(a[0, 0], a[0, 1], ca[0, 0], ca[0, 1], 1.0, 1, 2, joint, False)
+        admit(a[0, 0], ca[0, 0], a[0], ca[0], 1, 1.0, 1, 2, 0.5, joint, False)
         admit_all(
             w.copy(), np.array([8, 8], dtype=i64), np.array([0], dtype=i64), 4, a.copy(),
             ca.copy(), np.zeros((2, 4)), np.zeros((2, 4), dtype=i64), np.zeros(2, dtype=i64),

@@ -5,6 +5,8 @@ A = p when both are equally long; τ = L_A − L_B + k + 1; offsets o ∈ {0, g,
 o ≤ τ − 1, so |κ| = ⌊(τ − 1)/g⌋ + 1 (one-sided; no negative offsets); at offset o the
 overlap is η = min(L_B, L_A − o) points, B[0:η] against A[o:o+η]; the residual per
 dimension is r_d = Σ_n |A[d, o+n] − B[d, n]| (absolute values); G(x) = max(x, 0).
+(Choice: when k > L_B an offset can pass the end of A; η is then 0 and r = 0, as the
+formula reads. The paper's uses, k ≤ 10 < l = 30, never get there.)
 
 - per-dimension (equ:ok_spec as printed): m = mean_d mean_o G(s − r_d).
 - joint (the model's default, DESIGN.md §5): m = mean_o G(s − mean_d r_d).
@@ -85,7 +87,7 @@ def specificity(
     dim = a.shape[0]
     per_offset = []  # one entry per offset: G per dimension, or joint G
     for o in offsets(len_a, len_b, g=g, k=k):
-        eta = min(len_b, len_a - int(o))
+        eta = max(min(len_b, len_a - int(o)), 0)
         r = [sum(abs(a[d, int(o) + n] - b[d, n]) for n in range(eta)) for d in range(dim)]
         if joint:
             per_offset.append([max(s - sum(r) / dim, 0.0)])

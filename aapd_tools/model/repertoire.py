@@ -8,6 +8,11 @@ a candidate; it joins Y_(n+1) unless Y already holds a ŷ with m(p, ŷ) > u (the
   paratope never changes, and m(p, p) with k = 10 is often below u, so re-offering it
   at every computation would fill Y with copies);
 - candidates are offered in the order given: runs in input order, then time, then robot;
+- Y_(n+1) holds the order-n detections only; it does not start from Y_n (the paper adds
+  the order-n model's detections "to a second order repertoire"; an order-n model that
+  still needs a ŷ of Y_n detects with it, so that paratope comes back as a candidate);
+- ``order`` of a repertoire is the n of Y_n, the order of the model it feeds
+  (Y_1 is built from order-0 runs and feeds ``aapd detect --order 1``);
 - leave-one-out (`leave_one_out`) rebuilds Y from the other runs' candidates, so the
   u test sees exactly what it would have seen without run i;
 - the ground truth at the detection (d_l, d_r, d_s) and the label

@@ -69,7 +69,8 @@ def empty_timeline() -> pd.DataFrame:
 def validate_timeline(df: pd.DataFrame) -> None:
     """Check a detections table against `DETECTION_COLUMNS`; raise naming the first bad column."""
     _check_columns(df, DETECTION_COLUMNS, "detections")
-    bad = set(df["channel"].astype(object).unique()) - set(CHANNELS)
+    used = df["channel"].cat.remove_unused_categories().cat.categories
+    bad = set(used) - set(CHANNELS)
     if bad:
         msg = f"detections: column 'channel' has unknown value {sorted(bad)[0]!r}"
         raise TelemetryError(msg)

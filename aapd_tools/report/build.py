@@ -96,7 +96,9 @@ def render_markdown(data: ReportData, figure_names: Sequence[str], timeline_note
         tables.inputs_table(data),
         "",
     ]
-    if not data.ground_truth:
+    if len(data.rows) == 0:
+        lines += ["**The detections files have no rows**: nothing to measure or draw.", ""]
+    elif not data.ground_truth:
         lines += [
             "**Metrics need ground truth** (d_l, d_r, d_s in the telemetry, as the "
             "simulator writes); these detections have none (real bags?), so Ψ_T, Ψ_F, δ "

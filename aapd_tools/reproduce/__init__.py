@@ -32,11 +32,12 @@ __all__ = [
     "ProcessExecutor",
     "RecallRecord",
     "ReproduceResult",
-    "SerialExecutor",
     "Section",
+    "SerialExecutor",
     "Task",
     "make_executor",
     "reproduce",
     "resolve_targets",
     "run_task",
+    "run_tasks",
 ]

@@ -157,9 +157,14 @@ class AapdPolicy:
             out.append(Recall(int(i), channel, self.instant))
             self.recalls.append(
                 RecallRecord(
-                    int(t_ns), int(i), channel, diag.get(int(i)),
-                    float(sample.d_l[i]), float(sample.d_r[i]), float(sample.d_s[i]),
-                )  # fmt: skip
+                    int(t_ns),
+                    int(i),
+                    channel,
+                    diag.get(int(i)),
+                    float(sample.d_l[i]),
+                    float(sample.d_r[i]),
+                    float(sample.d_s[i]),
+                )
             )
             if self.instant:
                 self._repair(int(i), int(bits[i]))

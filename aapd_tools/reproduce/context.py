@@ -75,8 +75,22 @@ def summary_of(results: Sequence[dict[str, Any]], channel: str, **filters: Any) 
     rdf = pd.DataFrame(rows)
     for c in ("psi_t", "psi_f", "fbeta"):
         rdf[c] = pd.to_numeric(rdf[c], errors="coerce").astype(float)
-    odf = pd.DataFrame(ons, columns=["run", "robot", "channel", "t_s", "delta", "tp", "fp",
-                                     "diagnosis", "true_category", "diagnosed", "correct"])  # fmt: skip
+    odf = pd.DataFrame(
+        ons,
+        columns=[
+            "run",
+            "robot",
+            "channel",
+            "t_s",
+            "delta",
+            "tp",
+            "fp",
+            "diagnosis",
+            "true_category",
+            "diagnosed",
+            "correct",
+        ],
+    )
     odf["delta"] = pd.to_numeric(odf["delta"], errors="coerce").astype(float)
     for c in ("tp", "fp", "diagnosed", "correct"):
         odf[c] = odf[c].fillna(False).astype(bool)
@@ -98,6 +112,7 @@ class Context:
         advance: progress callback (tasks finished).
         grow: progress callback (tasks added).
         store: results shared between experiments of one run (training Ys, Fig. 12).
+        duration_override_s: run length instead of 900 / 450 s (smoke tests).
     """
 
     executor: Executor
@@ -110,11 +125,14 @@ class Context:
     advance: Callable[[int], None] | None = None
     grow: Callable[[int], None] | None = None
     store: dict[str, Any] = field(default_factory=dict)
+    duration_override_s: float | None = None
 
     # -- sizes ------------------------------------------------------------------
     @property
     def duration_s(self) -> float:
         """Simulated seconds per replicate: 900 (paper), 450 in quick mode."""
+        if self.duration_override_s is not None:
+            return float(self.duration_override_s)
         return 450.0 if self.quick else 900.0
 
     def reps(self, fraction: float = 1.0, minimum: int = 1) -> int:
@@ -133,8 +151,9 @@ class Context:
         return p
 
     # -- running ----------------------------------------------------------------
-    def task(self, cell: str, scenario: str, overrides: dict[str, Any] | None = None,
-             **kwargs: Any) -> Task:  # fmt: skip
+    def task(
+        self, cell: str, scenario: str, overrides: dict[str, Any] | None = None, **kwargs: Any
+    ) -> Task:
         """A task with the run's seed, config and duration filled in."""
         ov = {"duration_s": self.duration_s, **(overrides or {})}
         kwargs.setdefault("seed", self.seed)
@@ -146,9 +165,14 @@ class Context:
         if self.grow:
             self.grow(len(tasks))
         return run_tasks(
-            run_task, tasks, executor=self.executor, cache=self.cache, experiment="tasks",
-            keys=[t.key() for t in tasks], advance=self.advance,
-        )  # fmt: skip
+            run_task,
+            tasks,
+            executor=self.executor,
+            cache=self.cache,
+            experiment="tasks",
+            keys=[t.key() for t in tasks],
+            advance=self.advance,
+        )
 
     def telemetry_path(self, task: Task) -> str | None:
         """Where a replicate's telemetry is kept between offline orders."""
@@ -189,8 +213,16 @@ class Context:
         cfg = config or self.config
         n = reps or self.replicates
         base = [
-            self.task(cell, scenario, overrides, replicate=k, order=0, channels=tuple(channels),
-                      seed=self.seed if seed is None else seed, config=cfg)  # fmt: skip
+            self.task(
+                cell,
+                scenario,
+                overrides,
+                replicate=k,
+                order=0,
+                channels=tuple(channels),
+                seed=self.seed if seed is None else seed,
+                config=cfg,
+            )
             for k in range(n)
         ]
         base = [dataclasses.replace(t, telemetry_path=self.telemetry_path(t)) for t in base]
@@ -208,7 +240,9 @@ class Context:
             kw = {"order": order, "config": cfg, "channels": tuple(channels), "dims": dims}
             full[order] = build_repertoire(cands, **kw)
             loo[order] = {t.run: build_repertoire(cands, exclude_runs=(t.run,), **kw) for t in base}
-            tasks = [dataclasses.replace(t, order=order, repertoire=loo[order][t.run]) for t in base]
+            tasks = [
+                dataclasses.replace(t, order=order, repertoire=loo[order][t.run]) for t in base
+            ]
             results[order] = self.run(tasks)
         off = Offline(results, loo, full, base)
         if cleanup:

@@ -81,8 +81,9 @@ def training(ctx: Context) -> dict[str, Repertoire]:
     leave-one-out Y_1 gives the candidates of Y_2.
     """
     if "training" not in ctx.store:
-        off = ctx.offline("training", "training", None, ("motor", "sensor"), 2,
-                          reps=ctx.reps(minimum=2))  # fmt: skip
+        off = ctx.offline(
+            "training", "training", None, ("motor", "sensor"), 2, reps=ctx.reps(minimum=2)
+        )
         ctx.store["training"] = {"Y1": off.full[1], "Y2": off.full[2], "offline": off}
     return ctx.store["training"]
 
@@ -96,20 +97,33 @@ def exp_repertoires(ctx: Context) -> Section:
         "Y_M.2": tr["Y2"].size("motor"),
         "Y_S.2": tr["Y2"].size("sensor"),
     }
-    rows = [[k, f2(paper.Y_SIZES[k].value, 0), v, diff(v, paper.Y_SIZES[k].value),
-             paper.Y_SIZES[k].source] for k, v in sizes.items()]  # fmt: skip
-    body = table(["repertoire", "paper", "ours", "diff", "source"], rows) + "\n\n" + _notes(
-        f"Built from {ctx.reps(minimum=2)} `training` replicates (R1 degrades all coefficients "
-        "with 5-15 %/s, R2-R10 static in (0.75, 1), P = ∞), zeroth order for Y_1, first "
-        "order (leave-one-out Y_1) for Y_2. These are the Ys of the closed-loop and "
-        "sudden-drop experiments.",
-        "The paper's sizes are for its Table 2 repertoires; Table 2 below lists our "
-        "leave-one-out sizes per cell too. Our u test (mean of G over 11 offsets, "
-        "equ:ok_spec) rarely rejects near-duplicate motor paratopes (DESIGN.md §5), so a "
-        "larger Y_M is expected; the `calibration` section tries the max-offset variant.",
+    rows = [
+        [
+            k,
+            f2(paper.Y_SIZES[k].value, 0),
+            v,
+            diff(v, paper.Y_SIZES[k].value),
+            paper.Y_SIZES[k].source,
+        ]
+        for k, v in sizes.items()
+    ]
+    body = (
+        table(["repertoire", "paper", "ours", "diff", "source"], rows)
+        + "\n\n"
+        + _notes(
+            f"Built from {ctx.reps(minimum=2)} `training` replicates (R1 degrades all coefficients "
+            "with 5-15 %/s, R2-R10 static in (0.75, 1), P = ∞), zeroth order for Y_1, first "
+            "order (leave-one-out Y_1) for Y_2. These are the Ys of the closed-loop and "
+            "sudden-drop experiments.",
+            "The paper's sizes are for its Table 2 repertoires; Table 2 below lists our "
+            "leave-one-out sizes per cell too. Our u test (mean of G over 11 offsets, "
+            "equ:ok_spec) rarely rejects near-duplicate motor paratopes (DESIGN.md §5), so a "
+            "larger Y_M is expected; the `calibration` section tries the max-offset variant.",
+        )
     )
-    return Section("repertoires", "Learned repertoires Y (training runs)", body,
-                   data={"sizes": sizes})  # fmt: skip
+    return Section(
+        "repertoires", "Learned repertoires Y (training runs)", body, data={"sizes": sizes}
+    )
 
 
 # -- Fig. 5 and Fig. 12: d0 sweeps --------------------------------------------------------
@@ -123,10 +137,16 @@ def _combo_name(a: str, e: str, n: int) -> str:
 def _oracle_grid(ctx: Context, combo, d0s: Sequence[float], reps: int) -> dict[float, list]:
     a, e, n = combo
     tasks = [
-        ctx.task(f"d0-{_combo_name(a, e, n)}-{d0}", "foraging",
-                 {"algorithm": a, "arena": e, "robots": n, "d0": d0}, replicate=k, swarm=True)
-        for d0 in d0s for k in range(reps)
-    ]  # fmt: skip
+        ctx.task(
+            f"d0-{_combo_name(a, e, n)}-{d0}",
+            "foraging",
+            {"algorithm": a, "arena": e, "robots": n, "d0": d0},
+            replicate=k,
+            swarm=True,
+        )
+        for d0 in d0s
+        for k in range(reps)
+    ]
     res = ctx.run(tasks)
     out: dict[float, list] = {d0: [] for d0 in d0s}
     for t, r in zip(tasks, res, strict=True):
@@ -137,8 +157,8 @@ def _oracle_grid(ctx: Context, combo, d0s: Sequence[float], reps: int) -> dict[f
 def fig12(ctx: Context) -> dict[tuple, dict[float, list]]:
     """The per-scenario oracle grid of Fig. 12 (computed once per run)."""
     if "fig12" not in ctx.store:
-        d0s = ctx.grid((0.5, 0.6, 0.7, 0.75, 0.8), (0.6, 0.75))
-        reps = ctx.reps(0.5, minimum=1) if not ctx.quick else 1
+        d0s = ctx.grid((0.5, 0.6, 0.7, 0.8), (0.6, 0.75))
+        reps = ctx.reps(0.3, minimum=1) if not ctx.quick else 1
         ctx.store["fig12"] = {c: _oracle_grid(ctx, c, d0s, reps) for c in COMBOS}
         ctx.store["fig12_meta"] = (d0s, reps)
     return ctx.store["fig12"]
@@ -146,7 +166,7 @@ def fig12(ctx: Context) -> dict[tuple, dict[float, list]]:
 
 def exp_d0_sweep(ctx: Context) -> Section:
     """Fig. 5 (GPF, empty, N = 10) and Fig. 12 (every combination): resources vs d0."""
-    d0s = ctx.grid((0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.75, 0.8, 0.9), (0.3, 0.6, 0.75, 0.9))
+    d0s = ctx.grid((0.3, 0.5, 0.6, 0.7, 0.75, 0.8, 0.9), (0.3, 0.6, 0.75, 0.9))
     grid = _oracle_grid(ctx, ("GPF", "empty", 10), d0s, ctx.reps())
     res = [med([s["deposited"] for s in grid[d]]) for d in d0s]
     pw = [med([s["power"] for s in grid[d]]) for d in d0s]
@@ -154,12 +174,18 @@ def exp_d0_sweep(ctx: Context) -> Section:
     top = max(res) if res else 1.0
     ptop = max(pw) if pw else 1.0
     best = d0s[int(np.nanargmax(res))]
-    fig5 = figures.lines(ctx.figures / "fig05_d0_sweep.png", d0s,
-                         {"resources (norm.)": [r / top for r in res],
-                          "power (norm.)": [p / ptop for p in pw]},
-                         xlabel="d0", ylabel="normalised", title="Fig. 5: GPF, empty, N = 10")  # fmt: skip
-    rows5 = [[f2(d), f2(r, 1), f2(r / top), f2(p, 1), f2(lo, 1)]
-             for d, r, p, lo in zip(d0s, res, pw, lost, strict=True)]  # fmt: skip
+    fig5 = figures.lines(
+        ctx.figures / "fig05_d0_sweep.png",
+        d0s,
+        {"resources (norm.)": [r / top for r in res], "power (norm.)": [p / ptop for p in pw]},
+        xlabel="d0",
+        ylabel="normalised",
+        title="Fig. 5: GPF, empty, N = 10",
+    )
+    rows5 = [
+        [f2(d), f2(r, 1), f2(r / top), f2(p, 1), f2(lo, 1)]
+        for d, r, p, lo in zip(d0s, res, pw, lost, strict=True)
+    ]
     g12 = fig12(ctx)
     d12, reps12 = ctx.store["fig12_meta"]
     rows12, best12, series = [], {}, {}
@@ -170,51 +196,91 @@ def exp_d0_sweep(ctx: Context) -> Section:
         mx = max(meds) or 1.0
         series[_combo_name(*c)] = [m / mx for m in meds]
         rows12.append([_combo_name(*c), *[f2(m, 1) for m in meds], f2(b)])
-    fig12f = figures.lines(ctx.figures / "fig12_d0_per_scenario.png", d12, series,
-                           xlabel="d0", ylabel="resources (norm.)", title="Fig. 12")  # fmt: skip
+    fig12f = figures.lines(
+        ctx.figures / "fig12_d0_per_scenario.png",
+        d12,
+        series,
+        xlabel="d0",
+        ylabel="resources (norm.)",
+        title="Fig. 12",
+    )
     ok = 0.6 <= best <= 0.85
-    body = "\n\n".join([
-        "**Fig. 5** (median over replicates; resources = resources deposited at base in "
-        "15 min, power = total ΔP·dt of the swarm):",
-        table(["d0", "resources", "resources (norm.)", "power", "robots lost (mean)"], rows5),
-        table(["", "paper", "ours", "source"],
-              [["best d0", "0.7-0.8 (0.75 chosen)", f2(best), paper.D0_BEST_RANGE.source]]),
-        f"**Fig. 12** (median resources; {reps12} replicate(s) per point, d0 grid "
-        f"{', '.join(f2(d) for d in d12)}; the paper: optimum typically in 0.5 ≤ d0 ≤ 0.8, "
-        "aapd-paper.tex:527):",
-        table(["scenario", *[f"d0={f2(d)}" for d in d12], "best d0"], rows12),
-        _notes(
-            "Where our best d0 differs from the paper's, the reason we believe is the "
-            "simulator: our kinematic robots slow down and turn less with degradation than "
-            "Gazebo's TurtleBot3, so late maintenance costs less (the trend—worse below "
-            "≈0.5, interruptions above 0.8—is what matters for the AAPD target d0 = 0.75).",
-        ),
-    ])  # fmt: skip
-    return Section("d0-sweep", "d0 sweep (Fig. 5) and per scenario (Fig. 12)", body,
-                   [fig5, fig12f],
-                   {"fig5": {"d0": d0s, "resources": res, "power": pw, "best": best},
-                    "fig12": {_combo_name(*c): best12[c] for c in COMBOS}},
-                   [("Fig. 5 best d0 in [0.6, 0.85]", ok)])  # fmt: skip
+    body = "\n\n".join(
+        [
+            "**Fig. 5** (median over replicates; resources = resources deposited at base in "
+            "15 min, power = total ΔP·dt of the swarm):",
+            table(["d0", "resources", "resources (norm.)", "power", "robots lost (mean)"], rows5),
+            table(
+                ["", "paper", "ours", "source"],
+                [["best d0", "0.7-0.8 (0.75 chosen)", f2(best), paper.D0_BEST_RANGE.source]],
+            ),
+            f"**Fig. 12** (median resources; {reps12} replicate(s) per point, d0 grid "
+            f"{', '.join(f2(d) for d in d12)}; the paper: optimum typically in 0.5 ≤ d0 ≤ 0.8, "
+            "aapd-paper.tex:527):",
+            table(["scenario", *[f"d0={f2(d)}" for d in d12], "best d0"], rows12),
+            _notes(
+                "Where our best d0 differs from the paper's, the reason we believe is the "
+                "simulator: our kinematic robots slow down and turn less with degradation than "
+                "Gazebo's TurtleBot3, so late maintenance costs less (the trend—worse below "
+                "≈0.5, interruptions above 0.8—is what matters for the AAPD target d0 = 0.75).",
+            ),
+        ]
+    )
+    return Section(
+        "d0-sweep",
+        "d0 sweep (Fig. 5) and per scenario (Fig. 12)",
+        body,
+        [fig5, fig12f],
+        {
+            "fig5": {"d0": d0s, "resources": res, "power": pw, "best": best},
+            "fig12": {_combo_name(*c): best12[c] for c in COMBOS},
+        },
+        [("Fig. 5 best d0 in [0.6, 0.85]", ok)],
+    )
 
 
 # -- Table 2 / Fig. 6 -----------------------------------------------------------------
-def table2_cells(ctx: Context, config: ModelConfig | None = None, *, seed: int | None = None,
-                 channels=("motor", "sensor"), ranges=(0.75, 0.85, 0.95), label: str = "",
-                 overrides: dict[str, Any] | None = None, max_order: int = 2):  # fmt: skip
+def table2_cells(
+    ctx: Context,
+    config: ModelConfig | None = None,
+    *,
+    seed: int | None = None,
+    channels=("motor", "sensor"),
+    ranges=(0.75, 0.85, 0.95),
+    label: str = "",
+    overrides: dict[str, Any] | None = None,
+    max_order: int = 2,
+):
     """Per (channel, healthy range) the offline result of orders 0..max_order."""
     out = {}
     for ch in channels:
         for lo in ranges:
             ov = {"channel": ch, "healthy_range": (lo, 1.0), **(overrides or {})}
             cell = f"t2{label}-{ch}-{lo}"
-            out[(ch, lo)] = ctx.offline(cell, "single-degrading", ov, (ch,), max_order,
-                                        reps=ctx.reps(minimum=2), seed=seed, config=config)  # fmt: skip
+            out[(ch, lo)] = ctx.offline(
+                cell,
+                "single-degrading",
+                ov,
+                (ch,),
+                max_order,
+                reps=ctx.reps(minimum=2),
+                seed=seed,
+                config=config,
+            )
     return out
 
 
 def _t2_numbers(off, ch: str, order: int) -> tuple[float, float, float]:
     s = summary_of(off.results[order], ch)
     return (s.get("psi_t", math.nan), s.get("psi_f", math.nan), s.get("delta_tp", math.nan))
+
+
+def _r1_split(results: list[dict[str, Any]]) -> str:
+    """R1's replicates: Ψ_T = 0 / never faulty in the counted time / of all (bimodality)."""
+    rows = [r for res in results for r in res.get("rows", []) if r["robot"] == "tb3_0"]
+    zero = sum(1 for r in rows if r["psi_t"] is not None and r["psi_t"] == 0)
+    never = sum(1 for r in rows if r["psi_t"] is None)
+    return f"{zero} / {never} / {len(rows)}"
 
 
 def exp_single(ctx: Context) -> Section:
@@ -227,10 +293,18 @@ def exp_single(ctx: Context) -> Section:
             ours = _t2_numbers(off, ch, order)
             theirs = paper.TABLE2[(ch, lo, order)]
             ysz = f2(mean_size(off.loo.get(order, {}), ch), 0) if order else "–"
-            rows.append([ch, f"({lo}, 1)", order,
-                         f"{f2(theirs[0])} / {f2(ours[0])} ({diff(ours[0], theirs[0])})",
-                         f"{f2(theirs[1])} / {f2(ours[1])} ({diff(ours[1], theirs[1])})",
-                         f"{f2(theirs[2])} / {f2(ours[2])} ({diff(ours[2], theirs[2])})", ysz])  # fmt: skip
+            rows.append(
+                [
+                    ch,
+                    f"({lo}, 1)",
+                    order,
+                    f"{f2(theirs[0])} / {f2(ours[0])} ({diff(ours[0], theirs[0])})",
+                    f"{f2(theirs[1])} / {f2(ours[1])} ({diff(ours[1], theirs[1])})",
+                    f"{f2(theirs[2])} / {f2(ours[2])} ({diff(ours[2], theirs[2])})",
+                    ysz,
+                    _r1_split(off.results[order]),
+                ]
+            )
             data[f"{ch}-{lo}-{order}"] = {"ours": ours, "paper": theirs}
             if math.isfinite(ours[0]):
                 within.append(abs(ours[0] - theirs[0]) <= 0.15)
@@ -239,35 +313,62 @@ def exp_single(ctx: Context) -> Section:
             if order == 0:
                 prev = ours
     labels = [f"{ch[0].upper()}{lo}-Y{o}" for (ch, lo) in cells for o in (0, 1, 2)]
-    fig = figures.bars(ctx.figures / "fig06_table2_psi_t.png", labels,
-                       {"paper Ψ_T": [paper.TABLE2[(ch, lo, o)][0] for (ch, lo) in cells
-                                      for o in (0, 1, 2)],
-                        "ours Ψ_T": [data[f"{ch}-{lo}-{o}"]["ours"][0] for (ch, lo) in cells
-                                     for o in (0, 1, 2)]},
-                       ylabel="median Ψ_T", title="Table 2 / Fig. 6")  # fmt: skip
+    fig = figures.bars(
+        ctx.figures / "fig06_table2_psi_t.png",
+        labels,
+        {
+            "paper Ψ_T": [paper.TABLE2[(ch, lo, o)][0] for (ch, lo) in cells for o in (0, 1, 2)],
+            "ours Ψ_T": [
+                data[f"{ch}-{lo}-{o}"]["ours"][0] for (ch, lo) in cells for o in (0, 1, 2)
+            ],
+        },
+        ylabel="median Ψ_T",
+        title="Table 2 / Fig. 6",
+    )
     n_in = sum(within)
-    body = "\n\n".join([
-        f"Medians over {ctx.reps(minimum=2)} replicates (Ψ_T over the degrading robot R1, "
-        "Ψ_F over every robot, δ over R1's true-positive onsets); each cell reads "
-        "paper / ours (ours − paper). Y_n for replicate i is built leave-one-out from the "
-        f"other replicates' order-(n−1) detections ({paper.TABLE2_SOURCE}; protocol "
-        "aapd-paper.tex:315).",
-        table(["channel", "R2-R10 range", "order", "Ψ_T", "Ψ_F", "δ", "|Y| (mean LOO)"], rows),
-        _notes(
-            f"{n_in} of {len(within)} Ψ_T medians are within ±0.15 of the paper; orders 1-2 "
-            f"≥ order 0 in {sum(monotone)} of {len(monotone)} cells.",
-            "Per-replicate Ψ_T is bimodal (0 when R1 degrades too slowly to be detected "
-            "before the end, or is caught late), so a 10-replicate median moves by up to "
-            "0.3 between seed sets (DESIGN.md §5); the `calibration` section pools 30.",
-            "Where our order-1/2 gain is smaller than the paper's, the reason we believe "
-            "is Y's size: our u test keeps many near-duplicates, so Y stimulates healthy "
-            "paratopes too, and k1·max m(p, ŷ) (≤ 0.36) adds little against k3 = 1.2.",
-        ),
-    ])  # fmt: skip
-    return Section("single-degrading", "Single degrading robot (Table 2, Fig. 6)", body, [fig],
-                   {"cells": data},
-                   [("Table 2 Ψ_T medians within ±0.15", n_in == len(within) and bool(within)),
-                    ("orders 1-2 ≥ order 0 in Ψ_T", all(monotone))])  # fmt: skip
+    body = "\n\n".join(
+        [
+            f"Medians over {ctx.reps(minimum=2)} replicates (Ψ_T over the degrading robot R1, "
+            "Ψ_F over every robot, δ over R1's true-positive onsets); each cell reads "
+            "paper / ours (ours − paper). Y_n for replicate i is built leave-one-out from the "
+            f"other replicates' order-(n−1) detections ({paper.TABLE2_SOURCE}; protocol "
+            "aapd-paper.tex:315).",
+            table(
+                [
+                    "channel",
+                    "R2-R10 range",
+                    "order",
+                    "Ψ_T",
+                    "Ψ_F",
+                    "δ",
+                    "|Y| (mean LOO)",
+                    "R1 Ψ_T = 0 / never faulty / runs",
+                ],
+                rows,
+            ),
+            _notes(
+                f"{n_in} of {len(within)} Ψ_T medians are within ±0.15 of the paper; orders 1-2 "
+                f"≥ order 0 in {sum(monotone)} of {len(monotone)} cells.",
+                "Per-replicate Ψ_T is bimodal (0 when R1 degrades too slowly to be detected "
+                "before the end, or is caught late), so a 10-replicate median moves by up to "
+                "0.3 between seed sets (DESIGN.md §5); the `calibration` section pools 30.",
+                "Where our order-1/2 gain is smaller than the paper's, the reason we believe "
+                "is Y's size: our u test keeps many near-duplicates, so Y stimulates healthy "
+                "paratopes too, and k1·max m(p, ŷ) (≤ 0.36) adds little against k3 = 1.2.",
+            ),
+        ]
+    )
+    return Section(
+        "single-degrading",
+        "Single degrading robot (Table 2, Fig. 6)",
+        body,
+        [fig],
+        {"cells": data},
+        [
+            ("Table 2 Ψ_T medians within ±0.15", n_in == len(within) and bool(within)),
+            ("orders 1-2 ≥ order 0 in Ψ_T", all(monotone)),
+        ],
+    )
 
 
 # -- Figs. 7 and 8: closed loop with instant reset --------------------------------------
@@ -299,8 +400,10 @@ def _online_grid(ctx: Context, name: str, axis: str, values: Sequence[int]) -> S
                 ov = {"channel": ch, axis: v}
                 if axis == "robots":
                     ov["n_degrading"] = 1
-                tasks += [ctx.task(f"{name}-{ch}-{v}-o{order}", name, ov, replicate=k,
-                                   closed_loop=loop) for k in range(reps)]  # fmt: skip
+                tasks += [
+                    ctx.task(f"{name}-{ch}-{v}-o{order}", name, ov, replicate=k, closed_loop=loop)
+                    for k in range(reps)
+                ]
             res = ctx.run(tasks)
             line = []
             for v in values:
@@ -310,9 +413,14 @@ def _online_grid(ctx: Context, name: str, axis: str, values: Sequence[int]) -> S
                 data[f"{ch}-o{order}-{v}"] = {"delta": d, "tp": tp, "fp": fp}
                 line.append(d)
             series[f"{ch} Y{order}"] = line
-    fig = figures.lines(ctx.figures / f"{name}.png", values, series,
-                        xlabel="N" if axis == "robots" else "degrading robots K",
-                        ylabel="median δ", title=name)  # fmt: skip
+    fig = figures.lines(
+        ctx.figures / f"{name}.png",
+        values,
+        series,
+        xlabel="N" if axis == "robots" else "degrading robots K",
+        ylabel="median δ",
+        title=name,
+    )
     label = "N" if axis == "robots" else "K"
     body = table(["channel", "order", label, "median δ", "TP", "FP", "FP / replicate"], rows)
     return Section(name, "", body, [fig], data)
@@ -320,36 +428,40 @@ def _online_grid(ctx: Context, name: str, axis: str, values: Sequence[int]) -> S
 
 def exp_swarm_size(ctx: Context) -> Section:
     """Fig. 7: N = 2…10, R1 degrades, online with instant reset."""
-    ns = ctx.grid((2, 3, 5, 7, 10), (3, 10))
+    ns = ctx.grid((2, 5, 10), (3, 10))
     sec = _online_grid(ctx, "swarm-size", "robots", ns)
     sec.title = "Swarm size N (Fig. 7), online with instant reset"
-    sec.body = "\n\n".join([
-        f"Closed loop: the monitor runs live; a detected robot is reset in place to its "
-        f"initial d (aapd-paper.tex:410); k̂2 = k2·9/(N−1). N ∈ {ns}; "
-        f"{ctx.reps(0.5) if not ctx.quick else 1} replicate(s) per point (a coarser grid "
-        "than the paper's 2…10 × 10 replicates, to fit the time bar). δ = min(d_l, d_r) "
-        "(motor) or d_S (sensor) at each recall; TP when δ ≤ 0.75.",
-        sec.body,
-        "Paper (qualitative, aapd-paper.tex:420): order 0 keeps a consistent TP rate with "
-        "false positives mostly eliminated for N ≥ 5, δ insensitive to N above that; "
-        "order 2 on X_S keeps a high FP rate for all N. Compare the FP/replicate column "
-        "across N: our runs show the same direction when it falls with N.",
-    ])  # fmt: skip
+    sec.body = "\n\n".join(
+        [
+            f"Closed loop: the monitor runs live; a detected robot is reset in place to its "
+            f"initial d (aapd-paper.tex:410); k̂2 = k2·9/(N−1). N ∈ {ns}; "
+            f"{ctx.reps(0.5) if not ctx.quick else 1} replicate(s) per point (a coarser grid "
+            "than the paper's 2…10 × 10 replicates, to fit the time bar). δ = min(d_l, d_r) "
+            "(motor) or d_S (sensor) at each recall; TP when δ ≤ 0.75.",
+            sec.body,
+            "Paper (qualitative, aapd-paper.tex:420): order 0 keeps a consistent TP rate with "
+            "false positives mostly eliminated for N ≥ 5, δ insensitive to N above that; "
+            "order 2 on X_S keeps a high FP rate for all N. Compare the FP/replicate column "
+            "across N: our runs show the same direction when it falls with N.",
+        ]
+    )
     return sec
 
 
 def exp_multi(ctx: Context) -> Section:
     """Fig. 8: N = 10, K = 1…10 degrading robots, online with instant reset."""
-    ks = ctx.grid((1, 3, 5, 7, 10), (1, 5))
+    ks = ctx.grid((1, 5, 10), (1, 5))
     sec = _online_grid(ctx, "multi-degrading", "n_degrading", ks)
     sec.title = "Several degrading robots K (Fig. 8), online with instant reset"
-    sec.body = "\n\n".join([
-        f"N = 10, K ∈ {ks} robots degrade (R1…R_K), the rest static in (0.75, 1); closed "
-        "loop with instant reset as Fig. 7.",
-        sec.body,
-        "Paper (aapd-paper.tex:427): order 0 stable with few FPs for any K; more TPs and a "
-        "lower median δ as K grows; FPs rise for higher orders once K ≥ 6.",
-    ])  # fmt: skip
+    sec.body = "\n\n".join(
+        [
+            f"N = 10, K ∈ {ks} robots degrade (R1…R_K), the rest static in (0.75, 1); closed "
+            "loop with instant reset as Fig. 7.",
+            sec.body,
+            "Paper (aapd-paper.tex:427): order 0 stable with few FPs for any K; more TPs and a "
+            "lower median δ as K grows; FPs rise for higher orders once K ≥ 6.",
+        ]
+    )
     return sec
 
 
@@ -359,15 +471,26 @@ def exp_diagnosis(ctx: Context) -> Section:
     tr = training(ctx)
     reps = ctx.reps(minimum=1)
     loop = ClosedLoop({"motor": tr["Y1"]}, ("motor",), instant=False)
-    res = ctx.run([ctx.task("diagnosis", "diagnosis", None, replicate=k, closed_loop=loop)
-                   for k in range(reps)])  # fmt: skip
+    res = ctx.run(
+        [
+            ctx.task("diagnosis", "diagnosis", None, replicate=k, closed_loop=loop)
+            for k in range(reps)
+        ]
+    )
     cats = {"both": 0, "left": 0, "right": 0, "false-positive": 0}
     correct = diagnosed = correct_tp = diagnosed_tp = 0
     for r in res:
         for rc in r.get("recalls", []):
             left, right = rc["d_l"] <= 0.75, rc["d_r"] <= 0.75
-            truth = ("both" if left and right else "left" if left else "right" if right
-                     else "false-positive")  # fmt: skip
+            truth = (
+                "both"
+                if left and right
+                else "left"
+                if left
+                else "right"
+                if right
+                else "false-positive"
+            )
             cats[truth] += 1
             dg = rc.get("diagnosis")
             if dg in cats:
@@ -382,29 +505,61 @@ def exp_diagnosis(ctx: Context) -> Section:
     acc_tp = correct_tp / diagnosed_tp if diagnosed_tp else math.nan
     p = paper.DIAGNOSIS
     rows = [
-        ["detections: both motors", f2(p["both_share"].value), f2(share["both"]),
-         diff(share["both"], p["both_share"].value), p["both_share"].source],
-        ["detections: false positive", f2(p["fp_share"].value), f2(share["false-positive"]),
-         diff(share["false-positive"], p["fp_share"].value), p["fp_share"].source],
-        ["diagnoses correct", f2(p["accuracy"].value), f2(acc), diff(acc, p["accuracy"].value),
-         p["accuracy"].source],
-        ["diagnoses correct, FP left out", f2(p["accuracy_without_fp"].value), f2(acc_tp),
-         diff(acc_tp, p["accuracy_without_fp"].value), p["accuracy_without_fp"].source],
-    ]  # fmt: skip
-    body = "\n\n".join([
-        f"N = 10, R1's motors degrade; first order model with the training Y_M.1 "
-        f"({tr['Y1'].size('motor')} ŷ, labelled by ground truth at detection) runs live; "
-        f"a detected robot returns to base for repair. {reps} replicates, {total} "
-        f"detections ({cats['left']} left, {cats['right']} right), {diagnosed} diagnosed.",
-        table(["quantity", "paper", "ours", "diff", "source"], rows),
-        _notes(
-            "A detection is diagnosed by the label of the best-matching ŷ (highest m > 0); "
-            "no match leaves it undiagnosed (aapd-paper.tex:459).",
-        ),
-    ])  # fmt: skip
-    return Section("diagnosis", "Diagnosis (Fig. 9)", body, [],
-                   {"shares": share, "accuracy": acc, "accuracy_without_fp": acc_tp,
-                    "diagnosed": diagnosed, "detections": total})  # fmt: skip
+        [
+            "detections: both motors",
+            f2(p["both_share"].value),
+            f2(share["both"]),
+            diff(share["both"], p["both_share"].value),
+            p["both_share"].source,
+        ],
+        [
+            "detections: false positive",
+            f2(p["fp_share"].value),
+            f2(share["false-positive"]),
+            diff(share["false-positive"], p["fp_share"].value),
+            p["fp_share"].source,
+        ],
+        [
+            "diagnoses correct",
+            f2(p["accuracy"].value),
+            f2(acc),
+            diff(acc, p["accuracy"].value),
+            p["accuracy"].source,
+        ],
+        [
+            "diagnoses correct, FP left out",
+            f2(p["accuracy_without_fp"].value),
+            f2(acc_tp),
+            diff(acc_tp, p["accuracy_without_fp"].value),
+            p["accuracy_without_fp"].source,
+        ],
+    ]
+    body = "\n\n".join(
+        [
+            f"N = 10, R1's motors degrade; first order model with the training Y_M.1 "
+            f"({tr['Y1'].size('motor')} ŷ, labelled by ground truth at detection) runs live; "
+            f"a detected robot returns to base for repair. {reps} replicates, {total} "
+            f"detections ({cats['left']} left, {cats['right']} right), {diagnosed} diagnosed.",
+            table(["quantity", "paper", "ours", "diff", "source"], rows),
+            _notes(
+                "A detection is diagnosed by the label of the best-matching ŷ (highest m > 0); "
+                "no match leaves it undiagnosed (aapd-paper.tex:459).",
+            ),
+        ]
+    )
+    return Section(
+        "diagnosis",
+        "Diagnosis (Fig. 9)",
+        body,
+        [],
+        {
+            "shares": share,
+            "accuracy": acc,
+            "accuracy_without_fp": acc_tp,
+            "diagnosed": diagnosed,
+            "detections": total,
+        },
+    )
 
 
 # -- Fig. 10: complete failures ---------------------------------------------------------
@@ -415,25 +570,33 @@ def complete_results(ctx: Context) -> dict[str, Any]:
     """Offline orders 0-1 for H1-H3 at every N, Y_{M.C}/Y_{S.C} from R1's detections."""
     if "complete" in ctx.store:
         return ctx.store["complete"]
-    ns = ctx.grid((2, 3, 5, 7, 10), (3, 10))
+    ns = ctx.grid((2, 5, 10), (3, 10))
     reps = ctx.reps(minimum=2)
     out: dict[tuple[str, int], Any] = {}
     for h, ch in _FAULT_CHANNEL.items():
         for n in ns:
-            out[(h, n)] = ctx.offline(f"cf-{h}-{n}", "complete-failure",
-                                      {"fault": h, "robots": n}, (ch,), 0, reps=reps,
-                                      cleanup=False)  # fmt: skip
-    from aapd_tools.model.paratopes import CHANNEL_COLUMNS  # noqa: PLC0415
-    from aapd_tools.model.repertoire import build_repertoire  # noqa: PLC0415
-    from aapd_tools.reproduce.tasks import candidates_from  # noqa: PLC0415
+            out[(h, n)] = ctx.offline(
+                f"cf-{h}-{n}",
+                "complete-failure",
+                {"fault": h, "robots": n},
+                (ch,),
+                0,
+                reps=reps,
+                cleanup=False,
+            )
+    from aapd_tools.model.paratopes import CHANNEL_COLUMNS
+    from aapd_tools.model.repertoire import build_repertoire
+    from aapd_tools.reproduce.tasks import candidates_from
 
     ys: dict[str, Repertoire] = {}
     n_ref = max(ns)
     for ch, hs in (("motor", ("H1", "H2")), ("sensor", ("H3",))):
-        cands = [c for h in hs for c in candidates_from(out[(h, n_ref)].results[0])
-                 if c.robot == "tb3_0"]  # fmt: skip
-        ys[ch] = build_repertoire(cands, order=1, config=ctx.config, channels=(ch,),
-                                  dims={ch: CHANNEL_COLUMNS[ch]})  # fmt: skip
+        cands = [
+            c for h in hs for c in candidates_from(out[(h, n_ref)].results[0]) if c.robot == "tb3_0"
+        ]
+        ys[ch] = build_repertoire(
+            cands, order=1, config=ctx.config, channels=(ch,), dims={ch: CHANNEL_COLUMNS[ch]}
+        )
     first: dict[tuple[str, int], list] = {}
     for (h, n), off in out.items():
         ch = _FAULT_CHANNEL[h]
@@ -442,10 +605,19 @@ def complete_results(ctx: Context) -> dict[str, Any]:
             y = ys[ch]
             if n == n_ref:  # leave this replicate's own paratopes out
                 hs = ("H1", "H2") if ch == "motor" else ("H3",)
-                cands = [c for hh in hs for c in candidates_from(out[(hh, n_ref)].results[0])
-                         if c.robot == "tb3_0" and c.run != base.run]  # fmt: skip
-                y = build_repertoire(cands, order=1, config=ctx.config, channels=(ch,),
-                                     dims={ch: CHANNEL_COLUMNS[ch]})  # fmt: skip
+                cands = [
+                    c
+                    for hh in hs
+                    for c in candidates_from(out[(hh, n_ref)].results[0])
+                    if c.robot == "tb3_0" and c.run != base.run
+                ]
+                y = build_repertoire(
+                    cands,
+                    order=1,
+                    config=ctx.config,
+                    channels=(ch,),
+                    dims={ch: CHANNEL_COLUMNS[ch]},
+                )
             tasks.append(dataclasses.replace(base, order=1, repertoire=y))
         first[(h, n)] = ctx.run(tasks)
         ctx.cleanup(off)
@@ -471,28 +643,59 @@ def exp_complete(ctx: Context) -> Section:
                 data[f"{h}-o{order}-{n}"] = {"psi_t": pt, "psi_f": pf}
                 line.append(pt)
                 if order == 0 and n == max(cr["ns"]):
-                    ok = math.isfinite(pt) and pt >= 0.9 and (pf if math.isfinite(pf) else 0) <= 0.05
+                    ok = (
+                        math.isfinite(pt) and pt >= 0.9 and (pf if math.isfinite(pf) else 0) <= 0.05
+                    )
                     checks.append((f"{h} at N = 10: Ψ_T ≈ 1, Ψ_F ≈ 0 (order 0)", ok))
             series[f"{h} Y{order}"] = line
-    fig = figures.lines(ctx.figures / "fig10_complete_failure.png", cr["ns"], series,
-                        xlabel="N", ylabel="median Ψ_T (R1)", title="Fig. 10")  # fmt: skip
-    ysz = [["Y_M.C", f2(paper.Y_SIZES["Y_M.C"].value, 0), cr["ys"]["motor"].size("motor"),
-            paper.Y_SIZES["Y_M.C"].source],
-           ["Y_S.C", f2(paper.Y_SIZES["Y_S.C"].value, 0), cr["ys"]["sensor"].size("sensor"),
-            paper.Y_SIZES["Y_S.C"].source]]  # fmt: skip
-    body = "\n\n".join([
-        f"R1 has the complete failure from t = 0 (H1: d_l = d_r = 0; H2: d_l = 0; H3: "
-        f"d_S = 0), R2-RN static in (0.75, 1); offline, {cr['reps']} replicates per point. "
-        "Ψ_T is R1's (median), Ψ_F over every robot, F_β (β = 1) time-pooled. Paper: order "
-        "0 detects H1/H2 with Ψ_T = 1 for every N, H3 consistently only at N = 10; Ψ_F ≈ 0 "
-        "for N ≥ 3 (order 0) / N ≥ 5 (order 1) (aapd-paper.tex:484-485).",
-        table(["fault", "order", "N", "Ψ_T (R1)", "Ψ_F", "F_β"], rows),
-        "Repertoires of complete failures (R1's order-0 detections at the largest N, "
-        "leave-one-out for that N):",
-        table(["repertoire", "paper", "ours", "source"], ysz),
-    ])  # fmt: skip
-    return Section("complete-failure", "Complete failures H1-H3 (Fig. 10)", body, [fig], data,
-                   checks)  # fmt: skip
+    fig = figures.lines(
+        ctx.figures / "fig10_complete_failure.png",
+        cr["ns"],
+        series,
+        xlabel="N",
+        ylabel="median Ψ_T (R1)",
+        title="Fig. 10",
+    )
+    ysz = [
+        [
+            "Y_M.C",
+            f2(paper.Y_SIZES["Y_M.C"].value, 0),
+            cr["ys"]["motor"].size("motor"),
+            paper.Y_SIZES["Y_M.C"].source,
+        ],
+        [
+            "Y_S.C",
+            f2(paper.Y_SIZES["Y_S.C"].value, 0),
+            cr["ys"]["sensor"].size("sensor"),
+            paper.Y_SIZES["Y_S.C"].source,
+        ],
+    ]
+    body = "\n\n".join(
+        [
+            f"R1 has the complete failure from t = 0 (H1: d_l = d_r = 0; H2: d_l = 0; H3: "
+            f"d_S = 0), R2-RN static in (0.75, 1); offline, {cr['reps']} replicates per point. "
+            "Ψ_T is R1's (median), Ψ_F over every robot, F_β (β = 1) time-pooled. Paper: order "
+            "0 detects H1/H2 with Ψ_T = 1 for every N, H3 consistently only at N = 10; Ψ_F ≈ 0 "
+            "for N ≥ 3 (order 0) / N ≥ 5 (order 1) (aapd-paper.tex:484-485).",
+            table(["fault", "order", "N", "Ψ_T (R1)", "Ψ_F", "F_β"], rows),
+            "Repertoires of complete failures (R1's order-0 detections at the largest N, "
+            "leave-one-out for that N):",
+            table(["repertoire", "paper", "ours", "source"], ysz),
+            _notes(
+                "Our Y_C are larger than the paper's: every population above F is offered "
+                "once, and the u test (G averaged over 11 offsets, u = 1.2) rejects only "
+                "near-identical paratopes; an H2 robot circles, so its 5 s paratopes differ "
+                "in turn phase and noise and most pass. The paper's 11/14 suggest a stricter "
+                "test (see the max-offset variant in `calibration`).",
+                "Where Ψ_T of H3 is below 1 at small N, the reason is the paper's own: R1 is "
+                "rarely within another robot's range, so γ = r_max most of the time "
+                "(aapd-paper.tex:486).",
+            ),
+        ]
+    )
+    return Section(
+        "complete-failure", "Complete failures H1-H3 (Fig. 10)", body, [fig], data, checks
+    )
 
 
 def exp_comparison(ctx: Context) -> Section:
@@ -506,18 +709,28 @@ def exp_comparison(ctx: Context) -> Section:
         fb = s.get("fbeta", math.nan)
         data[h] = fb
         kind = "motor" if ch == "motor" else "sensor"
-        quoted = {m: paper.COMPARISON_FBETA[(m, kind)] for m in
-                  ("AAPD (paper)", "ML-B", "ML-N", "CRM-B")}  # fmt: skip
-        rows.append([h, f2(fb), *[f"{f2(lo)}–{f2(hi)}" if lo != hi else f2(lo)
-                                  for lo, hi in quoted.values()]])  # fmt: skip
-    body = "\n\n".join([
-        f"Zeroth order, N = {n}, time-pooled F_β (β = 1) over every robot of every replicate "
-        f"beside the medians the paper quotes ({paper.COMPARISON_SOURCE}; ML-B/ML-N/CRM-B "
-        "from Carminati et al. 2024 Fig. 1B, dispersion, N = 20 with ideal healthy robots).",
-        table(["fault", "ours (AAPD)", "AAPD (paper)", "ML-B", "ML-N", "CRM-B"], rows),
-        _notes("Informal: the other models ran other swarms and behaviours; only the order "
-               "of magnitude is comparable (as the paper says)."),
-    ])  # fmt: skip
+        quoted = {
+            m: paper.COMPARISON_FBETA[(m, kind)] for m in ("AAPD (paper)", "ML-B", "ML-N", "CRM-B")
+        }
+        rows.append(
+            [
+                h,
+                f2(fb),
+                *[f"{f2(lo)}–{f2(hi)}" if lo != hi else f2(lo) for lo, hi in quoted.values()],
+            ]
+        )
+    body = "\n\n".join(
+        [
+            f"Zeroth order, N = {n}, time-pooled F_β (β = 1) over every robot of every replicate "
+            f"beside the medians the paper quotes ({paper.COMPARISON_SOURCE}; ML-B/ML-N/CRM-B "
+            "from Carminati et al. 2024 Fig. 1B, dispersion, N = 20 with ideal healthy robots).",
+            table(["fault", "ours (AAPD)", "AAPD (paper)", "ML-B", "ML-N", "CRM-B"], rows),
+            _notes(
+                "Informal: the other models ran other swarms and behaviours; only the order "
+                "of magnitude is comparable (as the paper says)."
+            ),
+        ]
+    )
     return Section("comparison", "Comparison with CRM-B / ML-B / ML-N (F_β)", body, [], data)
 
 
@@ -525,15 +738,22 @@ def exp_comparison(ctx: Context) -> Section:
 def exp_sudden(ctx: Context) -> Section:
     """Fig. 11: K robots drop to 2/3 of their coefficients at 5 min, orders 0-2 offline."""
     tr = training(ctx)
-    ks = ctx.grid((1, 3, 5, 7, 10), (1, 5))
+    ks = ctx.grid((1, 3, 6, 10), (1, 5))
     orders = ctx.grid((0, 1, 2), (0, 1))
     reps = ctx.reps(minimum=1)
     rows, data = [], {}
     series: dict[str, list[float]] = {}
     fixed = {1: tr["Y1"], 2: tr["Y2"]}
     for k_ in ks:
-        off = ctx.offline(f"sudden-{k_}", "sudden", {"sudden_robots": k_}, ("motor", "sensor"),
-                          max(orders), reps=reps, fixed=fixed)  # fmt: skip
+        off = ctx.offline(
+            f"sudden-{k_}",
+            "sudden",
+            {"sudden_robots": k_},
+            ("motor", "sensor"),
+            max(orders),
+            reps=reps,
+            fixed=fixed,
+        )
         for order in orders:
             res = off.results[order]
             for ch in ("motor", "sensor"):
@@ -542,16 +762,24 @@ def exp_sudden(ctx: Context) -> Section:
                 rows.append([ch, order, k_, f2(pt), f2(pf)])
                 data[f"{ch}-o{order}-{k_}"] = {"psi_t": pt, "psi_f": pf}
                 series.setdefault(f"{ch} Y{order}", []).append(pt)
-    fig = figures.lines(ctx.figures / "fig11_sudden.png", ks, series, xlabel="K",
-                        ylabel="median Ψ_T", title="Fig. 11")  # fmt: skip
-    body = "\n\n".join([
-        f"N = 10, every robot static in (0.75, 1); at 5 min K robots drop to 2/3 of their "
-        f"coefficients (0.5 < d < 0.67); offline with the training Y_1/Y_2; {reps} "
-        "replicates.",
-        table(["channel", "order", "K", "median Ψ_T", "median Ψ_F"], rows),
-        "Paper (aapd-paper.tex:501-503): motor Ψ_F median 0 for every K; order-0 Ψ_T falls "
-        "as K grows; orders 1-2 raise Ψ_T; sensor Ψ_T = Ψ_F = 0 (median) for every K.",
-    ])  # fmt: skip
+    fig = figures.lines(
+        ctx.figures / "fig11_sudden.png",
+        ks,
+        series,
+        xlabel="K",
+        ylabel="median Ψ_T",
+        title="Fig. 11",
+    )
+    body = "\n\n".join(
+        [
+            f"N = 10, every robot static in (0.75, 1); at 5 min K robots drop to 2/3 of their "
+            f"coefficients (0.5 < d < 0.67); offline with the training Y_1/Y_2; {reps} "
+            "replicates.",
+            table(["channel", "order", "K", "median Ψ_T", "median Ψ_F"], rows),
+            "Paper (aapd-paper.tex:501-503): motor Ψ_F median 0 for every K; order-0 Ψ_T falls "
+            "as K grows; orders 1-2 raise Ψ_T; sensor Ψ_T = Ψ_F = 0 (median) for every K.",
+        ]
+    )
     return Section("sudden", "Sudden drop to 2/3 (Fig. 11)", body, [fig], data)
 
 
@@ -570,51 +798,91 @@ def exp_foraging(ctx: Context) -> Section:
         best = max(meds, key=lambda d: meds[d])
         cfg = dataclasses.replace(ctx.config, lpf=a == "LPF")
         loop = ClosedLoop({"motor": tr["Y2"], "sensor": tr["Y1"]}, ("motor", "sensor"))
-        res = ctx.run([ctx.task(f"forage-{_combo_name(*c)}", "foraging",
-                                {"algorithm": a, "arena": e, "robots": n}, replicate=k,
-                                closed_loop=loop, config=cfg, swarm=True)
-                       for k in range(reps)])  # fmt: skip
+        res = ctx.run(
+            [
+                ctx.task(
+                    f"forage-{_combo_name(*c)}",
+                    "foraging",
+                    {"algorithm": a, "arena": e, "robots": n},
+                    replicate=k,
+                    closed_loop=loop,
+                    config=cfg,
+                    swarm=True,
+                )
+                for k in range(reps)
+            ]
+        )
         ours = med([r["swarm"]["deposited"] for r in res])
         ratio = ours / meds[best] if meds[best] else math.nan
         ratios.append(ratio)
         p = paper.TABLE3[c]
-        rows.append([_combo_name(*c), f2(best), f2(meds[best], 1), f2(ours, 1),
-                     f"{p:.0%}", f"{ratio:.0%}" if math.isfinite(ratio) else "–",
-                     diff(ratio, p)])  # fmt: skip
+        rows.append(
+            [
+                _combo_name(*c),
+                f2(best),
+                f2(meds[best], 1),
+                f2(ours, 1),
+                f"{p:.0%}",
+                f"{ratio:.0%}" if math.isfinite(ratio) else "–",
+                diff(ratio, p),
+            ]
+        )
         lost = [r["swarm"]["lost_battery"] for r in res]
-        lost_rows.append([_combo_name(*c), f2(float(np.mean(lost)), 1), int(np.max(lost)),
-                          f2(float(np.mean([r["swarm"]["lost_immobile"] for r in res])), 1)])  # fmt: skip
-        data[_combo_name(*c)] = {"best_d0": best, "oracle": meds[best], "aapd": ours,
-                                 "ratio": ratio, "paper": p}  # fmt: skip
+        lost_rows.append(
+            [
+                _combo_name(*c),
+                f2(float(np.mean(lost)), 1),
+                int(np.max(lost)),
+                f2(float(np.mean([r["swarm"]["lost_immobile"] for r in res])), 1),
+            ]
+        )
+        data[_combo_name(*c)] = {
+            "best_d0": best,
+            "oracle": meds[best],
+            "aapd": ours,
+            "ratio": ratio,
+            "paper": p,
+        }
         if n == 10 and res:
             fin = res[0]["swarm"]["final"]
             worst = min(fin.items(), key=lambda kv: min(kv[1]))
             final_rows.append([_combo_name(*c), worst[0], f2(worst[1][0]), f2(worst[1][1])])
-    fig = figures.bars(ctx.figures / "fig13_foraging.png", [_combo_name(*c) for c in COMBOS],
-                       {"paper": [paper.TABLE3[c] for c in COMBOS], "ours": ratios},
-                       ylabel="AAPD / best-d0 (median resources)", title="Table 3")  # fmt: skip
+    fig = figures.bars(
+        ctx.figures / "fig13_foraging.png",
+        [_combo_name(*c) for c in COMBOS],
+        {"paper": [paper.TABLE3[c] for c in COMBOS], "ours": ratios},
+        ylabel="AAPD / best-d0 (median resources)",
+        title="Table 3",
+    )
     fin_ok = [r for r in ratios if math.isfinite(r)]
     ok = bool(fin_ok) and min(fin_ok) >= 0.7
-    body = "\n\n".join([
-        f"Every robot degrades (1-15 %/s), P = 1; AAPD: motor second order (training "
-        f"Y_M.2, {tr['Y2'].size('motor')} ŷ), sensor first order (Y_S.1, "
-        f"{tr['Y1'].size('sensor')} ŷ), live, detected robots return to base and are "
-        "repaired on the detected channel; LPF computes X_M only when the robot and ≥ 4 "
-        f"others move. {reps} replicate(s) per scenario. Best d0 from the Fig. 12 grid.",
-        "**Table 3** (AAPD median resources as a share of the best-d0 oracle's, "
-        f"{paper.TABLE3_SOURCE}):",
-        table(["scenario", "best d0", "oracle", "AAPD", "paper", "ours", "diff"], rows),
-        "**Fig. 14A**: robots that deplete their battery outside the base under AAPD "
-        "(paper: none for GPF; some for LPF, most in the constrained arena, "
-        "aapd-paper.tex:562):",
-        table(["scenario", "lost (battery) mean", "max", "lost (immobile) mean"], lost_rows),
-        "**Fig. 14B**: the most degraded robot at the end of replicate 0 (N = 10; paper, "
-        "GPF: empty d_l = 0.41, d_r = 0.65; constrained 0.35 / 0.49, aapd-paper.tex:564):",
-        table(["scenario", "robot", "d_l", "d_r"], final_rows),
-    ])  # fmt: skip
-    return Section("foraging", "Foraging with AAPD vs best d0 (Fig. 13, Table 3, Fig. 14)",
-                   body, [fig], data,
-                   [("foraging with AAPD ≥ 70 % of best-d0 in every scenario", ok)])  # fmt: skip
+    body = "\n\n".join(
+        [
+            f"Every robot degrades (1-15 %/s), P = 1; AAPD: motor second order (training "
+            f"Y_M.2, {tr['Y2'].size('motor')} ŷ), sensor first order (Y_S.1, "
+            f"{tr['Y1'].size('sensor')} ŷ), live, detected robots return to base and are "
+            "repaired on the detected channel; LPF computes X_M only when the robot and ≥ 4 "
+            f"others move. {reps} replicate(s) per scenario. Best d0 from the Fig. 12 grid.",
+            "**Table 3** (AAPD median resources as a share of the best-d0 oracle's, "
+            f"{paper.TABLE3_SOURCE}):",
+            table(["scenario", "best d0", "oracle", "AAPD", "paper", "ours", "diff"], rows),
+            "**Fig. 14A**: robots that deplete their battery outside the base under AAPD "
+            "(paper: none for GPF; some for LPF, most in the constrained arena, "
+            "aapd-paper.tex:562):",
+            table(["scenario", "lost (battery) mean", "max", "lost (immobile) mean"], lost_rows),
+            "**Fig. 14B**: the most degraded robot at the end of replicate 0 (N = 10; paper, "
+            "GPF: empty d_l = 0.41, d_r = 0.65; constrained 0.35 / 0.49, aapd-paper.tex:564):",
+            table(["scenario", "robot", "d_l", "d_r"], final_rows),
+        ]
+    )
+    return Section(
+        "foraging",
+        "Foraging with AAPD vs best d0 (Fig. 13, Table 3, Fig. 14)",
+        body,
+        [fig],
+        data,
+        [("foraging with AAPD ≥ 70 % of best-d0 in every scenario", ok)],
+    )
 
 
 # -- calibration ----------------------------------------------------------------------
@@ -623,75 +891,129 @@ def exp_calibration(ctx: Context) -> Section:
     base = ctx.config
     variants: list[tuple[str, ModelConfig, dict[str, Any]]] = [
         ("default (joint, per-sample noise, mean u test)", base, {}),
-        ("per-dimension G (equ:ok_spec as printed)",
-         dataclasses.replace(base, matching="per-dimension"), {}),
-        ("u test on the best offset (max)",
-         dataclasses.replace(base, similarity_reduce="max"), {}),
+        (
+            "per-dimension G (equ:ok_spec as printed)",
+            dataclasses.replace(base, matching="per-dimension"),
+            {},
+        ),
+        ("u test on the best offset (max)", dataclasses.replace(base, similarity_reduce="max"), {}),
         ("noise on r per robot", base, {"range_noise": "per-robot"}),
         ("no avoidance commit (avoid_commit_s = 0)", base, {"avoid_commit_s": 0.0}),
-    ]  # fmt: skip
+    ]
     pool = 1 if ctx.quick else 3
     rows, data = [], {}
     p_m = paper.TABLE2[("motor", 0.75, 0)], paper.TABLE2[("motor", 0.75, 1)]
     p_s = paper.TABLE2[("sensor", 0.75, 0)], paper.TABLE2[("sensor", 0.75, 1)]
     for j, (label, cfg, ov) in enumerate(variants):
-        seeds = [ctx.seed + i for i in range(pool if j == 0 else 1)]
         got: dict[str, Any] = {}
         for ch in ("motor", "sensor"):
+            seeds = [ctx.seed + i for i in range(pool if j == 0 and ch == "motor" else 1)]
             if ch == "sensor" and label.startswith(("per-dimension",)):
                 continue  # one dimension: the same as the default
             if ch == "motor" and "per robot" in label:
                 continue  # r does not enter the motor channel
-            offs = [table2_cells(ctx, cfg, seed=s, channels=(ch,), ranges=(0.75,),
-                                 label=f"c{j}" if j else "", overrides=ov,
-                                 max_order=1)[(ch, 0.75)] for s in seeds]  # fmt: skip
+            if ch == "sensor" and "avoidance" in label:
+                continue  # time bar: the walk variant on the motor channel only
+            offs = [
+                table2_cells(
+                    ctx,
+                    cfg,
+                    seed=s,
+                    channels=(ch,),
+                    ranges=(0.75,),
+                    label=f"c{j}" if j else "",
+                    overrides=ov,
+                    max_order=1,
+                )[(ch, 0.75)]
+                for s in seeds
+            ]
             r0 = [r for off in offs for r in off.results[0]]
             r1 = [r for off in offs for r in off.results[1]]
             s0, s1 = summary_of(r0, ch), summary_of(r1, ch)
-            got[ch] = (s0.get("psi_t"), s0.get("delta_tp"), s1.get("psi_t"), s0.get("psi_f"),
-                       float(np.mean([mean_size(off.loo[1], ch) for off in offs])))  # fmt: skip
-        h1 = ctx.offline(f"cal{j}-H1", "complete-failure",
-                         {"fault": "H1", "robots": 10, **ov}, ("motor",), 0,
-                         reps=ctx.reps(minimum=2), config=cfg)  # fmt: skip
+            got[ch] = (
+                s0.get("psi_t"),
+                s0.get("delta_tp"),
+                s1.get("psi_t"),
+                s0.get("psi_f"),
+                float(np.mean([mean_size(off.loo[1], ch) for off in offs])),
+            )
+        h1 = ctx.offline(
+            f"cal{j}-H1",
+            "complete-failure",
+            {"fault": "H1", "robots": 10, **ov},
+            ("motor",),
+            0,
+            reps=ctx.reps(minimum=2),
+            config=cfg,
+        )
         h1pt = summary_of(h1.results[0], "motor", robot="tb3_0").get("psi_t")
         m = got.get("motor")
         s = got.get("sensor")
-        rows.append([
-            label, len(seeds) * ctx.reps(minimum=2),
-            "–" if m is None else f"{f2(m[0])} / {f2(m[1])}",
-            "–" if m is None else f2(m[2]),
-            "–" if m is None else f2(m[4], 0),
-            "–" if s is None else f"{f2(s[0])} / {f2(s[1])}",
-            "–" if s is None else f2(s[2]),
-            "–" if s is None else f2(s[4], 0),
-            f2(h1pt),
-        ])  # fmt: skip
+        rows.append(
+            [
+                label,
+                (pool if j == 0 else 1) * ctx.reps(minimum=2),
+                "–" if m is None else f"{f2(m[0])} / {f2(m[1])}",
+                "–" if m is None else f2(m[2]),
+                "–" if m is None else f2(m[4], 0),
+                "–" if s is None else f"{f2(s[0])} / {f2(s[1])}",
+                "–" if s is None else f2(s[2]),
+                "–" if s is None else f2(s[4], 0),
+                f2(h1pt),
+            ]
+        )
         data[label] = {"motor": m, "sensor": s, "H1": h1pt}
-    rows.append(["paper", "10", f"{f2(p_m[0][0])} / {f2(p_m[0][2])}", f2(p_m[1][0]),
-                 f2(paper.Y_SIZES["Y_M.1"].value, 0), f"{f2(p_s[0][0])} / {f2(p_s[0][2])}",
-                 f2(p_s[1][0]), f2(paper.Y_SIZES["Y_S.1"].value, 0), "1.00"])  # fmt: skip
-    body = "\n\n".join([
-        "Table 2's (0.75, 1) cells and H1 at N = 10, one change at a time, paper parameters "
-        f"unchanged. The default row pools {pool} seed sets of {ctx.reps(minimum=2)} replicates "
-        "(each set builds its own leave-one-out Y, as the paper's protocol); the variants "
-        "use one set. Ψ_T / δ are order-0 medians, 'Ψ_T o1' is the first order's, |Y_1| the "
-        "mean leave-one-out size.",
-        table(["variant", "replicates", "motor Ψ_T / δ (o0)", "motor Ψ_T o1", "|Y_M.1|",
-               "sensor Ψ_T / δ (o0)", "sensor Ψ_T o1", "|Y_S.1|", "H1 Ψ_T (o0)"], rows),
-        _notes(
-            "Per-dimension G is the literal equation: a robot with both motors dead has a "
-            "flat ω ≈ 0.5 that matches every straight-driving neighbour in one of three "
-            "dimensions, so suppression hides it; if H1 Ψ_T drops here, the paper's own "
-            "result (H1 Ψ_T = 1) needs the joint reading, which is why it is the default "
-            "(DESIGN.md §5).",
-            "The max-offset u test rejects near-duplicates, so Y shrinks toward the "
-            "paper's 99/93; compare |Y| and the order-1 Ψ_T.",
-            "Noise on r per robot gives each robot a persistent range offset: more sensor "
-            "outliers (Ψ_T up) and more false positives.",
-        ),
-    ])  # fmt: skip
-    return Section("calibration", "Calibration: sensitivity to readings and simulator choices",
-                   body, [], data)  # fmt: skip
+    rows.append(
+        [
+            "paper",
+            "10",
+            f"{f2(p_m[0][0])} / {f2(p_m[0][2])}",
+            f2(p_m[1][0]),
+            f2(paper.Y_SIZES["Y_M.1"].value, 0),
+            f"{f2(p_s[0][0])} / {f2(p_s[0][2])}",
+            f2(p_s[1][0]),
+            f2(paper.Y_SIZES["Y_S.1"].value, 0),
+            "1.00",
+        ]
+    )
+    body = "\n\n".join(
+        [
+            "Table 2's (0.75, 1) cells and H1 at N = 10, one change at a time, paper parameters "
+            f"unchanged. The default row's motor cells pool {pool} seed sets of "
+            f"{ctx.reps(minimum=2)} replicates "
+            "(each set builds its own leave-one-out Y, as the paper's protocol); the variants "
+            "use one set. Ψ_T / δ are order-0 medians, 'Ψ_T o1' is the first order's, |Y_1| the "
+            "mean leave-one-out size.",
+            table(
+                [
+                    "variant",
+                    "replicates",
+                    "motor Ψ_T / δ (o0)",
+                    "motor Ψ_T o1",
+                    "|Y_M.1|",
+                    "sensor Ψ_T / δ (o0)",
+                    "sensor Ψ_T o1",
+                    "|Y_S.1|",
+                    "H1 Ψ_T (o0)",
+                ],
+                rows,
+            ),
+            _notes(
+                "Per-dimension G is the literal equation: a robot with both motors dead has a "
+                "flat ω ≈ 0.5 that matches every straight-driving neighbour in one of three "
+                "dimensions, so suppression hides it; if H1 Ψ_T drops here, the paper's own "
+                "result (H1 Ψ_T = 1) needs the joint reading, which is why it is the default "
+                "(DESIGN.md §5).",
+                "The max-offset u test rejects near-duplicates, so Y shrinks toward the "
+                "paper's 99/93; compare |Y| and the order-1 Ψ_T.",
+                "Noise on r per robot gives each robot a persistent range offset: more sensor "
+                "outliers (Ψ_T up) and more false positives.",
+            ),
+        ]
+    )
+    return Section(
+        "calibration", "Calibration: sensitivity to readings and simulator choices", body, [], data
+    )
 
 
 #: Target name -> experiment, in report order.

@@ -14,12 +14,12 @@ __all__ = [
     "D0_BEST_RANGE",
     "DIAGNOSIS",
     "FORAGING_RANGE",
-    "PaperValue",
     "TABLE2",
     "TABLE2_SOURCE",
     "TABLE3",
     "TABLE3_SOURCE",
     "Y_SIZES",
+    "PaperValue",
 ]
 
 

@@ -66,6 +66,7 @@ def reproduce(
     force: bool = False,
     progress: Callable[[int, int], None] | None = None,
     command: str | None = None,
+    duration_s: float | None = None,
 ) -> ReproduceResult:
     """Run experiments and write ``out/REPRODUCTION.md``, ``out/reproduction.json``.
 
@@ -82,6 +83,8 @@ def reproduce(
         force: replace an existing REPRODUCTION.md (the cache is always reused).
         progress: ``(done, total)`` callback per finished task.
         command: the command line written at the top of the report.
+        duration_s: simulated seconds per replicate instead of 900 (quick: 450); for
+            smoke tests, the report says so.
 
     Raises:
         ConfigError: unknown experiment or bad replicates.
@@ -89,6 +92,9 @@ def reproduce(
     """
     targets = resolve_targets(names)
     reps = DEFAULT_REPLICATES[quick] if replicates is None else replicates
+    if duration_s is not None and not duration_s > 0:
+        msg = f"duration_s must be > 0, got {duration_s!r}"
+        raise ConfigError(msg)
     if not isinstance(reps, int) or reps < 1:
         msg = f"replicates must be an integer ≥ 1, got {reps!r}"
         raise ConfigError(msg)
@@ -116,8 +122,18 @@ def reproduce(
         if progress:
             progress(count["done"], count["total"])
 
-    ctx = Context(ex, cache, out, replicates=reps, quick=quick, seed=seed,
-                  config=config or ModelConfig(), advance=advance, grow=grow)  # fmt: skip
+    ctx = Context(
+        ex,
+        cache,
+        out,
+        replicates=reps,
+        quick=quick,
+        seed=seed,
+        config=config or ModelConfig(),
+        advance=advance,
+        grow=grow,
+        duration_override_s=duration_s,
+    )
     t0 = time.perf_counter()
     sections = []
     try:
@@ -137,12 +153,18 @@ def reproduce(
         "tasks": count["total"],
         "cache_hits": cache.hits,
         "matching": ctx.config.matching,
+        "note": None if duration_s is None else f"Runs shortened to {duration_s:g} s.",
     }
     text = render(sections, header)
     with atomic_file(report, force=True) as tmp:
         tmp.write_text(text, encoding="utf-8")
-    doc = {"header": header, "sections": {s.name: {"title": s.title, "data": s.data,
-           "checks": [[b, ok] for b, ok in s.checks]} for s in sections}}  # fmt: skip
+    doc = {
+        "header": header,
+        "sections": {
+            s.name: {"title": s.title, "data": s.data, "checks": [[b, ok] for b, ok in s.checks]}
+            for s in sections
+        },
+    }
     with atomic_file(out / "reproduction.json", force=True) as tmp:
         tmp.write_text(json.dumps(to_json(doc), sort_keys=True, indent=1), encoding="utf-8")
     return ReproduceResult(report, sections, elapsed, count["total"], cache.hits)
@@ -150,14 +172,16 @@ def reproduce(
 
 def summary(result: ReproduceResult) -> dict[str, Any]:
     """The ``--json`` object of a run."""
-    return to_json({
-        "report": str(result.report),
-        "elapsed_s": result.elapsed_s,
-        "tasks": result.tasks,
-        "cache_hits": result.cache_hits,
-        "sections": [s.name for s in result.sections],
-        "checks": {f"{s.name}: {b}": ok for s in result.sections for b, ok in s.checks},
-    })  # fmt: skip
+    return to_json(
+        {
+            "report": str(result.report),
+            "elapsed_s": result.elapsed_s,
+            "tasks": result.tasks,
+            "cache_hits": result.cache_hits,
+            "sections": [s.name for s in result.sections],
+            "checks": {f"{s.name}: {b}": ok for s in result.sections for b, ok in s.checks},
+        }
+    )
 
 
 __all__ += ["summary"]

@@ -36,8 +36,19 @@ from aapd_tools.telemetry import read_table, write_table
 
 __all__ = ["ClosedLoop", "Task", "candidates_from", "repertoire_digest", "run_task"]
 
-_ONSET_KEEP = ("run", "robot", "channel", "t_s", "delta", "tp", "fp", "diagnosis",
-               "true_category", "diagnosed", "correct")  # fmt: skip
+_ONSET_KEEP = (
+    "run",
+    "robot",
+    "channel",
+    "t_s",
+    "delta",
+    "tp",
+    "fp",
+    "diagnosis",
+    "true_category",
+    "diagnosed",
+    "correct",
+)
 
 
 def repertoire_digest(rep: Repertoire | None) -> str | None:
@@ -115,17 +126,21 @@ class Task:
         """Hash of what fixes the simulated telemetry."""
         loop = self.closed_loop.key() if self.closed_loop else None
         cfg = self.config.config_hash() if self.closed_loop else None
-        return digest([self.scenario, sorted(self.overrides), self.seed, self.replicate,
-                       loop, cfg])  # fmt: skip
+        return digest([self.scenario, sorted(self.overrides), self.seed, self.replicate, loop, cfg])
 
     def key(self) -> str:
         """Cache key: everything that fixes the result."""
         return digest(
             [
-                self.sim_key(), self.cell, self.order, repertoire_digest(self.repertoire),
-                list(self.channels), self.config.config_hash(), self.swarm,
+                self.sim_key(),
+                self.cell,
+                self.order,
+                repertoire_digest(self.repertoire),
+                list(self.channels),
+                self.config.config_hash(),
+                self.swarm,
             ]
-        )  # fmt: skip
+        )
 
 
 def _simulate(task: Task):
@@ -133,9 +148,11 @@ def _simulate(task: Task):
     if task.closed_loop is not None:
         cl = task.closed_loop
         factory = AapdPolicyFactory(
-            config=task.config, repertoires=dict(cl.repertoires), channels=cl.channels,
+            config=task.config,
+            repertoires=dict(cl.repertoires),
+            channels=cl.channels,
             instant=cl.instant,
-        )  # fmt: skip
+        )
     res = simulate(
         task.scenario,
         seed=task.seed,
@@ -185,25 +202,38 @@ def run_task(task: Task) -> dict[str, Any]:
         out["swarm"] = _swarm_stats(table, events)
     if policy is not None:
         out["recalls"] = [
-            {"t_s": r.t_ns / 1e9, "robot": r.robot, "channel": r.channel,
-             "diagnosis": r.diagnosis, "d_l": r.d_l, "d_r": r.d_r, "d_s": r.d_s}  # fmt: skip
+            {
+                "t_s": r.t_ns / 1e9,
+                "robot": r.robot,
+                "channel": r.channel,
+                "diagnosis": r.diagnosis,
+                "d_l": r.d_l,
+                "d_r": r.d_r,
+                "d_s": r.d_s,
+            }
             for r in policy.recalls
         ]
     if task.order is not None:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", ModelWarning)
-            det = run_detection(
-                table, task.config, task.repertoire, task.channels, task.run
-            )
+            det = run_detection(table, task.config, task.repertoire, task.channels, task.run)
         m = compute_metrics(det.timeline)
         out["rows"] = rows_json(m.rows)
         ons = m.onsets[[c for c in _ONSET_KEEP if c in m.onsets.columns]]
         out["onsets"] = rows_json(ons)
         out["candidates"] = [
-            {"run": c.run, "robot": c.robot, "channel": c.channel, "t_ns": int(c.t_ns),
-             "population_id": int(c.population_id), "x": float(c.x),
-             "paratope": np.asarray(c.paratope).tolist(),
-             "d_l": c.d_l, "d_r": c.d_r, "d_s": c.d_s}  # fmt: skip
+            {
+                "run": c.run,
+                "robot": c.robot,
+                "channel": c.channel,
+                "t_ns": int(c.t_ns),
+                "population_id": int(c.population_id),
+                "x": float(c.x),
+                "paratope": np.asarray(c.paratope).tolist(),
+                "d_l": c.d_l,
+                "d_r": c.d_r,
+                "d_s": c.d_s,
+            }
             for c in det.candidates
         ]
     return out
@@ -217,11 +247,16 @@ def candidates_from(results: list[dict[str, Any]]) -> list[Candidate]:
             nan = float("nan")
             out.append(
                 Candidate(
-                    c["run"], c["robot"], c["channel"], int(c["t_ns"]), int(c["population_id"]),
-                    float(c["x"]), np.asarray(c["paratope"], dtype=np.float64),
+                    c["run"],
+                    c["robot"],
+                    c["channel"],
+                    int(c["t_ns"]),
+                    int(c["population_id"]),
+                    float(c["x"]),
+                    np.asarray(c["paratope"], dtype=np.float64),
                     nan if c["d_l"] is None else float(c["d_l"]),
                     nan if c["d_r"] is None else float(c["d_r"]),
                     nan if c["d_s"] is None else float(c["d_s"]),
-                )  # fmt: skip
+                )
             )
     return out

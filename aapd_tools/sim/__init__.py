@@ -7,7 +7,7 @@ plugs into.
 """
 
 from aapd_tools.sim.arena import ARENAS, Arena, ArenaKind, make_arena
-from aapd_tools.sim.engine import DT, PolicyFactory, replicate_rng
+from aapd_tools.sim.engine import DT, ENGINES, PolicyFactory, replicate_rng
 from aapd_tools.sim.models import (
     RobotModel,
     motor_power,
@@ -38,6 +38,7 @@ from aapd_tools.sim.states import STATE_NAMES, State
 __all__ = [
     "ARENAS",
     "DT",
+    "ENGINES",
     "SCENARIOS",
     "STATE_NAMES",
     "WRITERS",

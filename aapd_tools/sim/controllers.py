@@ -18,28 +18,28 @@ Choices the paper leaves open (DESIGN.md §7), all parameters of `Scenario`:
 - Approach / return: a proportional heading controller (`heading_command`); return
   heads straight down into the base, in the constrained arena through the nearest
   corridor (`return_target`).
-- LPF network chain (`lpf_network`): the base is the root node: a robot whose distance
-  to the base edge (y − 2 m, ≤ 0 inside) is within its reach min(r_i, ``lpf_link_m``)
-  is networked; a robot joins when it lies within min(r_j, ``lpf_link_m``) of a
-  networked robot j (within the previous node's sensing range and the algorithm's
-  3 m). Robots that cannot localise wait.
+- LPF network chain (`lpf_network`): the base is the root node; a robot is networked
+  (localised) when the base edge (y − 2 m, ≤ 0 inside) lies within its sensing range
+  r_i, or it lies within the sensing range r_j of a networked robot j ("a robot is only
+  able to extend a communication chain if it is within the sensing range of the
+  previous node"). Alg_fo_2's test "distance to closest networked node ≤ 3 m"
+  (``lpf_link_m``) then decides whether it acts or waits: a networked robot that
+  drifted 3-4 m from every other node stops and, still networked, relays for others,
+  which is how chains grow towards the nests. Robots that cannot localise wait.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from aapd_tools.sim.arena import Arena
+from aapd_tools.sim.state import StepConstants
 
 __all__ = [
-    "boundary_obstacles",
     "heading_command",
     "lpf_network",
     "return_target",
     "wrap",
 ]
-
-HALF_PI = np.pi / 2
 
 
 def wrap(a: np.ndarray) -> np.ndarray:
@@ -68,7 +68,7 @@ def heading_command(
     return ul, ur
 
 
-def return_target(x: np.ndarray, y: np.ndarray, arena: Arena) -> tuple[np.ndarray, np.ndarray]:
+def return_target(x: np.ndarray, y: np.ndarray, c: StepConstants) -> tuple[np.ndarray, np.ndarray]:
     """Waypoint (m) of a robot returning to base, [rep, robot] each.
 
     Empty arena: straight down, (x, base_y/2). Constrained arena: above the corridors
@@ -76,42 +76,15 @@ def return_target(x: np.ndarray, y: np.ndarray, arena: Arena) -> tuple[np.ndarra
     (x_c, top + 0.5); otherwise down the corridor centre line to (x_c, base_y/2); below
     the corridors straight down.
     """
-    ty_base = arena.base_y_m / 2
-    if not arena.corridors_x:
+    ty_base = c.base_y / 2
+    if not len(c.corridors):
         return x, np.full_like(y, ty_base)
-    cx = np.asarray(arena.corridors_x)
-    xc = cx[np.abs(x[..., None] - cx).argmin(-1)]  # [rep, robot]
-    bottom, top = arena.corridor_y
-    above = y > top
+    xc = c.corridors[np.abs(x[..., None] - c.corridors).argmin(-1)]  # [rep, robot]
+    above = y > c.corridor_top
     off = np.abs(x - xc) > 0.5
-    tx = np.where(y > bottom - 0.25, xc, x)
-    ty = np.where(above & off, top + 0.5, ty_base)
+    tx = np.where(y > c.corridor_bottom - 0.25, xc, x)
+    ty = np.where(above & off, c.corridor_top + 0.5, ty_base)
     return tx, ty
-
-
-def boundary_obstacles(x: np.ndarray, y: np.ndarray, arena: Arena) -> tuple[np.ndarray, np.ndarray]:
-    """Closest points (m) of the enclosure's four walls and every inner wall.
-
-    Returns:
-        (px, py), each [rep, robot, 4 + W]: west, east, south, north, then the walls.
-    """
-    walls = arena.wall_array  # [W, 4]
-    size = arena.size_m
-    shape = (*x.shape, 4 + len(walls))
-    px = np.empty(shape)
-    py = np.empty(shape)
-    px[..., 0] = 0.0
-    px[..., 1] = size
-    px[..., 2] = x
-    px[..., 3] = x
-    py[..., 0] = y
-    py[..., 1] = y
-    py[..., 2] = 0.0
-    py[..., 3] = size
-    if len(walls):
-        px[..., 4:] = np.clip(x[..., None], walls[:, 0], walls[:, 2])
-        py[..., 4:] = np.clip(y[..., None], walls[:, 1], walls[:, 3])
-    return px, py
 
 
 def lpf_network(
@@ -121,7 +94,7 @@ def lpf_network(
 
     Args:
         dist: pairwise distances (m), [rep, robot, robot], inf on the diagonal.
-        reach: each node's link reach min(r_j, lpf_link_m) (m), [rep, robot].
+        reach: each node's reach, its sensing range r_j (m), [rep, robot].
         roots: robots in the base (always networked), [rep, robot].
         alive: robots with power (only they relay or join), [rep, robot].
 

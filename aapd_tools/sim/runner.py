@@ -53,6 +53,7 @@ def iter_simulate(
     policy_factory: PolicyFactory | None = None,
     first_replicate: int = 0,
     batch_size: int = BATCH_SIZE,
+    engine: str = "numba",
 ) -> Iterator[SimResult]:
     """Like `simulate`, but yield each replicate's result as its batch finishes."""
     sc = resolve(scenario, robots=robots, duration_s=duration_s, overrides=overrides)
@@ -69,7 +70,7 @@ def iter_simulate(
         policies = None
         if policy_factory is not None:
             policies = [policy_factory(sc, k) for k in chunk]
-        batch = run_batch(sc, [(seed, k) for k in chunk], policies=policies)
+        batch = run_batch(sc, [(seed, k) for k in chunk], policies=policies, engine=engine)
         for r, k in enumerate(chunk):
             meta = {
                 "scenario": sc.name,
@@ -96,6 +97,7 @@ def simulate(
     policy_factory: PolicyFactory | None = None,
     first_replicate: int = 0,
     batch_size: int = BATCH_SIZE,
+    engine: str = "numba",
 ) -> list[SimResult]:
     """Simulate replicates of a scenario, stepping up to ``batch_size`` together.
 
@@ -113,6 +115,8 @@ def simulate(
             the scenario's built-in ``maintenance``.
         first_replicate: index of the first replicate (to run k = a … a + R − 1).
         batch_size: replicates stepped together at most.
+        engine: ``numba`` (compiled step, default) or ``numpy`` (the whole-array
+            reference step; same results to rounding, ~10× slower).
 
     Returns:
         One `SimResult` per replicate, in replicate order.
@@ -131,5 +135,6 @@ def simulate(
             policy_factory=policy_factory,
             first_replicate=first_replicate,
             batch_size=batch_size,
+            engine=engine,
         )
     )

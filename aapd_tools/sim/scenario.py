@@ -107,7 +107,9 @@ class Scenario:
         steer_gain: proportional gain of the heading controller (approach, return).
         gpf_collect_m: GPF collects within this distance of a nest centre (0.75 m).
         lpf_collect_m: LPF collects within this distance of a nest centre (0.5 m).
-        lpf_link_m: LPF "distance to closest networked node ≤ 3 m".
+        lpf_link_m: LPF "distance to closest networked node ≤ 3 m": a networked robot
+            farther than this from every networked node (and the base) waits and
+            relays; chain links themselves use the sensing ranges r.
         explore_turn_rate_hz: LPF random explore: rate of random turns (per s).
         explore_turn_max_s: LPF random explore: a turn lasts U(0, this) seconds.
         service_time_s: time spent at base being repaired/recharged (0 = instant).

@@ -14,9 +14,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
+from aapd_tools.errors import SimError
 from aapd_tools.sim.arena import Arena
 from aapd_tools.sim.models import RobotModel, sensing_power
 from aapd_tools.sim.scenario import Scenario
@@ -76,18 +78,36 @@ class SwarmState:
 
     @classmethod
     def start(cls, sc: Scenario, arena: Arena, model: RobotModel, d_init, z_robot):
-        """Robots evenly spaced along y = start_y about x = 5, facing +y (the nests)."""
+        """Robots evenly spaced along y = start_y about x = 5, facing +y (the nests).
+
+        The line spacing is ``start_spacing_m`` or less to fit the arena; a swarm too
+        large for one line at 0.3 m spacing fills further lines 0.3 m behind it.
+
+        Raises:
+            SimError: the swarm does not fit between start_y and the arena's edge.
+        """
         R, _, N = d_init.shape
         rad = model.radius_m
-        spacing = min(sc.start_spacing_m, (arena.size_m - 4 * rad) / max(N - 1, 1))
-        x0 = 5.0 + (np.arange(N) - (N - 1) / 2) * spacing
+        pitch = 0.3  # m, closest start spacing (bodies 0.2 m wide)
+        width = arena.size_m - 4 * rad
+        per_line = min(N, int(width / pitch) + 1)
+        lines = -(-N // per_line)
+        if sc.start_y - (lines - 1) * pitch < 2 * rad:
+            msg = f"{N} robots do not fit on start lines behind y = {sc.start_y} m"
+            raise SimError(msg)
+        spacing = min(sc.start_spacing_m, width / max(per_line - 1, 1))
+        col = np.arange(N) % per_line
+        row = np.arange(N) // per_line
+        n_row = np.minimum(per_line, N - row * per_line)  # robots on each robot's line
+        x0 = 5.0 + (col - (n_row - 1) / 2) * spacing
+        y0 = sc.start_y - row * pitch
 
         def zeros(dtype):
             return np.zeros((R, N), dtype)
 
         return cls(
             x=np.broadcast_to(x0, (R, N)).copy(),
-            y=np.full((R, N), float(sc.start_y)),
+            y=np.broadcast_to(y0, (R, N)).astype(float),
             th=np.full((R, N), np.pi / 2),
             bat=np.full((R, N), float(sc.p_max)),
             d=d_init.copy(),
@@ -147,6 +167,22 @@ class StepConstants:
     corridors: np.ndarray  # [C]
     corridor_bottom: float
     corridor_top: float
+
+    @cached_property
+    def packed(self) -> tuple[np.ndarray, np.ndarray]:
+        """(float constants, int constants) in the order `step_numba` unpacks them."""
+        fp = np.array(
+            [self.r_max, self.nf, self.rad, self.axle, self.v_max, self.dp_motor,
+             self.ps_base, self.avoid_d, self.cos_cone, self.touch_m, self.bump_m,
+             self.turn_p, self.turn_effort, self.gain, self.collect_m, self.link_m,
+             self.battery_low, self.immobile, self.size, self.base_y,
+             self.p_max if self.finite else 0.0, self.corridor_bottom, self.corridor_top]
+        )  # fmt: skip
+        ip = np.array(
+            [self.lpf, self.finite, self.per_robot_noise, self.lost_when_immobile,
+             self.commit_steps, self.service_steps, self.turn_max], dtype=np.int64
+        )  # fmt: skip
+        return fp, ip
 
     @classmethod
     def make(cls, sc: Scenario, arena: Arena, m: RobotModel) -> StepConstants:

@@ -44,7 +44,7 @@ def _wrap(a):
 
 
 @njit(cache=True)
-def _kernel(  # noqa: PLR0913, PLR0915
+def _kernel(
     k, fp, ip, nests, walls, corridors,
     x, y, th, bat, d, d_init, z_robot, carrying, lost, dead, recall, st, turning_prev,
     avoid_dir, commit, turn_left, turn_dir, deploy_h, service, flags, rep_bits,
@@ -68,6 +68,7 @@ def _kernel(  # noqa: PLR0913, PLR0915
     cs = np.empty(N)
     sn = np.empty(N)
     net = np.zeros(N, np.bool_)
+    close = np.zeros(N, np.bool_)
     nx = np.empty(N)
     ny = np.empty(N)
     vv = np.empty(N)
@@ -82,31 +83,38 @@ def _kernel(  # noqa: PLR0913, PLR0915
             cs[i] = math.cos(th[r, i])
             sn[i] = math.sin(th[r, i])
         for i in range(N):
-            for j in range(N):
-                if i == j:
-                    dist[i, j] = np.inf
-                    fwd[i, j] = 0.0
-                else:
-                    dx = x[r, j] - x[r, i]
-                    dy = y[r, j] - y[r, i]
-                    dist[i, j] = math.hypot(dx, dy)
-                    fwd[i, j] = dx * cs[i] + dy * sn[i]
+            dist[i, i] = np.inf
+            fwd[i, i] = 0.0
+            for j in range(i + 1, N):
+                dx = x[r, j] - x[r, i]
+                dy = y[r, j] - y[r, i]
+                dd = math.sqrt(dx * dx + dy * dy)
+                dist[i, j] = dd
+                dist[j, i] = dd
+                fwd[i, j] = dx * cs[i] + dy * sn[i]
+                fwd[j, i] = -dx * cs[j] - dy * sn[j]
         if lpf:
             for i in range(N):
-                reach = min(rr[i], link_m)
-                net[i] = (y[r, i] - base_y <= reach) and not dead[r, i]
+                net[i] = (y[r, i] - base_y <= rr[i]) and not dead[r, i]
             for _ in range(N):
                 changed = False
                 for i in range(N):
                     if net[i] or dead[r, i]:
                         continue
                     for j in range(N):
-                        if net[j] and not dead[r, j] and dist[j, i] <= min(rr[j], link_m):
+                        if net[j] and not dead[r, j] and dist[j, i] <= rr[j]:
                             net[i] = True
                             changed = True
                             break
                 if not changed:
                     break
+            for i in range(N):
+                ok = y[r, i] - base_y <= link_m
+                for j in range(N):
+                    if net[j] and dist[i, j] <= link_m:
+                        ok = True
+                        break
+                close[i] = net[i] and ok
         for i in range(N):
             gamma = r_max
             side = 0.0
@@ -140,7 +148,7 @@ def _kernel(  # noqa: PLR0913, PLR0915
                     py = min(max(yi, walls[w - 4, 1]), walls[w - 4, 3])
                 wdx = px - xi
                 wdy = py - yi
-                wd = math.hypot(wdx, wdy)
+                wd = math.sqrt(wdx * wdx + wdy * wdy)
                 wf = wdx * cs[i] + wdy * sn[i]
                 if (wd <= avoid_d and wf >= wd * cos_cone) or (wd < touch_m - rad and wf > 0.0):
                     side += wdy * cs[i] - wdx * sn[i]
@@ -163,8 +171,8 @@ def _kernel(  # noqa: PLR0913, PLR0915
             waiting = False
             free = active
             if lpf:
-                waiting = active and not net[i]
-                free = active and net[i]
+                waiting = active and not close[i]
+                free = active and close[i]
             turning = free and obst
             if turning and not turning_prev[r, i]:
                 avoid_dir[r, i] = -1.0 if side > 0 else 1.0
@@ -365,16 +373,7 @@ def _kernel(  # noqa: PLR0913, PLR0915
 
 def step(k: int, s: SwarmState, c: StepConstants, z, u, recf, recm, recs) -> None:
     """Advance every replicate one sample and record sample ``k`` (see `step_numpy`)."""
-    fp = np.array(
-        [c.r_max, c.nf, c.rad, c.axle, c.v_max, c.dp_motor, c.ps_base, c.avoid_d,
-         c.cos_cone, c.touch_m, c.bump_m, c.turn_p, c.turn_effort, c.gain, c.collect_m,
-         c.link_m, c.battery_low, c.immobile, c.size, c.base_y,
-         c.p_max if c.finite else 0.0, c.corridor_bottom, c.corridor_top]
-    )  # fmt: skip
-    ip = np.array(
-        [c.lpf, c.finite, c.per_robot_noise, c.lost_when_immobile, c.commit_steps,
-         c.service_steps, c.turn_max], dtype=np.int64
-    )  # fmt: skip
+    fp, ip = c.packed
     _kernel(
         k, fp, ip, c.nests, c.walls, c.corridors,
         s.x, s.y, s.th, s.bat, s.d, s.d_init, s.z_robot, s.carrying, s.lost, s.dead,

@@ -106,6 +106,9 @@ def test_field_override_and_unknown_map_keys(tmp_path):
     path = write_mcap(tmp_path / "f.mcap", msgs)
     res = ingest([path], topic_map=TopicMap(fields={"v": "pose.pose.position.x"}))
     np.testing.assert_allclose(res.telemetry["v"], res.telemetry["x"])
+    res = ingest([path], topic_map=TopicMap(fields={"v": "twist.nope"}))
+    assert (res.telemetry["v"] == 0.2).all()  # the default field, and a warning
+    assert any("fields.v = 'twist.nope' is not a field" in w for w in res.report.warnings)
     bad = tmp_path / "bad.toml"
     for text, key in (
         ('[robots.r]\nodometry = "/odom"\n', "robots.r.odometry"),

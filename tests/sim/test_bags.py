@@ -536,7 +536,7 @@ def test_ros1_bz2_chunks(tables, tmp_path):
 @pytest.fixture(scope="module")
 def sim_result():
     sim = pytest.importorskip("aapd_tools.sim")
-    [result] = sim.simulate("foraging", robots=4, duration_s=90.0, seed=4)
+    [result] = sim.simulate("foraging", robots=3, duration_s=60.0, seed=4)
     return result
 
 
@@ -577,3 +577,22 @@ def test_bag_writers_registry():
     }
     with pytest.raises(AttributeError):
         _ = bags.NOT_THERE
+
+
+@pytest.mark.parametrize("compression", ["", "lz4"])
+def test_mcap_writer_other_compressions(compression, tables):
+    from aapd_tools.sim.bags import encode_tables
+
+    tel, ev = tables
+    buf = io.BytesIO()
+    writer = McapRos2Writer(buf, compression=compression, chunk_size=1 << 14)
+    ids = {t.name: writer.add_channel(t.name, t.typename) for t in plan_topics(tel, ev)}
+    blocks = encode_tables(tel, ev, "cdr")
+    for b in blocks:
+        writer.add_messages(ids[b.topic], b.log_time, b.data)
+    summary = writer.finish()
+    buf.seek(0)
+    reader = make_reader(buf, validate_crcs=True, decoder_factories=[DecoderFactory()])
+    assert {c.compression for c in reader.get_summary().chunk_indexes} == {compression}
+    n = sum(1 for _ in reader.iter_decoded_messages())
+    assert n == summary.message_count == sum(b.log_time.size for b in blocks)

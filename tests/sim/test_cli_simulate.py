@@ -127,3 +127,12 @@ def test_format_option_parses_to_output_format(tmp_path: Path) -> None:
                "--out", str(tmp_path / "o"))  # fmt: skip
     assert res.exit_code == 2
     assert list(tmp_path.iterdir()) == []
+
+
+def test_default_format_is_mcap(tmp_path: Path) -> None:
+    pytest.importorskip("aapd_tools.sim.bags")
+    out = tmp_path / "sim"
+    res = _run("--scenario", "training", "--robots", "2", "--duration", "3", "--out", str(out))
+    assert res.exit_code == 0, res.output
+    assert sorted(p.name for p in out.iterdir()) == ["manifest.json", "training-r0.mcap"]
+    assert json.loads((out / "manifest.json").read_text())["format"] == "mcap"

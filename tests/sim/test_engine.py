@@ -57,6 +57,9 @@ def test_tables_follow_the_contract(healthy10: SimResult) -> None:
     first = tel[tel["robot"] == "tb3_0"]["t_ns"].to_numpy()
     np.testing.assert_array_equal(first, grid_ns(np.arange(steps)))
     assert np.isinf(tel["battery"]).sum() == 0 and tel["battery"].max() == 1.0
+    x, y = tel["x"].to_numpy(), tel["y"].to_numpy()  # inside the enclosure, body and all
+    assert x.min() >= M.radius_m and x.max() <= 10 - M.radius_m
+    assert y.min() >= M.radius_m and y.max() <= 10 - M.radius_m
     assert healthy10.meta["scenario"] == "foraging" and healthy10.meta["seed"] == 11
     assert healthy10.meta["params"]["robots"] == 10
 
@@ -130,11 +133,12 @@ def test_healthy_swarm_collects_and_degraded_swarm_collects_fewer(
         assert all(b == "deposited" for b in kinds[1::2]), robot
 
 
-def _networked(x: np.ndarray, y: np.ndarray, link: float = 3.0) -> np.ndarray:
-    """Reference LPF chain at one sample (base edge y = 2 is the root)."""
+def _networked(x: np.ndarray, y: np.ndarray, link: float) -> np.ndarray:
+    """Reference chain at one sample: base edge (y = 2) is the root, links ≤ ``link``."""
     net = y - 2.0 <= link
+    d = np.hypot(x[:, None] - x[None], y[:, None] - y[None])
+    np.fill_diagonal(d, np.inf)
     while True:
-        d = np.hypot(x[:, None] - x[None], y[:, None] - y[None])
         new = net | ((d <= link) & net[:, None]).any(axis=0)
         if (new == net).all():
             return net
@@ -149,14 +153,23 @@ def test_lpf_robots_out_of_network_wait() -> None:
         "degrading_range": "1",
         "p_max": "inf",
     }
-    res = simulate("foraging", robots=4, seed=3, duration_s=300, overrides=over)[0]
+    res = simulate("foraging", robots=5, seed=3, duration_s=300, overrides=over)[0]
     xs, ys = _by_index(res, "x"), _by_index(res, "y")
     state = _by_index(res, "state")
     waiting = state == "wait"
-    assert waiting.mean() > 0.05  # out-of-network robots do occur
-    for k in range(0, xs.shape[1], 3):
-        net = _networked(xs[:, k], ys[:, k])
-        np.testing.assert_array_equal(waiting[:, k], ~net, err_msg=f"sample {k}")
+    assert waiting.mean() > 0.02  # out-of-network robots do occur
+    # Chain links use the noisy sensing range r = 4 m ± 5 %; the move test is 3 m. Where
+    # no distance lies in (3, 5) m (r is within ±5σ of 4 m), acting ⇔ a 3 m chain exists.
+    checked = 0
+    for k in range(xs.shape[1]):
+        x, y = xs[:, k], ys[:, k]
+        d = np.hypot(x[:, None] - x[None], y[:, None] - y[None])[np.triu_indices(len(x), 1)]
+        near = np.concatenate([d, y - 2.0])
+        if ((near > 2.999) & (near < 5.001)).any():
+            continue
+        checked += 1
+        np.testing.assert_array_equal(waiting[:, k], ~_networked(x, y, 3.0), f"sample {k}")
+    assert checked > 30
     moving = _by_index(res, "moving")
     v = _by_index(res, "v")
     assert not moving[waiting].any()
@@ -218,3 +231,28 @@ def test_replicate_does_not_depend_on_its_batch() -> None:
         pd.testing.assert_frame_equal(x.telemetry, y.telemetry)
     assert batch[1].meta["replicate"] == 1 and alone.meta["replicate"] == 1
     assert not np.array_equal(batch[0].telemetry["x"], batch[1].telemetry["x"])
+
+
+@pytest.mark.parametrize(
+    "over",
+    [
+        {},
+        {"algorithm": "LPF", "arena": "constrained"},
+        {"range_noise": "per-robot", "maintenance": "oracle-instant", "d0": "0.97"},
+    ],
+)
+def test_numba_step_equals_numpy_reference(over: dict[str, str]) -> None:
+    kw = {"robots": 8, "duration_s": 40, "replicates": 2, "overrides": over}
+    fast = simulate("foraging", engine="numba", **kw)
+    ref = simulate("foraging", engine="numpy", **kw)
+    for a, b in zip(fast, ref, strict=True):
+        pd.testing.assert_frame_equal(a.telemetry, b.telemetry, check_exact=False, atol=1e-9)
+        pd.testing.assert_frame_equal(a.events, b.events)
+    assert len(fast[0].events) > 0
+
+
+def test_unknown_engine() -> None:
+    from aapd_tools.errors import SimError
+
+    with pytest.raises(SimError, match="engine"):
+        simulate("training", duration_s=1, engine="fortran")

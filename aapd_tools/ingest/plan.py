@@ -1,0 +1,195 @@
+"""Which topic plays which role for which robot: auto-detection by type, and the map.
+
+Roles (`aapd_tools.ingest.topic_map.ROLES`) and the quantities each needs
+(`ROLE_QUANTITIES`, with candidate field paths in `DEFAULT_QUANTITIES`: the first path
+that exists in a message wins, so one list serves Odometry, PoseStamped, Pose,
+TwistStamped, Twist...). Without a map a topic's role comes from its type (`AUTO_ROLES`)
+and its robot from the namespace; a robot with two candidates for a role takes the one
+with the well-known suffix (``/<robot>/odom``...), else the one with more messages
+(reported).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from aapd_tools.ingest.collect import ChannelData, Quantity
+from aapd_tools.ingest.raw import Channel
+from aapd_tools.ingest.topic_map import TopicMap, robot_of
+from aapd_tools.well_known import (
+    METADATA_TOPIC,
+    TYPE_BATTERY,
+    TYPE_CONTROLLER_STATE,
+    TYPE_DEGRADATION,
+    TYPE_HANDSHAKE,
+    TYPE_ODOMETRY,
+    TYPE_SWARM_EVENT,
+    TYPE_TWIST,
+    TYPE_TWIST_STAMPED,
+)
+
+__all__ = ["AUTO_ROLES", "DEFAULT_QUANTITIES", "ROLE_QUANTITIES", "Key", "Plan", "assign"]
+
+Key = tuple[str, str]  # (topic, type)
+
+#: Message type -> the role its topics play when found by type.
+AUTO_ROLES: dict[str, str] = {
+    TYPE_ODOMETRY: "odom",
+    TYPE_TWIST: "cmd_vel",
+    TYPE_TWIST_STAMPED: "cmd_vel",
+    TYPE_BATTERY: "battery",
+    TYPE_HANDSHAKE: "handshake",
+    TYPE_DEGRADATION: "ground_truth",
+    TYPE_CONTROLLER_STATE: "controller_state",
+    TYPE_SWARM_EVENT: "events",
+}
+
+#: Well-known topic suffix of each role (preferred when a robot has two candidates).
+_SUFFIX = {
+    "odom": "odom",
+    "cmd_vel": "cmd_vel",
+    "battery": "battery_state",
+    "handshake": "handshake",
+    "ground_truth": "ground_truth",
+    "controller_state": "controller_state",
+}
+
+_POS = ("pose.pose.position", "pose.position", "position")
+_ORI = ("pose.pose.orientation", "pose.orientation", "orientation")
+_TW = ("twist.twist", "twist", "")
+
+
+def _p(prefixes: tuple[str, ...], leaf: str) -> tuple[str, ...]:
+    return tuple(f"{p}.{leaf}" if p else leaf for p in prefixes)
+
+
+#: Quantity name -> default candidate field paths (first that exists wins) and kind.
+DEFAULT_QUANTITIES: dict[str, Quantity] = {
+    "x": Quantity("x", _p(_POS, "x")),
+    "y": Quantity("y", _p(_POS, "y")),
+    "theta": Quantity("theta", _ORI, "quat"),
+    "v": Quantity("v", _p(_TW, "linear.x")),
+    "omega": Quantity("omega", _p(_TW, "angular.z")),
+    "cmd": Quantity(
+        "cmd",
+        tuple(f"{p}{a}.{c}" for p in ("twist.", "") for a in ("linear", "angular") for c in "xyz"),
+        "any",
+    ),
+    "battery": Quantity("battery", ("percentage",)),
+    "voltage": Quantity("voltage", ("voltage",)),
+    "current": Quantity("current", ("current",)),
+    "design_capacity": Quantity("design_capacity", ("design_capacity",)),
+    "capacity": Quantity("capacity", ("capacity",)),
+    "gamma": Quantity("gamma", ("gamma",)),
+    "d_l": Quantity("d_l", ("d_l",)),
+    "d_r": Quantity("d_r", ("d_r",)),
+    "d_s": Quantity("d_s", ("d_s",)),
+    "state": Quantity("state", ("state",), "str"),
+    "moving": Quantity("moving", ("moving",)),
+    "ev_robot": Quantity("ev_robot", ("robot",), "str"),
+    "ev_kind": Quantity("ev_kind", ("kind",), "str"),
+    "ev_detail": Quantity("ev_detail", ("detail",), "str"),
+    "meta_json": Quantity("meta_json", ("data",), "str"),
+}
+
+ROLE_QUANTITIES: dict[str, tuple[str, ...]] = {
+    "odom": ("x", "y", "theta", "v", "omega"),
+    "pose": ("x", "y", "theta"),
+    "twist": ("v", "omega"),
+    "cmd_vel": ("cmd",),
+    "battery": ("battery", "voltage", "current", "design_capacity", "capacity"),
+    "handshake": ("gamma",),
+    "ground_truth": ("d_l", "d_r", "d_s"),
+    "controller_state": ("state", "moving"),
+    "events": ("ev_robot", "ev_kind", "ev_detail"),
+    "meta": ("meta_json",),
+}
+
+
+class Plan:
+    """Which channels are wanted and for which roles (from the map and by type)."""
+
+    def __init__(self, tmap: TopicMap, bare: str) -> None:
+        self.tmap = tmap
+        self.bare = bare
+        self.claimed = tmap.claimed()
+        self.mapped_roles: dict[str, set[str]] = {}
+        for roles in tmap.robots.values():
+            for role, topic in roles.items():
+                self.mapped_roles.setdefault(topic, set()).add(role)
+        if tmap.events:
+            self.mapped_roles.setdefault(tmap.events, set()).add("events")
+
+    def auto_role(self, channel: Channel) -> str | None:
+        if not self.tmap.auto or channel.topic in self.claimed:
+            return None
+        role = AUTO_ROLES.get(channel.msgtype)
+        if role == "events" and self.tmap.events and channel.topic != self.tmap.events:
+            return None
+        return role
+
+    def roles(self, channel: Channel) -> set[str]:
+        roles = set(self.mapped_roles.get(channel.topic, set()))
+        if channel.topic == METADATA_TOPIC and channel.msgtype == "std_msgs/msg/String":
+            roles.add("meta")
+        auto = self.auto_role(channel)
+        if auto:
+            roles.add(auto)
+        return roles
+
+    def quantities(self, channel: Channel) -> tuple[Quantity, ...]:
+        names: list[str] = []
+        for role in sorted(self.roles(channel)):
+            names.extend(n for n in ROLE_QUANTITIES[role] if n not in names)
+        out = []
+        for n in names:
+            q = DEFAULT_QUANTITIES[n]
+            override = self.tmap.fields.get(n)
+            if override:
+                q = Quantity(q.name, (override, *q.paths), q.kind)
+            out.append(q)
+        return tuple(out)
+
+
+def _choose(
+    robot: str,
+    role: str,
+    keys: list[Key],
+    data: dict[Key, ChannelData],
+    warn: Callable[[str], None],
+) -> Key:
+    if len(keys) == 1:
+        return keys[0]
+    suffix = _SUFFIX.get(role)
+    pref = [k for k in keys if suffix and k[0].rstrip("/").endswith("/" + suffix)]
+    pick = pref[0] if len(pref) == 1 else max(keys, key=lambda k: data[k].count)
+    others = ", ".join(k[0] for k in keys if k != pick)
+    warn(f"robot {robot}: several {role} topics, using {pick[0]} (ignored {others})")
+    return pick
+
+
+def assign(
+    data: dict[Key, ChannelData], plan: Plan, warn: Callable[[str], None]
+) -> dict[str, dict[str, Key]]:
+    cands: dict[str, dict[str, list[Key]]] = {}
+    by_topic: dict[str, list[Key]] = {}
+    for key in data:
+        by_topic.setdefault(key[0], []).append(key)
+    for robot, roles in plan.tmap.robots.items():
+        for role, topic in roles.items():
+            keys = by_topic.get(topic)
+            if not keys:
+                warn(f"topic map: robots.{robot}.{role}: topic {topic} is not in the input")
+                continue
+            cands.setdefault(robot, {}).setdefault(role, []).extend(keys)
+    for key, cd in data.items():
+        role = plan.auto_role(cd.channel)
+        if role is None or role == "events":
+            continue
+        name = robot_of(key[0], plan.bare)
+        robot = plan.tmap.robot_ids.get(name, name)
+        cands.setdefault(robot, {}).setdefault(role, []).append(key)
+    out: dict[str, dict[str, Key]] = {}
+    for robot, roles in cands.items():
+        out[robot] = {role: _choose(robot, role, keys, data, warn) for role, keys in roles.items()}
+    return out

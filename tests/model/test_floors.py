@@ -1,0 +1,105 @@
+"""Quality floors on seeded simulator scenarios (DESIGN.md §5, issue 4).
+
+Pooled = time-pooled over replicates: time(detected ∧ faulty) / time(faulty), counted
+from each robot's first computation (metrics.py, d0 = 0.75).
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from aapd_tools.model.config import ModelConfig
+from aapd_tools.model.detect import run_detection
+from aapd_tools.model.metrics import compute_metrics
+from aapd_tools.model.repertoire import build_repertoire
+
+sim = pytest.importorskip("aapd_tools.sim")
+
+pytestmark = pytest.mark.slow
+
+REPLICATES = 10
+DIMS = {"motor": ("v", "omega", "power"), "sensor": ("gamma",)}
+
+
+@functools.cache
+def _tables(scenario: str, seed: int, replicates: int, **overrides: str) -> tuple:
+    res = sim.simulate(scenario, seed=seed, replicates=replicates, overrides=overrides)
+    return tuple(r.telemetry for r in res)
+
+
+def _pooled(timelines, channel: str) -> dict[str, float]:
+    rows = []
+    deltas = []
+    for tl in timelines:
+        m = compute_metrics(tl[tl["channel"] == channel].reset_index(drop=True))
+        rows.append(m.rows)
+        o = m.onsets
+        deltas.extend(o.loc[o["tp"].astype(bool), "delta"].tolist())
+    r = pd.concat(rows)
+    return {
+        "psi_t": r["time_tp_s"].sum() / r["time_faulty_s"].sum(),
+        "psi_f": r["time_fp_s"].sum() / r["time_healthy_s"].sum(),
+        "delta_tp": float(np.median(deltas)) if deltas else float("nan"),
+    }
+
+
+def _detect(tables, channels, repertoire=None):
+    return [
+        run_detection(t, repertoire=repertoire, channels=channels, run=f"r{i}").timeline
+        for i, t in enumerate(tables)
+    ]
+
+
+@pytest.mark.parametrize(("channel", "floor"), [("motor", 0.2), ("sensor", 0.4)])
+def test_single_degrading_zeroth_order(channel, floor):
+    tables = _tables("single-degrading", 11, REPLICATES, channel=channel)
+    got = _pooled(_detect(tables, (channel,)), channel)
+    assert got["psi_f"] <= 0.05, got
+    assert got["psi_t"] >= floor, got
+
+
+def test_first_order_at_least_as_good_as_zeroth():
+    test = _tables("single-degrading", 11, REPLICATES, channel="motor")
+    train = _tables("training", 23, 6)
+    cands = [
+        c
+        for i, t in enumerate(train)
+        for c in run_detection(t, channels=("motor",), run=f"train{i}").candidates
+    ]
+    y1 = build_repertoire(cands, order=1, config=ModelConfig(), channels=("motor",), dims=DIMS)
+    assert y1.size("motor") > 0
+    zero = _pooled(_detect(test, ("motor",)), "motor")
+    first = _pooled(_detect(test, ("motor",), y1), "motor")
+    assert first["psi_f"] <= 0.05, first
+    assert first["psi_t"] >= zero["psi_t"], (zero, first)
+    assert first["delta_tp"] >= zero["delta_tp"], (zero, first)
+
+
+@pytest.mark.parametrize(
+    ("fault", "channel"),
+    [
+        pytest.param("H1", "motor", id="H1"),
+        pytest.param("H2", "motor", id="H2"),
+        pytest.param(
+            "H3",
+            "sensor",
+            marks=pytest.mark.xfail(
+                strict=True,
+                reason="measured pooled Ψ_T 0.79 at seed 31 (0.71 at 41, 0.83 at 51; 10 "
+                "replicates each), below the 0.8 floor: a dead sensor's γ wanders with its "
+                "neighbours' distances, so its paratopes match its own W only part of the "
+                "time; reported to the lead",
+            ),
+            id="H3",
+        ),
+    ],
+)
+def test_complete_failures(fault, channel):
+    tables = _tables("complete-failure", 31, REPLICATES, fault=fault)
+    got = _pooled(_detect(tables, (channel,)), channel)
+    assert got["psi_f"] <= 0.05, got
+    assert got["psi_t"] >= 0.8, got

@@ -1,0 +1,50 @@
+"""The entry point: usage errors are one `error:` line and exit 2, like every user error."""
+
+from __future__ import annotations
+
+import pytest
+
+from aapd_tools.cli.main import main
+
+
+def run(capsys, *argv: str) -> tuple[int, str, str]:
+    with pytest.raises(SystemExit) as exc:
+        main(list(argv))
+    out, err = capsys.readouterr()
+    return exc.value.code, out, err
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ("simulate", "--robots", "abc", "--out", "x"),
+        ("simulate", "--no-such-option"),
+        ("no-such-command",),
+    ],
+)
+def test_usage_errors_are_one_line(capsys, argv):
+    code, out, err = run(capsys, *argv)
+    assert code == 2
+    assert out == ""
+    lines = err.strip().splitlines()
+    assert len(lines) == 1
+    assert lines[0].startswith("error: ")
+    assert "Traceback" not in err
+
+
+def test_version_and_bare_help(capsys):
+    code, out, _ = run(capsys, "--version")
+    assert code == 0
+    assert out.startswith("aapd ")
+    code, out, _ = run(
+        capsys,
+    )
+    assert code == 0
+    assert "simulate" in out
+
+
+def test_every_command_is_registered(capsys):
+    code, out, _ = run(capsys, "--help")
+    assert code == 0
+    for name in ("simulate", "ingest", "detect", "train-repertoire", "report", "demo", "reproduce"):
+        assert name in out
