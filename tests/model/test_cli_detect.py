@@ -116,3 +116,56 @@ def test_bad_inputs(files, tmp_path):
     # existing output refused before any work
     r = runner.invoke(app, ["detect", str(a), "--out", str(out)])
     assert r.exit_code == 2 and "exists" in r.stderr
+
+
+def test_maintenance_log_labels_and_partial_repertoire(files, tmp_path):
+    _, (a, b, _c) = files
+    log = tmp_path / "log.csv"
+    log.write_text("robot,time_s,part\ntb3_00,140,right\n")
+    y = tmp_path / "y.parquet"
+    r = runner.invoke(
+        app, ["train-repertoire", str(a), "--out", str(y), "--maintenance-log", str(log), "--json"]
+    )
+    assert r.exit_code == 0, r.output
+    labels = json.loads(r.stdout)["labels"]
+    assert set(labels["motor"]) <= {"right", "false-positive"} and "right" in labels["motor"]
+    assert set(labels["sensor"]) == {"false-positive"}  # a motor repair: not the sensor
+    ym = tmp_path / "ym.parquet"
+    r = runner.invoke(app, ["train-repertoire", str(a), "--channel", "motor", "--out", str(ym)])
+    assert r.exit_code == 0
+    out = tmp_path / "d.parquet"
+    r = runner.invoke(app, ["detect", str(b), "--repertoire", str(ym), "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    assert "warning: repertoire has no sensor channel: running motor" in r.stderr
+    tl, _ = read_timeline(out)
+    assert set(tl["channel"].astype(str)) == {"motor"}
+
+
+def test_detect_reads_a_bag(tmp_path):
+    sim_out = tmp_path / "sim"
+    r = runner.invoke(
+        app,
+        [
+            "simulate",
+            "--scenario",
+            "complete-failure",
+            "--robots",
+            "4",
+            "--duration",
+            "120",
+            "--set",
+            "fault=H2",
+            "--out",
+            str(sim_out),
+        ],
+    )
+    if r.exit_code != 0:
+        pytest.skip(f"simulate not available: {r.output}")
+    bag = next(sim_out.glob("*.mcap"))
+    out = tmp_path / "det.parquet"
+    r = runner.invoke(app, ["detect", str(bag), "--channel", "motor", "--out", str(out), "--json"])
+    assert r.exit_code == 0, r.output
+    summary = json.loads(r.stdout)
+    assert {x["robot"] for x in summary["robots"]} == {f"tb3_{i}" for i in range(4)}
+    tl, meta = read_timeline(out)
+    assert "aapd.scenario" in meta and tl["computed"].any()
