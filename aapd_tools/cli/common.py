@@ -30,8 +30,11 @@ __all__ = ["err_console", "fail", "handle_errors", "out_console", "print_json", 
 
 F = TypeVar("F", bound=Callable[..., Any])
 
-err_console = Console(stderr=True)
-out_console = Console()
+#: Width of tables when the stream is not a terminal (rich would use 80 and truncate).
+PIPE_WIDTH = 160
+
+err_console = Console(stderr=True, width=None if sys.stderr.isatty() else PIPE_WIDTH)
+out_console = Console(width=None if sys.stdout.isatty() else PIPE_WIDTH)
 
 
 def fail(message: str, code: int = 2) -> typer.Exit:

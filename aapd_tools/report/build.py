@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import re
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -19,7 +20,7 @@ from aapd_tools.atomic import atomic_dir, check_writable
 from aapd_tools.model.metrics import FIRST_COMPUTATION, MetricsConfig, jsonable
 from aapd_tools.report import figures, tables
 from aapd_tools.report.collect import ReportData, collect, metrics_document
-from aapd_tools.report.inputs import load_detections
+from aapd_tools.report.inputs import DetectionsInput, load_detections
 
 __all__ = ["MAX_TIMELINES", "ReportResult", "render_markdown", "summary_json", "write_report"]
 
@@ -174,6 +175,20 @@ def _matching(config_json: str) -> str:
     return ""
 
 
+def _shown(item: DetectionsInput, out: Path) -> DetectionsInput:
+    """Name an input relative to the report folder's parent when it lies inside it.
+
+    So a report written beside its detections (``aapd demo``, ``aapd report d.parquet
+    --out r``) names them by their place next to the report, not by the (possibly
+    temporary) path they were read from; other paths are shown as given.
+    """
+    try:
+        rel = item.path.resolve().relative_to(out.resolve().parent)
+    except ValueError:
+        return item
+    return replace(item, shown=str(rel))
+
+
 def write_report(
     paths: Sequence[Path | str],
     out: Path | str,
@@ -202,7 +217,7 @@ def write_report(
     """
     cfg = MetricsConfig(d0=d0, beta=beta, count_from=count_from)
     out = check_writable(Path(out), force=force)
-    data = collect(load_detections(paths), cfg)
+    data = collect([_shown(i, out) for i in load_detections(paths)], cfg)
     doc = metrics_document(data)
     with atomic_dir(out, force=force) as tmp:
         names, note = _draw_all(data, tmp, max(0, int(max_timelines)))

@@ -44,6 +44,7 @@ class DetectionsInput:
         label: the scenario label the report groups by (set by `load_detections`).
         title: the label for tables and figures: without ``channel=`` (shown apart) and
             with ``healthy_range=h`` written as the paper's ``h < d < 1``.
+        shown: how the report names the file ("" = the path as given).
     """
 
     path: Path
@@ -55,6 +56,7 @@ class DetectionsInput:
     params: dict[str, Any]
     label: str = ""
     title: str = ""
+    shown: str = ""
 
     @property
     def runs(self) -> list[str]:

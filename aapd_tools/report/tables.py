@@ -215,7 +215,7 @@ def inputs_table(data: ReportData) -> str:
         runs = data.runs[data.runs["file"] == i.name]
         robots = sorted(set(runs["robots"].astype(int)))
         rows.append([
-            str(i.path), len(i.runs), ", ".join(map(str, robots)) or "0",
+            i.shown or str(i.path), len(i.runs), ", ".join(map(str, robots)) or "0",
             order_name(i.order), i.label, i.meta.get("aapd.source", "—"),
             i.meta.get("aapd.seed", "—"),
         ])  # fmt: skip
