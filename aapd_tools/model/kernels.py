@@ -106,6 +106,7 @@ def spec_bound(a, b, ca, cb, s, g, k, joint, use_max):
     tau = len_a - len_b + k + 1
     n_off = (tau - 1) // g + 1
     tot = 0.0
+    dmax = np.zeros(dim)  # per-dimension max over offsets (per-dimension "max" reading)
     for io in range(n_off):
         o = io * g
         eta = max(min(len_b, len_a - o), 0)
@@ -122,8 +123,11 @@ def spec_bound(a, b, ca, cb, s, g, k, joint, use_max):
                 gv = s - abs((ca[d, o + eta] - ca[d, o]) - cb[d, eta])
                 if gv > 0.0:
                     acc += gv
-            acc /= dim
-            tot = max(tot, acc) if use_max else tot + acc
+                    dmax[d] = max(dmax[d], gv)
+            tot += acc / dim
+    if not joint and use_max:
+        # m = mean_d max_o G_d(o): bound each dimension's max, then average
+        return dmax.sum() / dim + _EPS
     return (tot if use_max else tot / n_off) + _EPS
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
@@ -141,6 +141,12 @@ def test_batched_equals_scalar(pw, prm, joint, reduce):
 
 @settings(max_examples=60, deadline=None)
 @given(pair(), params, st.booleans(), st.booleans())
+@example(  # per-dimension "max": the bound must bound mean_d max_o, not max_o mean_d
+    (np.array([[1.0, 0.0], [1.0, 0.0]]), np.array([[1.0, 0, 0, 0, 0], [0, 0, 1.0, 0, 0]])),
+    (1.0, 1, 0),
+    False,
+    True,
+)
 def test_kernel_equals_scalar_and_bound_holds(pq, prm, joint, use_max):
     p, q = pq
     s, g, k = prm
