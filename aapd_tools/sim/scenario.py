@@ -45,6 +45,7 @@ CHOICES: dict[str, tuple[str, ...]] = {
     "fault": ("none", "H1", "H2", "H3"),
     "maintenance": ("none", "oracle", "oracle-instant"),
     "range_noise": ("per-sample", "per-robot"),
+    "nest_range": ("r_max", "sensing"),
 }
 
 #: Range fields where a single number x means (x, 1) (initial coefficient ranges); for the
@@ -89,6 +90,19 @@ class Scenario:
         d0: oracle threshold.
         range_noise: noise on the sensing range drawn ``per-sample`` (default) or once
             ``per-robot`` (DESIGN.md §7).
+        nest_range: how far a robot sees a resource nest (alg_fo "Distance to nearest
+            Resource Nest ≤ r"): ``r_max`` (default: 4 m, the range at which robots
+            "detect and locate other robots and objects", whatever d_S) or ``sensing``
+            (the literal reading: the robot's own degraded sensing range r of
+            equ:range_2, a labelled variant). Choice made on evidence: the paper
+            defines d_S on the "localising signal transmitter" and says r "cannot be
+            measured endogenously", which a robot that stops seeing nests could; and
+            only the r_max reading reproduces the paper's complete sensor failure
+            result (H3 at N = 10, zeroth order, Ψ_T = 1): pooled over 30 replicates at
+            three seed sets, Ψ_T .97/.97/.98 (median 1.00) against .82/.78/.80
+            (median .85-.88) for ``sensing``, where the blind robot never approaches a
+            nest, wanders by the walls away from the foraging traffic and its γ swings
+            up to r_max. Ψ_F was 0 in both.
         battery_low: battery-low threshold (fraction of P_max). Choice: 0.25, about
             2.5× the energy a healthy robot needs to drive home from the farthest nest
             (8 m at 0.22 m/s drawing 0.8 ΔP_max ≈ 0.1).
@@ -138,6 +152,7 @@ class Scenario:
     maintenance: str = "none"
     d0: float = 0.75
     range_noise: str = "per-sample"
+    nest_range: str = "r_max"
     battery_low: float = 0.25
     lost_when_immobile: bool = True
     immobile_speed: float = 0.011

@@ -138,6 +138,7 @@ class StepConstants:
     finite: bool
     per_robot_noise: bool
     lost_when_immobile: bool
+    nest_r_max: bool
     p_max: float
     r_max: float
     nf: float
@@ -180,7 +181,8 @@ class StepConstants:
         )  # fmt: skip
         ip = np.array(
             [self.lpf, self.finite, self.per_robot_noise, self.lost_when_immobile,
-             self.commit_steps, self.service_steps, self.turn_max], dtype=np.int64
+             self.commit_steps, self.service_steps, self.turn_max, self.nest_r_max],
+            dtype=np.int64
         )  # fmt: skip
         return fp, ip
 
@@ -194,6 +196,7 @@ class StepConstants:
             finite=math.isfinite(sc.p_max),
             per_robot_noise=sc.range_noise == "per-robot",
             lost_when_immobile=sc.lost_when_immobile,
+            nest_r_max=sc.nest_range == "r_max",
             p_max=float(sc.p_max),
             r_max=m.r_max,
             nf=m.noise_frac,

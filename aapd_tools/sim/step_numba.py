@@ -59,6 +59,7 @@ def _kernel(
     )  # fmt: skip
     lpf, finite, per_robot, lost_immobile = ip[0] != 0, ip[1] != 0, ip[2] != 0, ip[3] != 0
     commit_steps, service_steps, turn_max = ip[4], ip[5], ip[6]
+    nest_r_max = ip[7] != 0
     R, N = x.shape
     W = walls.shape[0]
     C = corridors.shape[0]
@@ -187,7 +188,7 @@ def _kernel(
             deploying = free and (not avoiding) and (not want_home) and st[r, i] == _DEPLOY
             rest = free and (not avoiding) and (not want_home) and (not deploying)
             collecting = rest and dn <= collect_m
-            approaching = rest and (not collecting) and dn <= rr[i]
+            approaching = rest and (not collecting) and dn <= (r_max if nest_r_max else rr[i])
             exploring = rest and (not collecting) and (not approaching)
             state = _LOST
             if service[r, i] > 0:

@@ -126,7 +126,7 @@ def step(k: int, s: SwarmState, c: StepConstants, z, u, recf, recm, recs) -> Non
     deploying = free & ~avoiding & ~want_home & (s.st == _DEPLOY)
     rest = free & ~avoiding & ~want_home & ~deploying
     collecting = rest & (dn <= c.collect_m)
-    approaching = rest & ~collecting & (dn <= r)
+    approaching = rest & ~collecting & (dn <= (c.r_max if c.nest_r_max else r))
     exploring = rest & ~collecting & ~approaching
 
     state = np.full((R, N), _LOST, np.int8)

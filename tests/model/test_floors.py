@@ -84,18 +84,7 @@ def test_first_order_at_least_as_good_as_zeroth():
     [
         pytest.param("H1", "motor", id="H1"),
         pytest.param("H2", "motor", id="H2"),
-        pytest.param(
-            "H3",
-            "sensor",
-            marks=pytest.mark.xfail(
-                strict=True,
-                reason="measured pooled Ψ_T 0.79 at seed 31 (0.71 at 41, 0.83 at 51; 10 "
-                "replicates each), below the 0.8 floor: a dead sensor's γ wanders with its "
-                "neighbours' distances, so its paratopes match its own W only part of the "
-                "time; reported to the lead",
-            ),
-            id="H3",
-        ),
+        pytest.param("H3", "sensor", id="H3"),
     ],
 )
 def test_complete_failures(fault, channel):
@@ -103,3 +92,17 @@ def test_complete_failures(fault, channel):
     got = _pooled(_detect(tables, (channel,)), channel)
     assert got["psi_f"] <= 0.05, got
     assert got["psi_t"] >= 0.8, got
+
+
+def test_dead_sensor_literal_nest_range_is_the_weaker_reading():
+    """The literal alg_fo reading (nests seen within the degraded r) hides H3 more.
+
+    With ``nest_range=sensing`` a robot with d_S = 0 never approaches a nest, wanders away
+    from the foraging traffic and its γ swings up to r_max; the default (nests seen at
+    r_max, `aapd_tools.sim.scenario.Scenario.nest_range`) keeps it among the others.
+    """
+    tables = _tables("complete-failure", 31, REPLICATES, fault="H3")
+    literal = _tables("complete-failure", 31, REPLICATES, fault="H3", nest_range="sensing")
+    got = _pooled(_detect(tables, ("sensor",)), "sensor")
+    lit = _pooled(_detect(literal, ("sensor",)), "sensor")
+    assert got["psi_t"] > lit["psi_t"], (got, lit)
