@@ -15,6 +15,9 @@ writes one output MCAP file:
   Summary Offsets and a Footer with its CRC. The data-section CRC in DataEnd is 0
   ("not computed", allowed by the spec).
 
+The Chunk, Message Index and summary byte layout is the bulk writer's
+(`aapd_tools.sim.bags.mcap_layout`).
+
 Choices: the new messages' chunks overlap the copied chunks in time (MCAP allows it;
 indexed readers such as Foxglove, mcap's ``make_reader`` and rosbags merge by the chunk
 indexes), so the input's bytes never need re-encoding. A truncated input (a record
@@ -45,21 +48,25 @@ from mcap.records import (
     Channel,
     ChunkIndex,
     DataEnd,
-    Footer,
     Header,
     Metadata,
     MetadataIndex,
     Schema,
     Statistics,
-    SummaryOffset,
 )
 
 from aapd_tools import __version__
 from aapd_tools.errors import IngestError, OutputError
+from aapd_tools.sim.bags.mcap_layout import (
+    MCAP_MAGIC,
+    chunk_head,
+    record_bytes,
+    summary_bytes,
+    write_chunk,
+)
 
 __all__ = ["MCAP_MAGIC", "Additions", "AdditionsFactory", "CopySummary", "NewChannel", "copy_mcap"]
 
-MCAP_MAGIC = b"\x89MCAP0\r\n"
 _REC = struct.Struct("<BQ")
 _MSG = struct.Struct("<HIQQ")  # channel id, sequence, log time, publish time
 _NEW_CHUNK_BYTES = 1 << 20
@@ -116,11 +123,6 @@ class CopySummary(NamedTuple):
     topics: dict[str, int]
     metadata: dict[str, dict[str, str]]
     warnings: list[str]
-
-
-def _record(rb: RecordBuilder, record) -> bytes:
-    record.write(rb)
-    return rb.end()
 
 
 def _parse(cls, body: bytes):
@@ -193,7 +195,7 @@ def _index_records(records: bytes) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 def _write_chunk(
     st: _State,
-    head_body: bytes,
+    head: bytes,
     compressed: bytes,
     compression: str,
     uncompressed_size: int,
@@ -201,47 +203,13 @@ def _write_chunk(
     times: np.ndarray,
     offs: np.ndarray,
 ) -> None:
-    """Emit a Chunk (header+fields, then data) and its Message Indexes; index it."""
-    chunk_start = st.emit(head_body)
-    st.emit(compressed)
-    chunk_length = st.pos - chunk_start
-    index_start = st.pos
-    index_offsets: dict[int, int] = {}
-    order = np.argsort(cids, kind="stable")
-    for cid in np.unique(cids).tolist():
-        sel = order[cids[order] == cid]
-        entries = np.empty((sel.size, 2), dtype="<u8")  # [k, (log_time, offset)]
-        entries[:, 0] = times[sel]
-        entries[:, 1] = offs[sel]
-        size = 16 * sel.size
-        index_offsets[cid] = st.emit(
-            struct.pack("<BQHI", Opcode.MESSAGE_INDEX, 6 + size, cid, size) + entries.tobytes()
-        )
-        st.counts[cid] = st.counts.get(cid, 0) + int(sel.size)
-    if cids.size:
-        lo, hi = int(times.min()), int(times.max())
-    else:
-        lo = hi = 0
+    """Emit a Chunk and its Message Indexes (`write_chunk`); index and count it."""
     st.chunk_indexes.append(
-        ChunkIndex(
-            message_start_time=lo,
-            message_end_time=hi,
-            chunk_start_offset=chunk_start,
-            chunk_length=chunk_length,
-            message_index_offsets=index_offsets,
-            message_index_length=st.pos - index_start,
-            compression=compression,
-            compressed_size=len(compressed),
-            uncompressed_size=uncompressed_size,
-        )
+        write_chunk(st.emit, head, compressed, compression, uncompressed_size, cids, times, offs)
     )
-
-
-def _chunk_body(lo: int, hi: int, size: int, crc: int, compression: str, n_data: int) -> bytes:
-    comp = compression.encode()
-    fields = struct.pack("<QQQI", lo, hi, size, crc) + struct.pack("<I", len(comp)) + comp
-    fields += struct.pack("<Q", n_data)
-    return struct.pack("<BQ", Opcode.CHUNK, len(fields) + n_data) + fields
+    uniq, n = np.unique(cids, return_counts=True)
+    for cid, k in zip(uniq.tolist(), n.tolist(), strict=True):
+        st.counts[cid] = st.counts.get(cid, 0) + k
 
 
 def _copy_chunk(st: _State, body: bytes, where: str) -> None:
@@ -373,7 +341,7 @@ def _new_chunks(st: _State, messages: list[tuple[int, int, bytes]]) -> None:
         lens = np.array([len(m[2]) for m in part], dtype=np.uint64)
         offs = np.concatenate([[0], np.cumsum(lens)[:-1]]).astype(np.uint64)
         compressed = zstd.compress(records)
-        head = _chunk_body(
+        head = chunk_head(
             int(times.min()), int(times.max()), len(records), zlib.crc32(records), "zstd",
             len(compressed),
         )  # fmt: skip
@@ -382,24 +350,7 @@ def _new_chunks(st: _State, messages: list[tuple[int, int, bytes]]) -> None:
 
 
 def _summary(st: _State, rb: RecordBuilder, profile_stats: tuple[int, int]) -> None:
-    st.emit(_record(rb, DataEnd(data_section_crc=0)))
-    summary_start = st.pos
-    buf = bytearray()
-    offsets: list[SummaryOffset] = []
-
-    def group(opcode: Opcode, recs) -> None:
-        start = len(buf)
-        for r in recs:
-            buf.extend(_record(rb, r))
-        if len(buf) > start:
-            offsets.append(
-                SummaryOffset(
-                    group_opcode=opcode,
-                    group_start=summary_start + start,
-                    group_length=len(buf) - start,
-                )
-            )
-
+    st.emit(record_bytes(rb, DataEnd(data_section_crc=0)))
     lo, hi = profile_stats
     stats = Statistics(
         message_count=sum(st.counts.values()),
@@ -412,31 +363,18 @@ def _summary(st: _State, rb: RecordBuilder, profile_stats: tuple[int, int]) -> N
         message_end_time=hi,
         channel_message_counts={cid: st.counts.get(cid, 0) for cid in sorted(st.channels)},
     )
-    group(Opcode.SCHEMA, [st.schemas[i] for i in sorted(st.schemas)])
-    group(Opcode.CHANNEL, [st.channels[i] for i in sorted(st.channels)])
-    group(Opcode.STATISTICS, [stats])
-    group(Opcode.CHUNK_INDEX, st.chunk_indexes)
-    group(Opcode.ATTACHMENT_INDEX, st.attachment_indexes)
-    group(Opcode.METADATA_INDEX, st.metadata_indexes)
-    summary_offset_start = summary_start + len(buf)
-    for off in offsets:
-        buf.extend(_record(rb, off))
-    crc = zlib.crc32(bytes(buf))
-    crc = zlib.crc32(
-        struct.pack("<BQQQ", Opcode.FOOTER, 20, summary_start, summary_offset_start), crc
-    )
-    st.emit(bytes(buf))
     st.emit(
-        _record(
+        summary_bytes(
             rb,
-            Footer(
-                summary_start=summary_start,
-                summary_offset_start=summary_offset_start,
-                summary_crc=crc,
-            ),
+            st.pos,
+            schemas=[st.schemas[i] for i in sorted(st.schemas)],
+            channels=[st.channels[i] for i in sorted(st.channels)],
+            statistics=stats,
+            chunk_indexes=st.chunk_indexes,
+            attachment_indexes=st.attachment_indexes,
+            metadata_indexes=st.metadata_indexes,
         )
     )
-    st.emit(MCAP_MAGIC)
 
 
 def _profile(path: Path) -> str:
@@ -478,7 +416,7 @@ def copy_mcap(
     st = _State(out)
     st.emit(MCAP_MAGIC)
     profile = _profile(Path(sources[0])) if sources else ""
-    st.emit(_record(rb, Header(profile=profile, library=f"aapd-tools {__version__} annotate")))
+    st.emit(record_bytes(rb, Header(profile=profile, library=f"aapd-tools {__version__} annotate")))
     for path in sources:
         _copy_file(st, Path(path))
     copied = st.messages
@@ -495,7 +433,7 @@ def copy_mcap(
         raise OutputError(msg)
     for name, data in add.metadata:
         rec = Metadata(name=name, metadata={str(k): str(v) for k, v in sorted(data.items())})
-        raw = _record(rb, rec)
+        raw = record_bytes(rb, rec)
         at = st.emit(raw)
         st.metadata_indexes.append(MetadataIndex(offset=at, length=len(raw), name=name))
     next_schema = max(st.schemas, default=0) + 1
@@ -513,7 +451,7 @@ def copy_mcap(
                 name=nc.schema_name,
             )
             next_schema += 1
-            _remember(st, Opcode.SCHEMA, _record(rb, schema), "new schema", emit=True)
+            _remember(st, Opcode.SCHEMA, record_bytes(rb, schema), "new schema", emit=True)
             by_type[key] = schema.id
         cid = next_channel
         next_channel += 1
@@ -521,7 +459,7 @@ def copy_mcap(
             id=cid, topic=nc.topic, message_encoding=nc.message_encoding, metadata={},
             schema_id=by_type[key],
         )  # fmt: skip
-        _remember(st, Opcode.CHANNEL, _record(rb, channel), "new channel", emit=True)
+        _remember(st, Opcode.CHANNEL, record_bytes(rb, channel), "new channel", emit=True)
         times = np.asarray(nc.log_time, dtype=np.int64)
         for seq, (t, data) in enumerate(zip(times.tolist(), nc.data, strict=True)):
             head = struct.pack("<BQ", Opcode.MESSAGE, 22 + len(data))

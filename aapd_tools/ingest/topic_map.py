@@ -37,12 +37,12 @@ found by type unless ``auto = false``.
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from aapd_tools.errors import ConfigError
+from aapd_tools.tomlfile import load_toml
 
 __all__ = ["FIELD_KEYS", "ROLES", "TopicMap", "load_topic_map", "robot_of"]
 
@@ -191,20 +191,7 @@ def load_topic_map(path: Path | str) -> TopicMap:
     Raises:
         ConfigError: unreadable file, bad TOML, or a bad key (named in the message).
     """
-    path = Path(path)
-    try:
-        doc = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as err:
-        msg = f"{path}: cannot read topic map ({err.strerror})"
-        raise ConfigError(msg) from err
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
-        msg = f"{path}: not valid TOML ({err})"
-        raise ConfigError(msg) from err
-    try:
-        return topic_map_from_dict(doc)
-    except ConfigError as err:
-        msg = f"{path}: {err}"
-        raise ConfigError(msg) from err
+    return load_toml(path, "topic map", topic_map_from_dict)
 
 
 def robot_of(topic: str, bare: str) -> str:

@@ -25,12 +25,12 @@ import dataclasses
 import hashlib
 import json
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from aapd_tools.errors import ConfigError
+from aapd_tools.tomlfile import load_toml
 
 __all__ = [
     "MATCHING_READINGS",
@@ -244,20 +244,7 @@ class ModelConfig:
     @classmethod
     def from_toml(cls, path: Path | str) -> ModelConfig:
         """Read a config TOML file (see module docstring); missing keys keep defaults."""
-        path = Path(path)
-        try:
-            data = tomllib.loads(path.read_text(encoding="utf-8"))
-        except OSError as err:
-            msg = f"{path}: cannot read config ({err.strerror or err})"
-            raise ConfigError(msg) from err
-        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
-            msg = f"{path}: not valid TOML ({err})"
-            raise ConfigError(msg) from err
-        try:
-            return cls.from_dict(data)
-        except ConfigError as err:
-            msg = f"{path}: {err}"
-            raise ConfigError(msg) from err
+        return load_toml(path, "config", cls.from_dict)
 
     def to_json(self) -> str:
         """Canonical JSON of `to_dict` (sorted keys)."""

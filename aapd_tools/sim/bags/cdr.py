@@ -68,22 +68,24 @@ _PRIMITIVES: dict[str, str] = {
 STAMP = "header.stamp"
 
 
-@functools.cache
-def ros2_typestore() -> Any:
-    """The ROS 2 (Jazzy) type store with the ``aapd_msgs`` types registered."""
-    store = get_typestore(Stores.ROS2_JAZZY)
+def _typestore(stores: Stores) -> Any:
+    """A fresh rosbags type store of ``stores`` with the ``aapd_msgs`` types registered."""
+    store = get_typestore(stores)
     for name, text in AAPD_MSG_DEFS.items():
         store.register(get_types_from_msg(text, name))
     return store
+
+
+@functools.cache
+def ros2_typestore() -> Any:
+    """The ROS 2 (Jazzy) type store with the ``aapd_msgs`` types registered."""
+    return _typestore(Stores.ROS2_JAZZY)
 
 
 @functools.cache
 def ros1_typestore() -> Any:
     """The ROS 1 (Noetic) type store with the ``aapd_msgs`` types registered."""
-    store = get_typestore(Stores.ROS1_NOETIC)
-    for name, text in AAPD_MSG_DEFS.items():
-        store.register(get_types_from_msg(text, name))
-    return store
+    return _typestore(Stores.ROS1_NOETIC)
 
 
 def _store(encoding: Encoding) -> Any:

@@ -6,7 +6,8 @@
 builds the Message records' 31-byte headers as a numpy structured array, and writes fixed
 size chunks with their Message Index records computed by numpy. The rare records
 (header, schemas, channels, metadata, statistics, chunk indexes, footer) go through
-`mcap.records`, so their byte format is mcap's own.
+`mcap.records`, so their byte format is mcap's own; the Chunk, Message Index and summary
+layout is `aapd_tools.sim.bags.mcap_layout`, shared with the annotate copier.
 
 File layout (MCAP spec; read back in the tests by mcap's seeking and CRC-validating
 linear readers, mcap_ros2's decoder and rosbags):
@@ -25,7 +26,6 @@ summary. Nothing depends on the wall clock: same input, same bytes.
 
 from __future__ import annotations
 
-import struct
 import zlib
 from collections.abc import Mapping
 from pathlib import Path
@@ -39,23 +39,26 @@ from mcap.records import (
     Channel,
     ChunkIndex,
     DataEnd,
-    Footer,
     Header,
     Metadata,
     MetadataIndex,
     Schema,
     Statistics,
-    SummaryOffset,
 )
 
 from aapd_tools import __version__
 from aapd_tools.errors import OutputError
 from aapd_tools.sim.bags.cdr import msgdef
+from aapd_tools.sim.bags.mcap_layout import (
+    MCAP_MAGIC,
+    chunk_head,
+    record_bytes,
+    summary_bytes,
+    write_chunk,
+)
 from aapd_tools.sim.bags.records import gather_records
 
 __all__ = ["MCAP_MAGIC", "McapRos2Writer", "McapSummary"]
-
-MCAP_MAGIC = b"\x89MCAP0\r\n"
 
 #: Message record header: opcode, record length, channel id, sequence, log/publish time.
 _MSG_HEADER = np.dtype(
@@ -94,11 +97,6 @@ class _Block(NamedTuple):
     log_time: np.ndarray  # [n] int64
     publish_time: np.ndarray  # [n] int64
     data: np.ndarray  # [n, size] uint8
-
-
-def _record(build: RecordBuilder, record) -> bytes:
-    record.write(build)
-    return build.end()
 
 
 class McapRos2Writer:
@@ -321,14 +319,14 @@ class McapRos2Writer:
             return start
 
         emit(MCAP_MAGIC)
-        emit(_record(rb, Header(profile="ros2", library=f"aapd-tools {__version__}")))
+        emit(record_bytes(rb, Header(profile="ros2", library=f"aapd-tools {__version__}")))
         for schema in self._schemas.values():
-            emit(_record(rb, schema))
+            emit(record_bytes(rb, schema))
         for channel in self._channels.values():
-            emit(_record(rb, channel))
+            emit(record_bytes(rb, channel))
         metadata_indexes = []
         for meta in self._metadata:
-            data = _record(rb, meta)
+            data = record_bytes(rb, meta)
             start = emit(data)
             metadata_indexes.append(MetadataIndex(offset=start, length=len(data), name=meta.name))
 
@@ -346,7 +344,7 @@ class McapRos2Writer:
             )
             a = b
 
-        emit(_record(rb, DataEnd(data_section_crc=crc)))
+        emit(record_bytes(rb, DataEnd(data_section_crc=crc)))
 
         counts = np.bincount(chan, minlength=len(self._channels) + 1) if m else None
         stats = Statistics(
@@ -362,44 +360,17 @@ class McapRos2Writer:
                 cid: int(counts[cid]) if counts is not None else 0 for cid in self._channels
             },
         )
-        summary_start = pos
-        summary = bytearray()
-        offsets: list[SummaryOffset] = []
-
-        def group(opcode: Opcode, recs) -> None:
-            start = len(summary)
-            for r in recs:
-                summary.extend(_record(rb, r))
-            if len(summary) > start:
-                offsets.append(
-                    SummaryOffset(
-                        group_opcode=opcode,
-                        group_start=summary_start + start,
-                        group_length=len(summary) - start,
-                    )
-                )
-
-        group(Opcode.SCHEMA, self._schemas.values())
-        group(Opcode.CHANNEL, self._channels.values())
-        group(Opcode.STATISTICS, [stats])
-        group(Opcode.CHUNK_INDEX, chunk_indexes)
-        group(Opcode.METADATA_INDEX, metadata_indexes)
-        summary_offset_start = summary_start + len(summary)
-        for off in offsets:
-            summary.extend(_record(rb, off))
-        summary_crc = zlib.crc32(bytes(summary))
-        summary_crc = zlib.crc32(
-            struct.pack("<BQQQ", int(Opcode.FOOTER), 20, summary_start, summary_offset_start),
-            summary_crc,
+        out.write(
+            summary_bytes(
+                rb,
+                pos,
+                schemas=self._schemas.values(),
+                channels=self._channels.values(),
+                statistics=stats,
+                chunk_indexes=chunk_indexes,
+                metadata_indexes=metadata_indexes,
+            )
         )
-        out.write(bytes(summary))
-        footer = Footer(
-            summary_start=summary_start,
-            summary_offset_start=summary_offset_start,
-            summary_crc=summary_crc,
-        )
-        out.write(_record(rb, footer))
-        out.write(MCAP_MAGIC)
 
         topic_counts = {
             ch.topic: stats.channel_message_counts[cid] for cid, ch in self._channels.items()
@@ -416,41 +387,15 @@ class McapRos2Writer:
         """Write one Chunk and its Message Indexes; return its Chunk Index."""
         data = b"".join(records)
         compressed = self._compress(data)
-        comp = self._compression.encode()
-        body = struct.pack("<QQQI", int(log.min()), int(log.max()), len(data), zlib.crc32(data))
-        body += struct.pack("<I", len(comp)) + comp + struct.pack("<Q", len(compressed))
-        head = struct.pack("<BQ", int(Opcode.CHUNK), len(body) + len(compressed))
-        chunk_start = emit(head + body)
-        emit(compressed)
-        chunk_length = 9 + len(body) + len(compressed)
-
+        head = chunk_head(
+            int(log.min()),
+            int(log.max()),
+            len(data),
+            zlib.crc32(data),
+            self._compression,
+            len(compressed),
+        )
         offsets_in_chunk = np.concatenate([[0], ends[:-1]]).astype(np.uint64)  # [k]
-        by_chan = np.argsort(chan, kind="stable")
-        uniq, first = np.unique(chan[by_chan], return_index=True)
-        last = np.append(first[1:], by_chan.size)
-        entries = np.empty((by_chan.size, 2), dtype="<u8")  # [k, (log_time, offset)]
-        entries[:, 0] = log[by_chan]
-        entries[:, 1] = offsets_in_chunk[by_chan]
-        flat = entries.tobytes()
-        index_start = emit(b"")
-        index_offsets: dict[int, int] = {}
-        parts: list[bytes] = []
-        at = index_start
-        for cid, i, j in zip(uniq.tolist(), first.tolist(), last.tolist(), strict=True):
-            size = 16 * (j - i)
-            parts.append(struct.pack("<BQHI", int(Opcode.MESSAGE_INDEX), 6 + size, cid, size))
-            parts.append(flat[16 * i : 16 * j])
-            index_offsets[cid] = at
-            at += 15 + size
-        emit(b"".join(parts))
-        return ChunkIndex(
-            message_start_time=int(log.min()),
-            message_end_time=int(log.max()),
-            chunk_start_offset=chunk_start,
-            chunk_length=chunk_length,
-            message_index_offsets=index_offsets,
-            message_index_length=at - index_start,
-            compression=self._compression,
-            compressed_size=len(compressed),
-            uncompressed_size=len(data),
+        return write_chunk(
+            emit, head, compressed, self._compression, len(data), chan, log, offsets_in_chunk
         )
