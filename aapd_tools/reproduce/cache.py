@@ -2,13 +2,15 @@
 
 One JSON file per task under ``OUT/cache/<experiment>/<key>.json``, written atomically
 (`aapd_tools.atomic.atomic_file`). The key hashes everything that fixes the result: the
-experiment, the task's cell, replicate, seed and the hash of its configuration (model
-config, scenario overrides, repertoire contents). Telemetry that later stages re-read
-(orders 1-2 offline) is kept beside it as Parquet.
+experiment, the task's cell, replicate, seed, the hash of its configuration (model
+config, scenario overrides, repertoire contents) and `code_fingerprint` (the source of
+the simulator, the model and the task code), so results of older code are not reused.
+Telemetry that later stages re-read (orders 1-2 offline) is kept beside it as Parquet.
 """
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
@@ -19,7 +21,10 @@ import numpy as np
 
 from aapd_tools.atomic import atomic_file
 
-__all__ = ["Cache", "digest", "to_json"]
+__all__ = ["Cache", "code_fingerprint", "digest", "to_json"]
+
+#: Source that fixes a task's result (relative to the aapd_tools package).
+_CODE = ("sim", "model", "telemetry.py", "reproduce/tasks.py", "reproduce/closed_loop.py")
 
 
 def to_json(obj: Any) -> Any:
@@ -47,6 +52,20 @@ def digest(obj: Any) -> str:
         h.update(obj)
     else:
         h.update(json.dumps(to_json(obj), sort_keys=True).encode())
+    return h.hexdigest()[:16]
+
+
+@functools.cache
+def code_fingerprint() -> str:
+    """Hash of the source files a task's result depends on (computed once per process)."""
+    root = Path(__file__).resolve().parent.parent
+    h = hashlib.sha256()
+    for part in _CODE:
+        p = root / part
+        files = sorted(p.rglob("*.py")) if p.is_dir() else [p]
+        for f in files:
+            h.update(str(f.relative_to(root)).encode())
+            h.update(f.read_bytes())
     return h.hexdigest()[:16]
 
 

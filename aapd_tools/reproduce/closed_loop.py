@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from aapd_tools.model.config import ModelConfig
-from aapd_tools.model.monitor import Monitor
+from aapd_tools.model.monitor import Computation, Monitor
 from aapd_tools.model.repertoire import Repertoire
 from aapd_tools.sim.policy import Recall, Sample
 from aapd_tools.sim.scenario import Scenario
@@ -105,7 +105,7 @@ class AapdPolicy:
                 due = min(due, int((self.config.window_len - ch.since[ch.active]).min()))
         return max(1, due)
 
-    def _flush(self) -> list[tuple[str, object]]:
+    def _flush(self) -> list[tuple[str, Computation]]:
         """Feed the buffered samples; the computations per channel."""
         if not self._buf:
             return []
@@ -114,7 +114,7 @@ class AapdPolicy:
         block = {c: np.stack([b[1][c] for b in self._buf]) for c in cols}  # [T, robot]
         present = np.stack([b[2] for b in self._buf])  # [T, robot]
         self._buf.clear()
-        out = []
+        out: list[tuple[str, Computation]] = []
         for ch, mon in self.monitors.items():
             out.extend((ch, comp) for comp in mon.feed(t, block, present))
         self._due = self._next_due()
@@ -126,7 +126,7 @@ class AapdPolicy:
         done = (self.pending > 0) & ~recalled & ~np.asarray(sample.lost, dtype=bool)
         bits = np.zeros(len(self.names), dtype=np.int8)
         diag: dict[int, str | None] = {}
-        comps = []
+        comps: list[tuple[str, Computation]] = []
         if done.any():
             comps.extend(self._flush())  # computations before the repair (none recall)
             for i in np.flatnonzero(done):
@@ -146,10 +146,10 @@ class AapdPolicy:
             comps.extend(self._flush())
         for ch, comp in comps:
             if comp.detected:
-                i = self.names.index(comp.robot)
-                bits[i] |= 1 if ch == "motor" else 2
+                j = self.names.index(comp.robot)
+                bits[j] |= 1 if ch == "motor" else 2
                 if ch == "motor":
-                    diag[i] = comp.diagnosis
+                    diag[j] = comp.diagnosis
         bits[(self.pending > 0) | ~present] = 0
         out = []
         for i in np.flatnonzero(bits):

@@ -10,7 +10,7 @@ experiments).
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -192,7 +192,7 @@ class Context:
         seed: int | None = None,
         config: ModelConfig | None = None,
         keep: Callable[[Candidate], bool] | None = None,
-        fixed: dict[int, Repertoire | None] | None = None,
+        fixed: Mapping[int, Repertoire | None] | None = None,
         cleanup: bool = True,
     ) -> Offline:
         """The offline protocol of the module docstring.
@@ -237,7 +237,8 @@ class Context:
                 results[order] = self.run(tasks)
                 continue
             cands = [c for c in candidates_from(results[order - 1]) if keep is None or keep(c)]
-            kw = {"order": order, "config": cfg, "channels": tuple(channels), "dims": dims}
+            kw: dict[str, Any] = {"order": order, "config": cfg, "channels": tuple(channels),
+                                  "dims": dims}  # fmt: skip
             full[order] = build_repertoire(cands, **kw)
             loo[order] = {t.run: build_repertoire(cands, exclude_runs=(t.run,), **kw) for t in base}
             tasks = [

@@ -275,6 +275,33 @@ def _t2_numbers(off, ch: str, order: int) -> tuple[float, float, float]:
     return (s.get("psi_t", math.nan), s.get("psi_f", math.nan), s.get("delta_tp", math.nan))
 
 
+def _t2_channel_notes(data: dict[str, Any]) -> list[str]:
+    """Per channel: how far our Ψ_T is from the paper's and the reason we believe."""
+    out = []
+    for ch in ("motor", "sensor"):
+        d = [
+            v["ours"][0] - v["paper"][0]
+            for k, v in data.items()
+            if k.startswith(ch) and math.isfinite(v["ours"][0])
+        ]
+        if not d:
+            continue
+        gap = float(np.mean(d))
+        line = f"{ch}: mean Ψ_T difference {gap:+.2f} over {len(d)} cells."
+        if ch == "sensor" and gap < -0.15:
+            line += (
+                " Reason we believe: the simulator's sensing noise. γ only differs from "
+                "r_max while R1 is inside a neighbour's range but not the reverse; with 5 % "
+                "noise on r drawn per sample that asymmetry flickers and its paratopes are "
+                "weak. Drawn once per robot (a labelled option) it is persistent; the "
+                "calibration section measures that option (its 'noise on r per robot' row)."
+            )
+        elif ch == "motor" and abs(gap) <= 0.15:
+            line += " Within the bar: the joint reading of equ:ok_spec reproduces the paper."
+        out.append(line)
+    return out
+
+
 def _r1_split(results: list[dict[str, Any]]) -> str:
     """R1's replicates: Ψ_T = 0 / never faulty in the counted time / of all (bimodality)."""
     rows = [r for res in results for r in res.get("rows", []) if r["robot"] == "tb3_0"]
@@ -341,7 +368,7 @@ def exp_single(ctx: Context) -> Section:
                     "Ψ_T",
                     "Ψ_F",
                     "δ",
-                    "|Y| (mean LOO)",
+                    "size of Y (mean LOO)",
                     "R1 Ψ_T = 0 / never faulty / runs",
                 ],
                 rows,
@@ -355,6 +382,7 @@ def exp_single(ctx: Context) -> Section:
                 "Where our order-1/2 gain is smaller than the paper's, the reason we believe "
                 "is Y's size: our u test keeps many near-duplicates, so Y stimulates healthy "
                 "paratopes too, and k1·max m(p, ŷ) (≤ 0.36) adds little against k3 = 1.2.",
+                *_t2_channel_notes(data),
             ),
         ]
     )
@@ -442,7 +470,16 @@ def exp_swarm_size(ctx: Context) -> Section:
             "Paper (qualitative, aapd-paper.tex:420): order 0 keeps a consistent TP rate with "
             "false positives mostly eliminated for N ≥ 5, δ insensitive to N above that; "
             "order 2 on X_S keeps a high FP rate for all N. Compare the FP/replicate column "
-            "across N: our runs show the same direction when it falls with N.",
+            "across N.",
+            _notes(
+                "With N = 2 each robot is the other's only reference, so a degrading robot "
+                "makes its healthy partner an outlier too: FPs at N = 2 are the model's, as "
+                "in the paper; from N = 5 they vanish.",
+                "Where our order-2 sensor model shows no high FP rate, the reason we believe "
+                "is our Y_S.2: built offline from training runs (Y_S.1 detections with the "
+                "training Y), not from online runs of this experiment, so it holds fewer "
+                "false-positive paratopes to stimulate healthy robots.",
+            ),
         ]
     )
     return sec
@@ -460,6 +497,14 @@ def exp_multi(ctx: Context) -> Section:
             sec.body,
             "Paper (aapd-paper.tex:427): order 0 stable with few FPs for any K; more TPs and a "
             "lower median δ as K grows; FPs rise for higher orders once K ≥ 6.",
+            _notes(
+                "Direction reproduced where TPs grow and median δ falls with K (mutual "
+                "suppression among simultaneously degrading robots delays detection).",
+                "Where we see no FPs at K ≥ 6 for orders 1-2, the reason we believe is that "
+                "our healthy robots are static in (0.75, 1) and few training ŷ come from "
+                "healthy behaviour (our training R1 alone degrades), so no ŷ stimulates "
+                "them.",
+            ),
         ]
     )
     return sec
@@ -544,6 +589,14 @@ def exp_diagnosis(ctx: Context) -> Section:
             _notes(
                 "A detection is diagnosed by the label of the best-matching ŷ (highest m > 0); "
                 "no match leaves it undiagnosed (aapd-paper.tex:459).",
+                "Our Y_M.1 is several times the paper's 99, so nearly every detection finds "
+                "a matching ŷ (in the paper many TPs had none); the share of 'both' "
+                "detections follows how late R1 is caught: the lower δ, the more often both "
+                "motors are already below 0.75.",
+                "Where our accuracy is below the paper's, the reason we believe is the "
+                "training Y: its ŷ are labelled by the ground truth at their (often late) "
+                "detection, so most are 'both', and a left or right detection's best match "
+                "is often a 'both' ŷ.",
             ),
         ]
     )
@@ -687,6 +740,8 @@ def exp_complete(ctx: Context) -> Section:
                 "near-identical paratopes; an H2 robot circles, so its 5 s paratopes differ "
                 "in turn phase and noise and most pass. The paper's 11/14 suggest a stricter "
                 "test (see the max-offset variant in `calibration`).",
+                "At N = 2, Ψ_F = 1: the healthy robot's only reference is the failed one, so "
+                "both are outliers (the paper reports FPs at small N for the same reason).",
                 "Where Ψ_T of H3 is below 1 at small N, the reason is the paper's own: R1 is "
                 "rarely within another robot's range, so γ = r_max most of the time "
                 "(aapd-paper.tex:486).",
@@ -778,6 +833,15 @@ def exp_sudden(ctx: Context) -> Section:
             table(["channel", "order", "K", "median Ψ_T", "median Ψ_F"], rows),
             "Paper (aapd-paper.tex:501-503): motor Ψ_F median 0 for every K; order-0 Ψ_T falls "
             "as K grows; orders 1-2 raise Ψ_T; sensor Ψ_T = Ψ_F = 0 (median) for every K.",
+            _notes(
+                "Motor: the paper's pattern (Ψ_F = 0, Ψ_T falling with K, orders 1-2 above "
+                "order 0) is what to compare; with a majority dropped (K ≥ 6) the others "
+                "suppress every dropped robot, the tolerance the paper describes.",
+                "Sensor: where our small-K Ψ_T is well above the paper's 0, the reason we "
+                "believe is the simulator: our γ reacts to a 2/3 range drop as soon as the "
+                "robot meets others, while the paper's Gazebo set-up tolerated it; the "
+                "model parameters are unchanged.",
+            ),
         ]
     )
     return Section("sudden", "Sudden drop to 2/3 (Fig. 11)", body, [fig], data)
@@ -873,6 +937,20 @@ def exp_foraging(ctx: Context) -> Section:
             "**Fig. 14B**: the most degraded robot at the end of replicate 0 (N = 10; paper, "
             "GPF: empty d_l = 0.41, d_r = 0.65; constrained 0.35 / 0.49, aapd-paper.tex:564):",
             table(["scenario", "robot", "d_l", "d_r"], final_rows),
+            _notes(
+                "Where AAPD keeps less than the paper's share, the reasons we believe: (1) "
+                "every robot degrades at once, so the majority suppresses itself (the "
+                "mechanism of Figs. 8 and 11: with K ≥ 6 of 10 degrading, detections come "
+                "late), and the median δ of our closed loop (≈ 0.45-0.5) is far below the "
+                "oracle's best d0 (0.6-0.8), which costs resources and, with P = 1, strands "
+                "robots whose battery runs out on a slow trip home; (2) in LPF, X_M "
+                "computes only while the robot and ≥ 4 others move, and our LPF robots "
+                "wait for the network often, so motor computations are rare.",
+                "Fig. 14B: a lost robot stays in the arena as an obstacle and keeps "
+                "degrading in our simulator (degradation does not depend on use, as the "
+                "paper's LPF set-up), so the most degraded robot can read 0.00.",
+                "No model parameter was tuned for this table (issue 6).",
+            ),
         ]
     )
     return Section(
@@ -959,6 +1037,7 @@ def exp_calibration(ctx: Context) -> Section:
                 "–" if s is None else f"{f2(s[0])} / {f2(s[1])}",
                 "–" if s is None else f2(s[2]),
                 "–" if s is None else f2(s[4], 0),
+                "–" if s is None else f2(s[3]),
                 f2(h1pt),
             ]
         )
@@ -973,6 +1052,7 @@ def exp_calibration(ctx: Context) -> Section:
             f"{f2(p_s[0][0])} / {f2(p_s[0][2])}",
             f2(p_s[1][0]),
             f2(paper.Y_SIZES["Y_S.1"].value, 0),
+            "0.00",
             "1.00",
         ]
     )
@@ -982,18 +1062,19 @@ def exp_calibration(ctx: Context) -> Section:
             f"unchanged. The default row's motor cells pool {pool} seed sets of "
             f"{ctx.reps(minimum=2)} replicates "
             "(each set builds its own leave-one-out Y, as the paper's protocol); the variants "
-            "use one set. Ψ_T / δ are order-0 medians, 'Ψ_T o1' is the first order's, |Y_1| the "
-            "mean leave-one-out size.",
+            "use one set. Ψ_T / δ are order-0 medians, 'Ψ_T o1' is the first order's; the "
+            "sizes of Y_1 are means over the leave-one-out repertoires.",
             table(
                 [
                     "variant",
                     "replicates",
                     "motor Ψ_T / δ (o0)",
                     "motor Ψ_T o1",
-                    "|Y_M.1|",
+                    "size of Y_M.1",
                     "sensor Ψ_T / δ (o0)",
                     "sensor Ψ_T o1",
-                    "|Y_S.1|",
+                    "size of Y_S.1",
+                    "sensor Ψ_F (o0)",
                     "H1 Ψ_T (o0)",
                 ],
                 rows,
@@ -1005,9 +1086,15 @@ def exp_calibration(ctx: Context) -> Section:
                 "result (H1 Ψ_T = 1) needs the joint reading, which is why it is the default "
                 "(DESIGN.md §5).",
                 "The max-offset u test rejects near-duplicates, so Y shrinks toward the "
-                "paper's 99/93; compare |Y| and the order-1 Ψ_T.",
+                "paper's 99/93; compare the sizes of Y and the order-1 Ψ_T.",
                 "Noise on r per robot gives each robot a persistent range offset: more sensor "
-                "outliers (Ψ_T up) and more false positives.",
+                "outliers (Ψ_T up) and possibly more false positives (see Ψ_F). It stays a "
+                "labelled option: DESIGN.md §7 makes per-sample noise the default and the "
+                "paper does not say which it used.",
+                "Reading of the evidence: the joint reading stays the default (per-dimension "
+                "G loses H1, which the paper detects with Ψ_T = 1, and lowers motor Ψ_T); the "
+                "max-offset u test shrinks Y but not to the paper's sizes; none of these "
+                "variants closes the sensor gap at order 0.",
             ),
         ]
     )

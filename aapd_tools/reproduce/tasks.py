@@ -29,7 +29,7 @@ from aapd_tools.model.config import ModelConfig, ModelWarning
 from aapd_tools.model.detect import run_detection
 from aapd_tools.model.metrics import compute_metrics, rows_json
 from aapd_tools.model.repertoire import Candidate, Repertoire
-from aapd_tools.reproduce.cache import digest
+from aapd_tools.reproduce.cache import code_fingerprint, digest
 from aapd_tools.reproduce.closed_loop import AapdPolicyFactory
 from aapd_tools.sim import DT, simulate
 from aapd_tools.telemetry import read_table, write_table
@@ -126,7 +126,10 @@ class Task:
         """Hash of what fixes the simulated telemetry."""
         loop = self.closed_loop.key() if self.closed_loop else None
         cfg = self.config.config_hash() if self.closed_loop else None
-        return digest([self.scenario, sorted(self.overrides), self.seed, self.replicate, loop, cfg])
+        return digest(
+            [self.scenario, sorted(self.overrides), self.seed, self.replicate, loop, cfg,
+             code_fingerprint()]
+        )  # fmt: skip
 
     def key(self) -> str:
         """Cache key: everything that fixes the result."""

@@ -110,3 +110,14 @@ def test_paper_numbers_are_complete_and_in_range():
     }
     assert paper.DIAGNOSIS["accuracy_without_fp"].value == 0.87
     json.dumps(to_json({str(k): v for k, v in paper.TABLE2.items()}))
+
+
+def test_task_keys_depend_on_the_code_and_the_inputs():
+    from aapd_tools.reproduce.cache import code_fingerprint
+    from aapd_tools.reproduce.tasks import Task
+
+    a = Task("c", "training", (("duration_s", 100.0),), replicate=0)
+    b = Task("c", "training", (("duration_s", 100.0),), replicate=1)
+    assert a.key() == Task("c", "training", (("duration_s", 100.0),), replicate=0).key()
+    assert a.key() != b.key() and a.sim_key() != b.sim_key()
+    assert len(code_fingerprint()) == 16

@@ -1,8 +1,8 @@
-"""Smoke test of `aapd reproduce --quick` on a subset, with loose floors (≤ 40 s budget).
+"""Smoke test of `aapd reproduce all --quick`, with loose floors (~35 s on 2 cores).
 
-The full ``all --quick`` run is timed by benchmarks/bench_reproduce.py; here two
-experiments run with 2 replicates of shortened runs, once computed and once from the
-cache, through the library and the CLI.
+Every experiment runs in quick mode (2 replicates, 450 s runs, coarse grids) once;
+the cache and CLI tests then reuse that output. The time of the full runs is measured
+by benchmarks/bench_reproduce.py.
 """
 
 from __future__ import annotations
@@ -21,15 +21,7 @@ runner = CliRunner()
 @pytest.fixture(scope="module")
 def smoke(tmp_path_factory):
     out = tmp_path_factory.mktemp("repro")
-    res = reproduce(
-        ["complete-failure", "comparison"],
-        out=out,
-        quick=True,
-        replicates=2,
-        workers=1,
-        duration_s=200.0,
-        command="test",
-    )
+    res = reproduce(["all"], out=out, quick=True, workers=2, command="test")
     return out, res
 
 
@@ -38,11 +30,12 @@ def test_report_has_the_sections_and_paper_numbers(smoke):
     text = (out / "REPRODUCTION.md").read_text(encoding="utf-8")
     assert "## Complete failures H1-H3 (Fig. 10)" in text
     assert "## Comparison with CRM-B / ML-B / ML-N" in text
-    assert "Runs shortened to 200 s." in text
     assert "| Y_M.C | 11 |" in text  # the paper's size beside ours
     assert (out / "figures" / "fig10_complete_failure.png").stat().st_size > 1000
     doc = json.loads((out / "reproduction.json").read_text(encoding="utf-8"))
-    assert set(doc["sections"]) == {"complete-failure", "comparison"}
+    from aapd_tools.reproduce.experiments import EXPERIMENTS
+
+    assert set(doc["sections"]) == set(EXPERIMENTS)
 
 
 def test_loose_floors_on_complete_failures(smoke):
@@ -52,6 +45,7 @@ def test_loose_floors_on_complete_failures(smoke):
     # both motors dead (H1) is caught most of the counted time at N = 10, order 0
     assert cf["H1-o0-10"]["psi_t"] >= 0.5
     assert cf["H2-o0-10"]["psi_t"] >= 0.5
+    assert cf["H3-o0-10"]["psi_t"] >= 0.5
     for key, v in cf.items():
         if v["psi_f"] is not None and key.endswith("-10"):
             assert v["psi_f"] <= 0.2, key
@@ -60,18 +54,10 @@ def test_loose_floors_on_complete_failures(smoke):
 
 def test_rerun_comes_from_the_cache(smoke):
     out, first = smoke
-    again = reproduce(
-        ["complete-failure"],
-        out=out,
-        quick=True,
-        replicates=2,
-        workers=1,
-        duration_s=200.0,
-        force=True,
-        command="test",
-    )
+    again = reproduce(["complete-failure"], out=out, quick=True, force=True, command="test")
     assert again.tasks > 0 and again.cache_hits == again.tasks
-    assert again.sections[0].data == first.sections[0].data
+    want = {s.name: s.data for s in first.sections}["complete-failure"]
+    assert again.sections[0].data == want
 
 
 def test_existing_report_needs_force(smoke):
@@ -98,3 +84,15 @@ def test_bad_input_is_one_error_line(tmp_path, args, needle):
     assert r.stderr.startswith("error: ") and needle in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
     assert r.stdout == ""
+
+
+def test_cli_json_is_one_object_on_stdout(tmp_path):
+    out = tmp_path / "o"
+    args = ["reproduce", "repertoires", "--quick", "--replicates", "2", "--workers", "1",
+            "--out", str(out), "--json"]  # fmt: skip
+    r = runner.invoke(app, args)
+    assert r.exit_code == 0, r.stderr
+    doc = json.loads(r.stdout)
+    assert doc["sections"] == ["repertoires"] and doc["tasks"] == 6
+    assert (out / "REPRODUCTION.md").is_file()
+    assert len(r.stdout.strip().splitlines()) == 1
