@@ -111,7 +111,9 @@ def draw_orders(data: ReportData, path: Path) -> Path | None:
         return None
     titles = {i.label: i.title for i in data.inputs}
     orders = _orders(data)
-    fig = _new(1.2 + 2.4 * len(cols) * max(1.0, len(orders) / 3), 6.2)
+    width = max(6.0, 1.2 + 2.4 * len(cols) * max(1.0, len(orders) / 3))  # title + legend fit
+    wide = width >= 8.0
+    fig = _new(width, 6.2 if wide else 6.6)
     axes = fig.subplots(2, len(cols), squeeze=False, sharey="row")
     pos = np.arange(len(orders), dtype=float)
     for j, (ch, label) in enumerate(cols):
@@ -147,12 +149,12 @@ def draw_orders(data: ReportData, path: Path) -> Path | None:
         ],
         loc="upper center",
         bbox_to_anchor=(0.5, 0.955),
-        ncols=4,
+        ncols=4 if wide else 2,
         fontsize=7,
         frameon=False,
     )
     fig.suptitle("Detection rates and δ per model order (boxes over robots and runs)", fontsize=9)
-    fig.tight_layout(rect=(0, 0, 1, 0.93))
+    fig.tight_layout(rect=(0, 0, 1, 0.93 if wide else 0.89))
     return _save(fig, path)
 
 
