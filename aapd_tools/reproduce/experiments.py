@@ -5,8 +5,10 @@ paper's numbers (`aapd_tools.reproduce.paper`) beside ours. Grids and replicate 
 (choices where the full paper grid is not affordable in 15 minutes on 2 cores, written
 in each section):
 
-- full: R replicates (default 10) of 900 s; the closed-loop grids (Figs. 7, 8) and the
-  per-scenario d0 grid (Fig. 12) use R/2 replicates and a coarser grid of N, K and d0;
+- full: R replicates (default 10) of 900 s on the paper's grids: Fig. 7 N = 2…10 and
+  Fig. 8 K = 1…10 (closed loop, R/2 replicates each: the full R would add ≈ 3 min),
+  Fig. 10 N = 2…10 and Fig. 11 K = 1…10 (R replicates), Fig. 12 d0 = 0.50, 0.55, …, 0.80
+  (0.3·R replicates per point; the paper gives no grid);
 - quick: R (default 2), 450 s runs, two or three grid points per axis.
 
 Shared results: the training repertoires (`repertoires`) and the Fig. 12 oracle grid
@@ -155,9 +157,13 @@ def _oracle_grid(ctx: Context, combo, d0s: Sequence[float], reps: int) -> dict[f
 
 
 def fig12(ctx: Context) -> dict[tuple, dict[float, list]]:
-    """The per-scenario oracle grid of Fig. 12 (computed once per run)."""
+    """The per-scenario oracle grid of Fig. 12 (computed once per run).
+
+    Full: d0 = 0.50, 0.55, …, 0.80 (the paper's optimum range, aapd-paper.tex:527; it gives
+    no grid) with 0.3·R replicates per point; quick: d0 ∈ {0.6, 0.75}, one replicate.
+    """
     if "fig12" not in ctx.store:
-        d0s = ctx.grid((0.5, 0.6, 0.7, 0.8), (0.6, 0.75))
+        d0s = ctx.grid((0.5, 0.55, 0.6, 0.65, 0.7, 0.75, 0.8), (0.6, 0.75))
         reps = ctx.reps(0.3, minimum=1) if not ctx.quick else 1
         ctx.store["fig12"] = {c: _oracle_grid(ctx, c, d0s, reps) for c in COMBOS}
         ctx.store["fig12_meta"] = (d0s, reps)
@@ -455,16 +461,20 @@ def _online_grid(ctx: Context, name: str, axis: str, values: Sequence[int]) -> S
 
 
 def exp_swarm_size(ctx: Context) -> Section:
-    """Fig. 7: N = 2…10, R1 degrades, online with instant reset."""
-    ns = ctx.grid((2, 5, 10), (3, 10))
+    """Fig. 7: N = 2…10, R1 degrades, online with instant reset.
+
+    Full: every N = 2…10 with R/2 replicates per point (the paper's 10 would add ≈ 1.3 min);
+    quick: N ∈ {3, 10}, one replicate.
+    """
+    ns = ctx.grid(tuple(range(2, 11)), (3, 10))
     sec = _online_grid(ctx, "swarm-size", "robots", ns)
     sec.title = "Swarm size N (Fig. 7), online with instant reset"
     sec.body = "\n\n".join(
         [
             f"Closed loop: the monitor runs live; a detected robot is reset in place to its "
             f"initial d (aapd-paper.tex:410); k̂2 = k2·9/(N−1). N ∈ {ns}; "
-            f"{ctx.reps(0.5) if not ctx.quick else 1} replicate(s) per point (a coarser grid "
-            "than the paper's 2…10 × 10 replicates, to fit the time bar). δ = min(d_l, d_r) "
+            f"{ctx.reps(0.5) if not ctx.quick else 1} replicate(s) per point (the paper: 10 "
+            "replicates; R/2 here to fit the time bar). δ = min(d_l, d_r) "
             "(motor) or d_S (sensor) at each recall; TP when δ ≤ 0.75.",
             sec.body,
             "Paper (qualitative, aapd-paper.tex:420): order 0 keeps a consistent TP rate with "
@@ -486,14 +496,19 @@ def exp_swarm_size(ctx: Context) -> Section:
 
 
 def exp_multi(ctx: Context) -> Section:
-    """Fig. 8: N = 10, K = 1…10 degrading robots, online with instant reset."""
-    ks = ctx.grid((1, 5, 10), (1, 5))
+    """Fig. 8: N = 10, K = 1…10 degrading robots, online with instant reset.
+
+    Full: every K = 1…10 with R/2 replicates per point (the paper's 10 would add ≈ 1.6 min);
+    quick: K ∈ {1, 5}, one replicate.
+    """
+    ks = ctx.grid(tuple(range(1, 11)), (1, 5))
     sec = _online_grid(ctx, "multi-degrading", "n_degrading", ks)
     sec.title = "Several degrading robots K (Fig. 8), online with instant reset"
     sec.body = "\n\n".join(
         [
             f"N = 10, K ∈ {ks} robots degrade (R1…R_K), the rest static in (0.75, 1); closed "
-            "loop with instant reset as Fig. 7.",
+            f"loop with instant reset as Fig. 7; {ctx.reps(0.5) if not ctx.quick else 1} "
+            "replicate(s) per point (the paper: 10).",
             sec.body,
             "Paper (aapd-paper.tex:427): order 0 stable with few FPs for any K; more TPs and a "
             "lower median δ as K grows; FPs rise for higher orders once K ≥ 6.",
@@ -620,10 +635,13 @@ _FAULT_CHANNEL = {"H1": "motor", "H2": "motor", "H3": "sensor"}
 
 
 def complete_results(ctx: Context) -> dict[str, Any]:
-    """Offline orders 0-1 for H1-H3 at every N, Y_{M.C}/Y_{S.C} from R1's detections."""
+    """Offline orders 0-1 for H1-H3 at every N, Y_{M.C}/Y_{S.C} from R1's detections.
+
+    Full: every N = 2…10 with R replicates per point (the paper's grid); quick: N ∈ {3, 10}.
+    """
     if "complete" in ctx.store:
         return ctx.store["complete"]
-    ns = ctx.grid((2, 5, 10), (3, 10))
+    ns = ctx.grid(tuple(range(2, 11)), (3, 10))
     reps = ctx.reps(minimum=2)
     out: dict[tuple[str, int], Any] = {}
     for h, ch in _FAULT_CHANNEL.items():
@@ -791,9 +809,13 @@ def exp_comparison(ctx: Context) -> Section:
 
 # -- Fig. 11: sudden drop --------------------------------------------------------------
 def exp_sudden(ctx: Context) -> Section:
-    """Fig. 11: K robots drop to 2/3 of their coefficients at 5 min, orders 0-2 offline."""
+    """Fig. 11: K robots drop to 2/3 of their coefficients at 5 min, orders 0-2 offline.
+
+    Full: every K = 1…10 ("between 1 and 10 robots", aapd-paper.tex:502) with R replicates;
+    quick: K ∈ {1, 5}.
+    """
     tr = training(ctx)
-    ks = ctx.grid((1, 3, 6, 10), (1, 5))
+    ks = ctx.grid(tuple(range(1, 11)), (1, 5))
     orders = ctx.grid((0, 1, 2), (0, 1))
     reps = ctx.reps(minimum=1)
     rows, data = [], {}
@@ -828,8 +850,8 @@ def exp_sudden(ctx: Context) -> Section:
     body = "\n\n".join(
         [
             f"N = 10, every robot static in (0.75, 1); at 5 min K robots drop to 2/3 of their "
-            f"coefficients (0.5 < d < 0.67); offline with the training Y_1/Y_2; {reps} "
-            "replicates.",
+            f"coefficients (0.5 < d < 0.67); K ∈ {ks}; offline with the training Y_1/Y_2; "
+            f"{reps} replicates.",
             table(["channel", "order", "K", "median Ψ_T", "median Ψ_F"], rows),
             "Paper (aapd-paper.tex:501-503): motor Ψ_F median 0 for every K; order-0 Ψ_T falls "
             "as K grows; orders 1-2 raise Ψ_T; sensor Ψ_T = Ψ_F = 0 (median) for every K.",
