@@ -24,7 +24,7 @@ from aapd_tools.model.paratopes import CHANNEL_COLUMNS
 from aapd_tools.model.repertoire import Candidate, Repertoire, build_repertoire
 from aapd_tools.reproduce.cache import Cache
 from aapd_tools.reproduce.executor import Executor, run_tasks
-from aapd_tools.reproduce.tasks import Task, candidates_from, run_task
+from aapd_tools.reproduce.tasks import ONSET_KEEP, Task, candidates_from, run_task
 
 __all__ = ["Context", "Offline", "Section", "summary_of"]
 
@@ -75,22 +75,7 @@ def summary_of(results: Sequence[dict[str, Any]], channel: str, **filters: Any) 
     rdf = pd.DataFrame(rows)
     for c in ("psi_t", "psi_f", "fbeta"):
         rdf[c] = pd.to_numeric(rdf[c], errors="coerce").astype(float)
-    odf = pd.DataFrame(
-        ons,
-        columns=[
-            "run",
-            "robot",
-            "channel",
-            "t_s",
-            "delta",
-            "tp",
-            "fp",
-            "diagnosis",
-            "true_category",
-            "diagnosed",
-            "correct",
-        ],
-    )
+    odf = pd.DataFrame(ons, columns=list(ONSET_KEEP))
     odf["delta"] = pd.to_numeric(odf["delta"], errors="coerce").astype(float)
     for c in ("tp", "fp", "diagnosed", "correct"):
         odf[c] = odf[c].fillna(False).astype(bool)

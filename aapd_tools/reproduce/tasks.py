@@ -36,7 +36,8 @@ from aapd_tools.telemetry import read_table, write_table
 
 __all__ = ["ClosedLoop", "Task", "candidates_from", "repertoire_digest", "run_task"]
 
-_ONSET_KEEP = (
+#: The onset columns a task keeps (and a context rebuilds its onsets table with).
+ONSET_KEEP = (
     "run",
     "robot",
     "channel",
@@ -222,7 +223,7 @@ def run_task(task: Task) -> dict[str, Any]:
             det = run_detection(table, task.config, task.repertoire, task.channels, task.run)
         m = compute_metrics(det.timeline)
         out["rows"] = rows_json(m.rows)
-        ons = m.onsets[[c for c in _ONSET_KEEP if c in m.onsets.columns]]
+        ons = m.onsets[[c for c in ONSET_KEEP if c in m.onsets.columns]]
         out["onsets"] = rows_json(ons)
         out["candidates"] = [
             {
