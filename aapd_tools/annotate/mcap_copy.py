@@ -35,7 +35,7 @@ import zlib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import BinaryIO, NamedTuple
+from typing import Any, BinaryIO, NamedTuple
 
 import lz4.frame
 import numpy as np
@@ -244,6 +244,8 @@ def _register_inline(st: _State, records: bytes, where: str) -> None:
 
 def _remember(st: _State, op: int, raw: bytes, where: str, *, emit: bool) -> None:
     body = raw[9:]
+    rec: Any
+    table: dict[int, Any]
     if op == Opcode.SCHEMA:
         rec = _parse(Schema, body)
         table, raws, what = st.schemas, st.schema_raw, "schema"
@@ -461,9 +463,9 @@ def copy_mcap(
         )  # fmt: skip
         _remember(st, Opcode.CHANNEL, record_bytes(rb, channel), "new channel", emit=True)
         times = np.asarray(nc.log_time, dtype=np.int64)
-        for seq, (t, data) in enumerate(zip(times.tolist(), nc.data, strict=True)):
-            head = struct.pack("<BQ", Opcode.MESSAGE, 22 + len(data))
-            messages.append((t, cid, head + _MSG.pack(cid, seq, t, t) + data))
+        for seq, (t, payload) in enumerate(zip(times.tolist(), nc.data, strict=True)):
+            head = struct.pack("<BQ", Opcode.MESSAGE, 22 + len(payload))
+            messages.append((t, cid, head + _MSG.pack(cid, seq, t, t) + payload))
         if times.size:
             st.seen(int(times.min()), int(times.max()), 0)
         added += int(times.size)

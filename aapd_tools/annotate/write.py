@@ -249,14 +249,14 @@ def _telemetry(
             data = b.data if shift == 0 else _restamp(b.data, types[b.topic], t)
             writer.add_messages(ids[b.topic], t, data)
             n_in += int(t.size)
-        for b in det:
-            if b.topic not in ids:
-                ids[b.topic] = writer.add_channel(b.topic, TYPE_DETECTION, metadata=qos)
-            writer.add_messages(ids[b.topic], b.log_time, b.data)
+        for d in det:
+            if d.topic not in ids:
+                ids[d.topic] = writer.add_channel(d.topic, TYPE_DETECTION, metadata=qos)
+            writer.add_messages(ids[d.topic], d.log_time, d.data)
         writer.add_metadata(METADATA_RECORD, strings)
         writer.add_metadata(ANNOTATE_RECORD, _provenance(timeline_meta, start_ns))
         summary = writer.finish()
-    n_det = sum(int(b.log_time.size) for b in det)
+    n_det = sum(int(d.log_time.size) for d in det)
     return AnnotateResult(out, "telemetry", int(start_ns), n_in, n_det, summary.topic_counts, [])
 
 

@@ -108,7 +108,7 @@ def printed_warnings() -> Iterator[None]:
 
 def _summary(timeline: pd.DataFrame) -> list[dict[str, Any]]:
     """Per run, robot and channel: onsets, first onset, time detected, diagnosis."""
-    rows = []
+    rows: list[dict[str, Any]] = []
     if len(timeline) == 0:
         return rows
     for (run, robot, ch), g in timeline.groupby(["run", "robot", "channel"], observed=True):

@@ -199,7 +199,7 @@ class Collector:
         order = np.argsort(group, kind="stable")
         g = group[order]
         cuts = np.concatenate([[0], np.flatnonzero(g[1:] != g[:-1]) + 1, [n]]).tolist()
-        mv = memoryview(batch.buf)
+        mv = memoryview(batch.buf)  # type: ignore[arg-type]  # numpy arrays are buffers
         for a, b in itertools.pairwise(cuts):
             idx = order[a:b]
             first = int(idx[0])

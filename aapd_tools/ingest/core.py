@@ -182,7 +182,11 @@ def _events(data: dict[Key, ChannelData], plan: Plan, start: int) -> pd.DataFram
     }
     out: dict[str, Any] = {"t_ns": tt[order].astype(np.int64)}
     for name, vals in cols.items():
-        vals = np.where(pd.isna(vals), None, vals) if name != "detail" else vals
+        vals = (
+            np.where(pd.isna(vals), np.array(None, dtype=object), vals)
+            if name != "detail"
+            else vals
+        )
         if name != "detail":
             vals = np.array(["" if v is None else v for v in vals], dtype=object)
         cats = pd.Index(sorted({v for v in vals if v is not None}), dtype=object)
@@ -253,15 +257,15 @@ def ingest(paths: Sequence[Path | str], *, topic_map: TopicMap | None = None) ->
 def _ingest(paths: Sequence[Path | str], topic_map: TopicMap | None) -> IngestResult:
     if isinstance(paths, str | Path):
         paths = [paths]
-    paths = [Path(p) for p in paths]
-    if not paths:
+    files = [Path(p) for p in paths]
+    if not files:
         msg = "no input given"
         raise IngestError(msg)
     tmap = topic_map or TopicMap()
-    plan = Plan(tmap, _stem(paths[0]))
-    collector, meta, expected, warnings = _read(paths, plan)
+    plan = Plan(tmap, _stem(files[0]))
+    collector, meta, expected, warnings = _read(files, plan)
     data = collector.finish()
-    label = ", ".join(str(p) for p in paths)
+    label = ", ".join(str(p) for p in files)
     if collector.start_ns is None:
         msg = f"{label}: no messages"
         raise IngestError(msg)
@@ -297,9 +301,11 @@ def _ingest(paths: Sequence[Path | str], topic_map: TopicMap | None) -> IngestRe
     table = _table(frames)
     events = _events(data, plan, start)
     topics = []
-    role_of = {key: (r, role) for r, roles in assignment.items() for role, key in roles.items()}
+    role_of: dict[Key, tuple[str | None, str | None]] = {
+        key: (r, role) for r, roles in assignment.items() for role, key in roles.items()
+    }
     for key, cd in sorted(data.items()):
-        robot, role = role_of.get(
+        owner, role = role_of.get(
             key, (None, "events" if "events" in plan.roles(cd.channel) else None)
         )
         topics.append(
@@ -308,12 +314,12 @@ def _ingest(paths: Sequence[Path | str], topic_map: TopicMap | None) -> IngestRe
                 "type": key[1],
                 "messages": cd.count,
                 "decoded": int(cd.log_time.size),
-                "robot": robot,
+                "robot": owner,
                 "role": role,
             }
         )
     report = IngestReport(
-        inputs=[str(p) for p in paths],
+        inputs=[str(p) for p in files],
         messages=collector.messages,
         expected_messages=expected,
         start_ns=int(start),

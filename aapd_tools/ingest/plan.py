@@ -183,13 +183,13 @@ def assign(
                 continue
             cands.setdefault(robot, {}).setdefault(role, []).extend(keys)
     for key, cd in data.items():
-        role = plan.auto_role(cd.channel)
-        if role is None or role == "events":
+        auto = plan.auto_role(cd.channel)
+        if auto is None or auto == "events":
             continue
         name = robot_of(key[0], plan.bare)
-        robot = plan.tmap.robot_ids.get(name, name)
-        cands.setdefault(robot, {}).setdefault(role, []).append(key)
+        rid = plan.tmap.robot_ids.get(name, name)
+        cands.setdefault(rid, {}).setdefault(auto, []).append(key)
     out: dict[str, dict[str, Key]] = {}
-    for robot, roles in cands.items():
-        out[robot] = {role: _choose(robot, role, keys, data, warn) for role, keys in roles.items()}
+    for rid, found in cands.items():
+        out[rid] = {r: _choose(rid, r, keys, data, warn) for r, keys in found.items()}
     return out

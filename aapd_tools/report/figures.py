@@ -19,6 +19,7 @@ from __future__ import annotations
 import re
 import textwrap
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -396,7 +397,7 @@ def draw_timeline(
         note += f"; showing {len(robots)} of {len(all_robots)} robots (detected/faulty first)"
     fig.suptitle(f"{title}\n{note}", fontsize=8)
     if gt:
-        handles = {}
+        handles: dict[str, Any] = {}
         for ax in axes:
             for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
                 handles.setdefault(lab, h)

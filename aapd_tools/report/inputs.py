@@ -164,13 +164,13 @@ def load_detections(paths: Iterable[Path | str]) -> list[DetectionsInput]:
         ReportError: no files, or a file that does not exist.
         TelemetryError: a file that is not a detections table.
     """
-    paths = [Path(p) for p in paths]
-    if not paths:
+    files = [Path(p) for p in paths]
+    if not files:
         msg = "no detections files given"
         raise ReportError(msg)
     inputs: list[DetectionsInput] = []
     seen: dict[str, int] = {}
-    for path in paths:
+    for path in files:
         if not path.exists():
             msg = f"{path}: no such file"
             raise ReportError(msg)

@@ -83,7 +83,7 @@ def synthetic_timeline(
                     lab = np.asarray(diagnosis[ch][ri, bi], dtype=object)
                 else:
                     lab = np.full(n_t, "undiagnosed" if ch == "motor" else "sensor", object)
-                lab = np.where(on, lab, None)
+                lab = np.where(on, lab, np.array(None, dtype=object))
                 parts["run"].append(np.full(n_t, runs[ri], dtype=object))
                 parts["robot"].append(np.full(n_t, robots[bi], dtype=object))
                 parts["channel"].append(np.full(n_t, ch, dtype=object))

@@ -131,8 +131,8 @@ def write_bag(
             name = storage_name(path)
             with (tmp / name).open("xb") as stream:
                 summary = write_mcap(telemetry, events, stream, meta=strings, rosbag2_storage=name)
-            topics = {t.name: t.typename for t in plan_topics(telemetry, events)}
-            text, _ = metadata_yaml(name, summary, topics, strings)
+            types = {t.name: t.typename for t in plan_topics(telemetry, events)}
+            text, _ = metadata_yaml(name, summary, types, strings)
             (tmp / "metadata.yaml").write_text(text, encoding="utf-8")
     else:
         topics = plan_topics(telemetry, events)
