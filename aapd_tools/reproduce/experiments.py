@@ -701,10 +701,12 @@ def exp_complete(ctx: Context) -> Section:
     cr = complete_results(ctx)
     rows, data = [], {}
     series: dict[str, list[float]] = {}
+    series_f: dict[str, list[float]] = {}
     checks = []
     for h, ch in _FAULT_CHANNEL.items():
         for order in (0, 1):
             line = []
+            line_f = []
             for n in cr["ns"]:
                 res = cr["zero"][(h, n)].results[0] if order == 0 else cr["first"][(h, n)]
                 s1 = summary_of(res, ch, robot="tb3_0")
@@ -713,19 +715,20 @@ def exp_complete(ctx: Context) -> Section:
                 rows.append([h, order, n, f2(pt), f2(pf), f2(s.get("fbeta"))])
                 data[f"{h}-o{order}-{n}"] = {"psi_t": pt, "psi_f": pf}
                 line.append(pt)
+                line_f.append(pf)
                 if order == 0 and n == max(cr["ns"]):
                     ok = (
                         math.isfinite(pt) and pt >= 0.9 and (pf if math.isfinite(pf) else 0) <= 0.05
                     )
                     checks.append((f"{h} at N = 10: Ψ_T ≈ 1, Ψ_F ≈ 0 (order 0)", ok))
             series[f"{h} Y{order}"] = line
-    fig = figures.lines(
+            series_f[f"{h} Y{order}"] = line_f
+    fig = figures.panels(
         ctx.figures / "fig10_complete_failure.png",
         cr["ns"],
-        series,
+        {"median Ψ_T (R1)": series, "median Ψ_F (every robot)": series_f},
         xlabel="N",
-        ylabel="median Ψ_T (R1)",
-        title="Fig. 10",
+        title="Fig. 10: complete failures H1-H3, orders 0 and 1",
     )
     ysz = [
         [
@@ -820,6 +823,7 @@ def exp_sudden(ctx: Context) -> Section:
     reps = ctx.reps(minimum=1)
     rows, data = [], {}
     series: dict[str, list[float]] = {}
+    series_f: dict[str, list[float]] = {}
     fixed = {1: tr["Y1"], 2: tr["Y2"]}
     for k_ in ks:
         off = ctx.offline(
@@ -839,13 +843,13 @@ def exp_sudden(ctx: Context) -> Section:
                 rows.append([ch, order, k_, f2(pt), f2(pf)])
                 data[f"{ch}-o{order}-{k_}"] = {"psi_t": pt, "psi_f": pf}
                 series.setdefault(f"{ch} Y{order}", []).append(pt)
-    fig = figures.lines(
+                series_f.setdefault(f"{ch} Y{order}", []).append(pf)
+    fig = figures.panels(
         ctx.figures / "fig11_sudden.png",
         ks,
-        series,
-        xlabel="K",
-        ylabel="median Ψ_T",
-        title="Fig. 11",
+        {"median Ψ_T": series, "median Ψ_F": series_f},
+        xlabel="K (robots dropped to 2/3 at 5 min)",
+        title="Fig. 11: sudden drop to 2/3, N = 10",
     )
     body = "\n\n".join(
         [

@@ -10,7 +10,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
-__all__ = ["bars", "lines"]
+__all__ = ["bars", "lines", "panels"]
 
 
 def lines(
@@ -58,6 +58,53 @@ def bars(
     ax.grid(alpha=0.3, axis="y")
     ax.legend(fontsize=7)
     fig.tight_layout()
+    fig.savefig(path, metadata={"Software": None})
+    plt.close(fig)
+    return path.name
+
+
+def panels(
+    path: Path,
+    x: Sequence[float],
+    panels: Mapping[str, Mapping[str, Sequence[float | None]]],
+    *,
+    xlabel: str,
+    title: str,
+    ylim: tuple[float, float] | None = (-0.03, 1.03),
+    dashed: Sequence[str] = (" Y1", " Y2"),
+) -> str:
+    """Side-by-side line panels over a shared x (e.g. Ψ_T and Ψ_F); returns the file name.
+
+    Args:
+        path: PNG to write.
+        x: shared x values.
+        panels: per panel (its y label) the series (label -> values; None is a gap).
+            Series of the same label share a colour across panels; one legend.
+        xlabel: label of the shared x axis.
+        title: figure title.
+        ylim: y range of every panel (None: automatic).
+        dashed: series whose label contains one of these are drawn dashed (higher
+            orders), so a line that lies on another stays visible.
+    """
+    n = max(1, len(panels))
+    fig, axes = plt.subplots(1, n, figsize=(3.6 * n + 1.0, 3.4), dpi=110, squeeze=False)
+    colours: dict[str, str] = {}
+    cycle = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for ax, (ylabel, series) in zip(axes[0], panels.items(), strict=False):
+        for label, ys in series.items():
+            c = colours.setdefault(label, cycle[len(colours) % len(cycle)])
+            vals = [float("nan") if v is None else v for v in ys]
+            ls = "--" if any(d in label for d in dashed) else "-"
+            ax.plot(list(x), vals, marker="o", ms=3, ls=ls, color=c, label=label)
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel(ylabel)
+        if ylim is not None:
+            ax.set_ylim(*ylim)
+        ax.grid(alpha=0.3)
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="upper right", fontsize=7, ncol=1, frameon=False)
+    fig.suptitle(title, fontsize=9)
+    fig.tight_layout(rect=(0.0, 0.0, 0.86, 1.0))
     fig.savefig(path, metadata={"Software": None})
     plt.close(fig)
     return path.name
