@@ -20,7 +20,9 @@ def _regen():
 
 
 REGEN = _regen()
-GOLDEN = json.loads((FIXTURES / "golden.json").read_text(encoding="utf-8"))["fixtures"]
+DOC = json.loads((FIXTURES / "golden.json").read_text(encoding="utf-8"))
+GOLDEN = DOC["fixtures"]
+GOLDEN_O1 = DOC["order1"]
 
 
 def test_golden_covers_every_fixture_and_formats():
@@ -52,6 +54,25 @@ def test_fixture_matches_golden(name):
     assert not diffs, "drift from golden.json (regenerate only if intended):\n" + "\n".join(
         diffs[:20]
     )
+
+
+def test_order1_golden_matches():
+    got = json.loads(json.dumps(REGEN.golden_order1(REGEN.bag_paths())))
+    diffs = REGEN.compare(got, GOLDEN_O1, "order1")
+    assert not diffs, "drift from golden.json (regenerate only if intended):\n" + "\n".join(
+        diffs[:20]
+    )
+
+
+def test_order1_golden_is_not_order0_again():
+    """The committed Y_1 must move the numbers: stimulation and diagnosis show in them."""
+    assert set(GOLDEN_O1) == set(GOLDEN)
+    assert all(g["y_sizes"]["motor"] > 0 for g in GOLDEN_O1.values())
+    for name, g in GOLDEN_O1.items():
+        x0 = [o["x"] for o in GOLDEN[name]["onsets"]]
+        x1 = [o["x"] for o in g["onsets"]]
+        assert x1 != x0, name
+        assert {o["diagnosis"] for o in g["onsets"]} - {"undiagnosed"}, name
 
 
 def test_compare_is_exact_for_ints_and_tight_for_floats():
