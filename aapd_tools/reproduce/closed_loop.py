@@ -14,7 +14,13 @@ Choices the paper does not make (written down here):
   monitor in the same sample; recalls to base clear it at the sample the simulator
   reports the repair (the robot's ``recalled`` flag falls while it is not lost);
 - while a recall is pending the robot is still fed to the monitor (it is a member of the
-  swarm that the others see), but its detections do not recall it again;
+  swarm that the others see), but its detections do not recall it again on a channel
+  already pending; a detection on the other channel joins the pending recall (the
+  simulator then repairs both on arrival, "according to the type of fault detected",
+  aapd-paper.tex:516). ``merge_pending=False`` restores the earlier rule (every
+  detection while pending dropped), which sent a robot detected on the second channel
+  on its way home back out unrepaired on that channel and recalled it again once its
+  detection held at the next computation;
 - lost robots are absent from the monitor from the sample they are lost (their counters
   stop, their W leaves the others' suppression);
 - a robot is recalled at most once per computation; the channel recalled is the channel
@@ -41,6 +47,9 @@ from aapd_tools.sim.scenario import Scenario
 
 __all__ = ["AapdPolicy", "AapdPolicyFactory", "RecallRecord"]
 
+#: The `Sample` fields fed to the monitor.
+_FED = ("v", "omega", "power", "gamma", "moving")
+
 
 @dataclass(frozen=True)
 class RecallRecord:
@@ -65,6 +74,8 @@ class AapdPolicy:
             A channel's Y must hold that channel (a single Repertoire may serve both).
         channels: channels monitored.
         instant: reset in place (True) or return to base (False).
+        merge_pending: a detection on a channel not yet pending joins a pending recall
+            (module docstring); False drops every detection while a recall is pending.
     """
 
     def __init__(
@@ -75,6 +86,7 @@ class AapdPolicy:
         repertoires: dict[str, Repertoire | None] | None = None,
         channels: Sequence[str] = ("motor", "sensor"),
         instant: bool = False,
+        merge_pending: bool = True,
     ) -> None:
         self.names = [f"tb3_{i}" for i in range(robots)]
         self.config = config or ModelConfig()
@@ -91,9 +103,16 @@ class AapdPolicy:
             for ch in self.channels
         }
         self.instant = instant
+        self.merge_pending = merge_pending
         self.pending = np.zeros(robots, dtype=np.int8)  # [robot] recall bits
         self.recalls: list[RecallRecord] = []
-        self._buf: list[tuple[int, dict[str, np.ndarray], np.ndarray]] = []
+        # buffered samples, preallocated (a block never exceeds |W| samples)
+        cap = self.config.window_len + 1
+        self._t = np.zeros(cap, dtype=np.int64)  # [T] sample times (ns)
+        kinds = {c: bool if c == "moving" else np.float64 for c in _FED}
+        self._cols = {c: np.zeros((cap, robots), dtype=t) for c, t in kinds.items()}  # [T, robot]
+        self._present = np.zeros((cap, robots), dtype=bool)  # [T, robot]
+        self._n = 0  # samples buffered
         self._due = 1
 
     def _next_due(self) -> int:
@@ -107,13 +126,13 @@ class AapdPolicy:
 
     def _flush(self) -> list[tuple[str, Computation]]:
         """Feed the buffered samples; the computations per channel."""
-        if not self._buf:
+        n = self._n
+        if n == 0:
             return []
-        t = np.array([b[0] for b in self._buf], dtype=np.int64)  # [T]
-        cols = self._buf[0][1].keys()
-        block = {c: np.stack([b[1][c] for b in self._buf]) for c in cols}  # [T, robot]
-        present = np.stack([b[2] for b in self._buf])  # [T, robot]
-        self._buf.clear()
+        t = self._t[:n].copy()  # [T]
+        block = {c: a[:n].copy() for c, a in self._cols.items()}  # [T, robot]
+        present = self._present[:n].copy()  # [T, robot]
+        self._n = 0
         out: list[tuple[str, Computation]] = []
         for ch, mon in self.monitors.items():
             out.extend((ch, comp) for comp in mon.feed(t, block, present))
@@ -122,35 +141,43 @@ class AapdPolicy:
 
     def decide(self, t_ns: int, sample: Sample) -> Sequence[Recall]:
         """Feed one sample, repair what the simulator repaired, recall detections."""
-        recalled = np.asarray(sample.recalled, dtype=bool)  # [robot]
-        done = (self.pending > 0) & ~recalled & ~np.asarray(sample.lost, dtype=bool)
+        lost = np.asarray(sample.lost, dtype=bool)  # [robot]
+        comps: list[tuple[str, Computation]] = []
+        if self.pending.any():  # (with nothing pending there is nothing to repair or clear)
+            recalled = np.asarray(sample.recalled, dtype=bool)  # [robot]
+            done = (self.pending > 0) & ~recalled & ~lost
+            if done.any():
+                comps.extend(self._flush())  # computations before the repair (none recall)
+                for i in np.flatnonzero(done):
+                    self._repair(int(i), int(self.pending[i]))
+                self._due = self._next_due()
+            self.pending[~recalled] = 0
+        present = ~lost  # [robot]
+        if self._n == self._t.shape[0]:
+            comps.extend(self._flush())  # (never: a block ends within |W| samples)
+        k = self._n
+        self._t[k] = int(t_ns)
+        for c, arr in self._cols.items():
+            arr[k] = getattr(sample, c)
+        self._present[k] = present
+        self._n = k + 1
+        if self._n >= self._due:
+            comps.extend(self._flush())
+        if not comps:
+            return []
         bits = np.zeros(len(self.names), dtype=np.int8)
         diag: dict[int, str | None] = {}
-        comps: list[tuple[str, Computation]] = []
-        if done.any():
-            comps.extend(self._flush())  # computations before the repair (none recall)
-            for i in np.flatnonzero(done):
-                self._repair(int(i), int(self.pending[i]))
-            self._due = self._next_due()
-        self.pending[~recalled] = 0
-        present = ~np.asarray(sample.lost, dtype=bool)  # [robot]
-        values = {
-            "v": np.array(sample.v),
-            "omega": np.array(sample.omega),
-            "power": np.array(sample.power),
-            "gamma": np.array(sample.gamma),
-            "moving": np.array(sample.moving),
-        }
-        self._buf.append((int(t_ns), values, present))
-        if len(self._buf) >= self._due:
-            comps.extend(self._flush())
         for ch, comp in comps:
             if comp.detected:
                 j = self.names.index(comp.robot)
                 bits[j] |= 1 if ch == "motor" else 2
                 if ch == "motor":
                     diag[j] = comp.diagnosis
-        bits[(self.pending > 0) | ~present] = 0
+        bits[~present] = 0
+        if self.merge_pending:
+            bits &= ~self.pending  # only channels not already pending
+        else:
+            bits[self.pending > 0] = 0
         out = []
         for i in np.flatnonzero(bits):
             channel = ("", "motor", "sensor", "all")[int(bits[i])]
@@ -170,7 +197,7 @@ class AapdPolicy:
                 self._repair(int(i), int(bits[i]))
                 self._due = self._next_due()
             else:
-                self.pending[i] = bits[i]
+                self.pending[i] |= bits[i]
         return out
 
     def _repair(self, i: int, bits: int) -> None:
@@ -207,6 +234,7 @@ class AapdPolicyFactory:
     repertoires: dict[str, Repertoire | None] = field(default_factory=dict)
     channels: tuple[str, ...] = ("motor", "sensor")
     instant: bool = False
+    merge_pending: bool = True
     made: dict[int, AapdPolicy] = field(default_factory=dict)
 
     def __call__(self, scenario: Scenario, replicate: int) -> AapdPolicy:
@@ -217,6 +245,7 @@ class AapdPolicyFactory:
             repertoires=self.repertoires,
             channels=self.channels,
             instant=self.instant,
+            merge_pending=self.merge_pending,
         )
         self.made[replicate] = pol
         return pol

@@ -6,8 +6,8 @@ paper's numbers (`aapd_tools.reproduce.paper`) beside ours. Grids and replicate 
 in each section):
 
 - full: R replicates (default 10) of 900 s on the paper's grids: Fig. 7 N = 2…10 and
-  Fig. 8 K = 1…10 (closed loop, R/2 replicates each: the full R would add ≈ 3 min),
-  Fig. 10 N = 2…10 and Fig. 11 K = 1…10 (R replicates), Fig. 12 d0 = 0.50, 0.55, …, 0.80
+  Fig. 8 K = 1…10 (closed loop), Fig. 10 N = 2…10 and Fig. 11 K = 1…10, all with R
+  replicates; Fig. 12 d0 = 0.50, 0.55, …, 0.80
   (0.3·R replicates per point; the paper gives no grid);
 - quick: R (default 2), 450 s runs, two or three grid points per axis.
 
@@ -296,11 +296,15 @@ def _t2_channel_notes(data: dict[str, Any]) -> list[str]:
         line = f"{ch}: mean Ψ_T difference {gap:+.2f} over {len(d)} cells."
         if ch == "sensor" and gap < -0.15:
             line += (
-                " Reason we believe: the simulator's sensing noise. γ only differs from "
-                "r_max while R1 is inside a neighbour's range but not the reverse; with 5 % "
-                "noise on r drawn per sample that asymmetry flickers and its paratopes are "
-                "weak. Drawn once per robot (a labelled option) it is persistent; the "
-                "calibration section measures that option (its 'noise on r per robot' row)."
+                " Reason we believe (measured, see `calibration`): how γ meets the matching. "
+                "γ of R1 lies in (r_1, r_j] (R1 inside a neighbour's range, not the "
+                "reverse), so a 5 s block of R1 differs from a healthy, mostly flat γ = r_max "
+                "window by at most 30·(1 − √d_S) normalised units; until that exceeds "
+                "s = 5 (d_S ≲ 0.7 over a whole block) the healthy windows suppress R1's "
+                "paratopes (k̂2·Σ m(p, W_j) ≈ 6-9 against m(p, W_self) ≈ 3), so detection "
+                "comes at δ ≈ 0.5 whatever the order; with 30 pooled replicates our order-0 "
+                "median is ≈ 0.5, the 10-replicate one moves by ±0.2 between seed sets. "
+                "Noise on r per robot or held for 1 s (labelled options) moves it by less."
             )
         elif ch == "motor" and abs(gap) <= 0.15:
             line += " Within the bar: the joint reading of equ:ok_spec reproduces the paper."
@@ -386,8 +390,15 @@ def exp_single(ctx: Context) -> Section:
                 "before the end, or is caught late), so a 10-replicate median moves by up to "
                 "0.3 between seed sets (DESIGN.md §5); the `calibration` section pools 30.",
                 "Where our order-1/2 gain is smaller than the paper's, the reason we believe "
-                "is Y's size: our u test keeps many near-duplicates, so Y stimulates healthy "
-                "paratopes too, and k1·max m(p, ŷ) (≤ 0.36) adds little against k3 = 1.2.",
+                "(sensor, measured on the (0.75, 1) cell): Y_1 holds only the paratopes "
+                "order 0 detected, i.e. late ones (all of R1, all with d_S ≤ 0.75, none "
+                "flat), so max m(p, ŷ) (s = 3.3) is ≈ 0 for R1's early faulty paratopes, "
+                "where detection lags, and ≈ 1.8 only once order 0 detects anyway (healthy "
+                "robots' non-flat paratopes: ≈ 0.1, so Y does not stimulate them); the "
+                "boost m(p, W)·k1·max m(p, ŷ) changes the detection state of 5 of 1800 "
+                "computations. Y_2 is built from the order-1 detections, which are the "
+                "order-0 ones again, so order 2 adds nothing over order 1 (no bug: the "
+                "leave-one-out and the use of Y_2 were checked).",
                 *_t2_channel_notes(data),
             ),
         ]
@@ -422,7 +433,7 @@ def _recall_stats(results: list[dict[str, Any]], channel: str, d0: float = 0.75)
 def _online_grid(ctx: Context, name: str, axis: str, values: Sequence[int]) -> Section:
     tr = training(ctx)
     orders = ctx.grid((0, 1, 2), (0, 1))
-    reps = ctx.reps(0.5, minimum=1) if not ctx.quick else 1
+    reps = ctx.reps(minimum=1) if not ctx.quick else 1
     rows, data = [], {}
     series: dict[str, list[float]] = {}
     for ch in ("motor", "sensor"):
@@ -463,8 +474,8 @@ def _online_grid(ctx: Context, name: str, axis: str, values: Sequence[int]) -> S
 def exp_swarm_size(ctx: Context) -> Section:
     """Fig. 7: N = 2…10, R1 degrades, online with instant reset.
 
-    Full: every N = 2…10 with R/2 replicates per point (the paper's 10 would add ≈ 1.3 min);
-    quick: N ∈ {3, 10}, one replicate.
+    Full: every N = 2…10 with R replicates per point (the paper's grid); quick: N ∈ {3, 10},
+    one replicate.
     """
     ns = ctx.grid(tuple(range(2, 11)), (3, 10))
     sec = _online_grid(ctx, "swarm-size", "robots", ns)
@@ -473,8 +484,8 @@ def exp_swarm_size(ctx: Context) -> Section:
         [
             f"Closed loop: the monitor runs live; a detected robot is reset in place to its "
             f"initial d (aapd-paper.tex:410); k̂2 = k2·9/(N−1). N ∈ {ns}; "
-            f"{ctx.reps(0.5) if not ctx.quick else 1} replicate(s) per point (the paper: 10 "
-            "replicates; R/2 here to fit the time bar). δ = min(d_l, d_r) "
+            f"{ctx.reps() if not ctx.quick else 1} replicate(s) per point (the paper: 10 "
+            "replicates). δ = min(d_l, d_r) "
             "(motor) or d_S (sensor) at each recall; TP when δ ≤ 0.75.",
             sec.body,
             "Paper (qualitative, aapd-paper.tex:420): order 0 keeps a consistent TP rate with "
@@ -498,8 +509,8 @@ def exp_swarm_size(ctx: Context) -> Section:
 def exp_multi(ctx: Context) -> Section:
     """Fig. 8: N = 10, K = 1…10 degrading robots, online with instant reset.
 
-    Full: every K = 1…10 with R/2 replicates per point (the paper's 10 would add ≈ 1.6 min);
-    quick: K ∈ {1, 5}, one replicate.
+    Full: every K = 1…10 with R replicates per point (the paper's grid); quick: K ∈ {1, 5},
+    one replicate.
     """
     ks = ctx.grid(tuple(range(1, 11)), (1, 5))
     sec = _online_grid(ctx, "multi-degrading", "n_degrading", ks)
@@ -507,7 +518,7 @@ def exp_multi(ctx: Context) -> Section:
     sec.body = "\n\n".join(
         [
             f"N = 10, K ∈ {ks} robots degrade (R1…R_K), the rest static in (0.75, 1); closed "
-            f"loop with instant reset as Fig. 7; {ctx.reps(0.5) if not ctx.quick else 1} "
+            f"loop with instant reset as Fig. 7; {ctx.reps() if not ctx.quick else 1} "
             "replicate(s) per point (the paper: 10).",
             sec.body,
             "Paper (aapd-paper.tex:427): order 0 stable with few FPs for any K; more TPs and a "
@@ -671,25 +682,27 @@ def complete_results(ctx: Context) -> dict[str, Any]:
     first: dict[tuple[str, int], list] = {}
     for (h, n), off in out.items():
         ch = _FAULT_CHANNEL[h]
-        tasks = []
-        for base in off.base:
-            y = ys[ch]
-            if n == n_ref:  # leave this replicate's own paratopes out
-                hs = ("H1", "H2") if ch == "motor" else ("H3",)
-                cands = [
-                    c
-                    for hh in hs
-                    for c in candidates_from(out[(hh, n_ref)].results[0])
-                    if c.robot == "tb3_0" and c.run != base.run
-                ]
-                y = build_repertoire(
-                    cands,
-                    order=1,
-                    config=ctx.config,
-                    channels=(ch,),
-                    dims={ch: CHANNEL_COLUMNS[ch]},
-                )
-            tasks.append(dataclasses.replace(base, order=1, repertoire=y))
+        ys_here = [ys[ch]] * len(off.base)
+        if n == n_ref:  # leave each replicate's own paratopes out (built on the executor)
+            hs = ("H1", "H2") if ch == "motor" else ("H3",)
+            cands = [
+                c
+                for hh in hs
+                for c in candidates_from(out[(hh, n_ref)].results[0])
+                if c.robot == "tb3_0"
+            ]
+            ys_here = ctx.build_repertoires(
+                cands,
+                [(base.run,) for base in off.base],
+                order=1,
+                config=ctx.config,
+                channels=(ch,),
+                dims={ch: CHANNEL_COLUMNS[ch]},
+            )
+        tasks = [
+            dataclasses.replace(base, order=1, repertoire=y)
+            for base, y in zip(off.base, ys_here, strict=True)
+        ]
         first[(h, n)] = ctx.run(tasks)
         ctx.cleanup(off)
     ctx.store["complete"] = {"zero": out, "first": first, "ys": ys, "ns": ns, "reps": reps}
@@ -874,8 +887,48 @@ def exp_sudden(ctx: Context) -> Section:
 
 
 # -- Figs. 13-14, Table 3: foraging ------------------------------------------------------
+def _pct(x: float) -> str:
+    return f"{x:.0%}" if math.isfinite(x) else "–"
+
+
+_TABLE3_HEADER = ("scenario", "best d0", "oracle (grid)", "oracle", "AAPD", "paper", "ours",
+                  "paired", "vs grid", "diff")  # fmt: skip
+_FIG14A_HEADER = ("scenario", "lost (battery) mean", "max", "lost (immobile) mean",
+                  "oracle lost (mean)")  # fmt: skip
+
+
+def paired_ratios(aapd: Sequence[float], oracle: Sequence[float]) -> tuple[float, float]:
+    """(ratio of medians, median of per-replicate ratios) of AAPD vs oracle resources.
+
+    Args:
+        aapd: resources deposited by AAPD, replicate k at index k.
+        oracle: resources deposited by the oracle on the same replicates (same seeds,
+            hence the same initial coefficients and degradation draws).
+
+    Returns:
+        med(aapd) / med(oracle), and the median over replicates of aapd_k / oracle_k
+        (replicates with oracle_k = 0 are skipped); NaN where undefined.
+    """
+    if len(aapd) != len(oracle):
+        msg = f"paired ratios: {len(aapd)} AAPD replicates vs {len(oracle)} oracle replicates"
+        raise ValueError(msg)
+    mo = med(oracle)
+    of_medians = med(aapd) / mo if mo else math.nan
+    per = [a / o for a, o in zip(aapd, oracle, strict=True) if o]
+    return of_medians, med(per)
+
+
 def exp_foraging(ctx: Context) -> Section:
-    """Fig. 13 / Table 3 / Fig. 14: AAPD (Y_M.2, Y_S.1, return to base) vs best-d0 oracle."""
+    """Fig. 13 / Table 3 / Fig. 14: AAPD (Y_M.2, Y_S.1, return to base) vs best-d0 oracle.
+
+    The comparison is paired: d0* is picked on the Fig. 12 grid (max of the grid's
+    medians), then the oracle runs at d0* on the same R replicates (same seeds, so the
+    same initial coefficients and degradation draws) as AAPD; Table 3's share is the
+    ratio of the two medians over those R replicates (the paper's "median value ... as
+    a percentage", aapd-paper.tex:531), and the median of per-replicate ratios is shown
+    beside it. The grid's own median at d0* (3 replicates, the max of 7 noisy medians,
+    biased upward) is kept as a column but is not the denominator.
+    """
     tr = training(ctx)
     g12 = fig12(ctx)
     d12, _ = ctx.store["fig12_meta"]
@@ -886,6 +939,8 @@ def exp_foraging(ctx: Context) -> Section:
         a, e, n = c
         meds = {d: med([s["deposited"] for s in g12[c][d]]) for d in d12}
         best = max(meds, key=lambda d: meds[d])
+        # same cell names as the grid: its replicates 0..2 come from the cache
+        orc = _oracle_grid(ctx, c, [best], reps)[best]
         cfg = dataclasses.replace(ctx.config, lpf=a == "LPF")
         loop = ClosedLoop({"motor": tr["Y2"], "sensor": tr["Y1"]}, ("motor", "sensor"))
         res = ctx.run(
@@ -902,8 +957,11 @@ def exp_foraging(ctx: Context) -> Section:
                 for k in range(reps)
             ]
         )
-        ours = med([r["swarm"]["deposited"] for r in res])
-        ratio = ours / meds[best] if meds[best] else math.nan
+        dep = [r["swarm"]["deposited"] for r in res]
+        odep = [s["deposited"] for s in orc]
+        ours, oracle = med(dep), med(odep)
+        ratio, paired = paired_ratios(dep, odep)
+        grid_ratio = ours / meds[best] if meds[best] else math.nan
         ratios.append(ratio)
         p = paper.TABLE3[c]
         rows.append(
@@ -911,9 +969,12 @@ def exp_foraging(ctx: Context) -> Section:
                 _combo_name(*c),
                 f2(best),
                 f2(meds[best], 1),
+                f2(oracle, 1),
                 f2(ours, 1),
                 f"{p:.0%}",
-                f"{ratio:.0%}" if math.isfinite(ratio) else "–",
+                _pct(ratio),
+                _pct(paired),
+                _pct(grid_ratio),
                 diff(ratio, p),
             ]
         )
@@ -924,13 +985,17 @@ def exp_foraging(ctx: Context) -> Section:
                 f2(float(np.mean(lost)), 1),
                 int(np.max(lost)),
                 f2(float(np.mean([r["swarm"]["lost_immobile"] for r in res])), 1),
+                f2(float(np.mean([s["lost_battery"] + s["lost_immobile"] for s in orc])), 1),
             ]
         )
         data[_combo_name(*c)] = {
             "best_d0": best,
-            "oracle": meds[best],
+            "oracle_grid": meds[best],
+            "oracle": oracle,
             "aapd": ours,
             "ratio": ratio,
+            "ratio_paired": paired,
+            "ratio_grid": grid_ratio,
             "paper": p,
         }
         if n == 10 and res:
@@ -952,26 +1017,54 @@ def exp_foraging(ctx: Context) -> Section:
             f"Y_M.2, {tr['Y2'].size('motor')} ŷ), sensor first order (Y_S.1, "
             f"{tr['Y1'].size('sensor')} ŷ), live, detected robots return to base and are "
             "repaired on the detected channel; LPF computes X_M only when the robot and ≥ 4 "
-            f"others move. {reps} replicate(s) per scenario. Best d0 from the Fig. 12 grid.",
+            f"others move. {reps} replicate(s) per scenario. Best d0 (d0*) from the Fig. 12 "
+            f"grid; the oracle then runs at d0* on the same {reps} replicate(s) (same seeds) "
+            "as AAPD.",
             "**Table 3** (AAPD median resources as a share of the best-d0 oracle's, "
-            f"{paper.TABLE3_SOURCE}):",
-            table(["scenario", "best d0", "oracle", "AAPD", "paper", "ours", "diff"], rows),
+            f"{paper.TABLE3_SOURCE}; ours = med(AAPD) / med(oracle at d0*, paired "
+            "replicates); paired = median of per-replicate ratios; vs grid = med(AAPD) / "
+            "the grid's median at d0*):",
+            table(_TABLE3_HEADER, rows),
             "**Fig. 14A**: robots that deplete their battery outside the base under AAPD "
             "(paper: none for GPF; some for LPF, most in the constrained arena, "
-            "aapd-paper.tex:562):",
-            table(["scenario", "lost (battery) mean", "max", "lost (immobile) mean"], lost_rows),
+            "aapd-paper.tex:562), and robots the oracle at d0* loses (battery + immobile):",
+            table(_FIG14A_HEADER, lost_rows),
             "**Fig. 14B**: the most degraded robot at the end of replicate 0 (N = 10; paper, "
             "GPF: empty d_l = 0.41, d_r = 0.65; constrained 0.35 / 0.49, aapd-paper.tex:564):",
             table(["scenario", "robot", "d_l", "d_r"], final_rows),
             _notes(
-                "Where AAPD keeps less than the paper's share, the reasons we believe: (1) "
-                "every robot degrades at once, so the majority suppresses itself (the "
-                "mechanism of Figs. 8 and 11: with K ≥ 6 of 10 degrading, detections come "
-                "late), and the median δ of our closed loop (≈ 0.45-0.5) is far below the "
-                "oracle's best d0 (0.6-0.8), which costs resources and, with P = 1, strands "
-                "robots whose battery runs out on a slow trip home; (2) in LPF, X_M "
-                "computes only while the robot and ≥ 4 others move, and our LPF robots "
-                "wait for the network often, so motor computations are rare.",
+                "Fairness of the comparison: pairing the oracle with AAPD's replicates "
+                "and using the full R barely moves the share (measured at N = 10, empty, "
+                "R = 10: GPF 63 % → 64 %, median of paired ratios 67 %; LPF 48 % → 48 %, "
+                "48 %; the grid's max-of-7 median was 109 vs 107 paired, 60 vs 60), so "
+                "the gap is AAPD's, not the denominator's.",
+                "Where AAPD keeps less than the paper's share, the reason we believe is "
+                "late detection: every robot degrades at once, so the majority suppresses "
+                "itself (the mechanism of Figs. 8 and 11), and AAPD recalls ≈ 16 times "
+                "per replicate against the oracle's ≈ 120 (GPF/empty/N = 10), at motor δ "
+                "median 0.45 (IQR 0.41-0.51; LPF 0.57) and sensor δ 0.34. Robots with one "
+                "wheel far below the other then move forwards (alg_fo) in tight circles (GPF "
+                "robot-time exploring 35 % vs the oracle's 26 %, approaching nests 14 % vs "
+                "20 %) and can be trapped in avoid/commit cycles at walls or other robots "
+                "(5 % of robot-time in avoid spells > 30 s, none under the oracle); avoid "
+                "has priority over return in alg_fo, so a trapped robot cannot go home.",
+                "Robots lost (GPF/empty/N = 10, 10 replicates, 13 to battery, 2 "
+                "immobile): 12 of 15 were never recalled; 13 of 15 spent their last "
+                "53-424 s in one avoid spell, 10 of them begun with 0.45-0.99 of P_max "
+                "left. LPF (23 lost): 8 never recalled, 7 waited for the network for their "
+                "last minute. A battery rule that returns "
+                "earlier cannot help them: Scenario battery_rule=range (P < 2.5 × the "
+                "energy home at the robot's own speed and power) left losses at 1.2 (GPF) "
+                "and 1.9 (LPF) per replicate (fixed: 1.3, 1.9) and resources unchanged "
+                "(69, 28.5), the oracle's Fig. 5 sweep identical (best d0 0.75); so fixed "
+                "stays the default. In LPF, X_M also computes only while the robot and ≥ 4 "
+                "others move, and our LPF robots wait for the network often.",
+                "Closed loop vs oracle: both repair only the recalled channel; a "
+                "detection on the second channel while a recall is pending now joins it "
+                "(closed_loop merge_pending; GPF numbers identical, LPF ± 0.5); robots "
+                "repaired since less than |W| do not enter the others' suppression or "
+                "k̂2's count (Monitor: full W only); sensor recalls cost AAPD 5-6 trips "
+                "per replicate, fewer than the oracle's sensor trips.",
                 "Fig. 14B: a lost robot stays in the arena as an obstacle and keeps "
                 "degrading in our simulator (degradation does not depend on use, as the "
                 "paper's LPF set-up), so the most degraded robot can read 0.00.",
@@ -990,6 +1083,36 @@ def exp_foraging(ctx: Context) -> Section:
 
 
 # -- calibration ----------------------------------------------------------------------
+def _cal_numbers(offs: Sequence[Any], ch: str) -> tuple:
+    """(Ψ_T o0, δ o0, Ψ_T o1, Ψ_F o0, mean |Y_1|) of offline results pooled over seed sets."""
+    r0 = [r for off in offs for r in off.results[0]]
+    r1 = [r for off in offs for r in off.results[1]]
+    s0, s1 = summary_of(r0, ch), summary_of(r1, ch)
+    return (
+        s0.get("psi_t"),
+        s0.get("delta_tp"),
+        s1.get("psi_t"),
+        s0.get("psi_f"),
+        float(np.mean([mean_size(off.loo[1], ch) for off in offs])),
+    )
+
+
+def _cal_row(label: str, n: int, m: tuple | None, s: tuple | None, h1pt: float | None) -> list:
+    """One row of the calibration table (– where a channel was not run)."""
+    return [
+        label,
+        n,
+        "–" if m is None else f"{f2(m[0])} / {f2(m[1])}",
+        "–" if m is None else f2(m[2]),
+        "–" if m is None else f2(m[4], 0),
+        "–" if s is None else f"{f2(s[0])} / {f2(s[1])}",
+        "–" if s is None else f2(s[2]),
+        "–" if s is None else f2(s[4], 0),
+        "–" if s is None else f2(s[3]),
+        "–" if h1pt is None else f2(h1pt),
+    ]
+
+
 def exp_calibration(ctx: Context) -> Section:
     """Sensitivity: readings of equ:ok_spec and simulator choices, against the paper."""
     base = ctx.config
@@ -1003,15 +1126,18 @@ def exp_calibration(ctx: Context) -> Section:
         ("u test on the best offset (max)", dataclasses.replace(base, similarity_reduce="max"), {}),
         ("noise on r per robot", base, {"range_noise": "per-robot"}),
         ("no avoidance commit (avoid_commit_s = 0)", base, {"avoid_commit_s": 0.0}),
+        ("wheel lag τ = 0.5 s (wheel_lag_s)", base, {"wheel_lag_s": 0.5}),
+        ("noise held 1 s (noise_period_s = 1)", base, {"noise_period_s": 1.0}),
     ]
     pool = 1 if ctx.quick else 3
     rows, data = [], {}
     p_m = paper.TABLE2[("motor", 0.75, 0)], paper.TABLE2[("motor", 0.75, 1)]
     p_s = paper.TABLE2[("sensor", 0.75, 0)], paper.TABLE2[("sensor", 0.75, 1)]
+    first: dict[str, Any] = {}
     for j, (label, cfg, ov) in enumerate(variants):
         got: dict[str, Any] = {}
         for ch in ("motor", "sensor"):
-            seeds = [ctx.seed + i for i in range(pool if j == 0 and ch == "motor" else 1)]
+            seeds = [ctx.seed + i for i in range(pool if j == 0 else 1)]
             if ch == "sensor" and label.startswith(("per-dimension",)):
                 continue  # one dimension: the same as the default
             if ch == "motor" and "per robot" in label:
@@ -1031,43 +1157,30 @@ def exp_calibration(ctx: Context) -> Section:
                 )[(ch, 0.75)]
                 for s in seeds
             ]
-            r0 = [r for off in offs for r in off.results[0]]
-            r1 = [r for off in offs for r in off.results[1]]
-            s0, s1 = summary_of(r0, ch), summary_of(r1, ch)
-            got[ch] = (
-                s0.get("psi_t"),
-                s0.get("delta_tp"),
-                s1.get("psi_t"),
-                s0.get("psi_f"),
-                float(np.mean([mean_size(off.loo[1], ch) for off in offs])),
+            got[ch] = _cal_numbers(offs, ch)
+            if j == 0:  # the variants' seed set alone: what each variant row compares with
+                first[ch] = _cal_numbers(offs[:1], ch)
+        h1pt = None
+        if "noise held" not in label:  # time bar; held noise leaves H1 at 1 (3 seed sets)
+            h1 = ctx.offline(
+                f"cal{j}-H1",
+                "complete-failure",
+                {"fault": "H1", "robots": 10, **ov},
+                ("motor",),
+                0,
+                reps=ctx.reps(minimum=2),
+                config=cfg,
             )
-        h1 = ctx.offline(
-            f"cal{j}-H1",
-            "complete-failure",
-            {"fault": "H1", "robots": 10, **ov},
-            ("motor",),
-            0,
-            reps=ctx.reps(minimum=2),
-            config=cfg,
-        )
-        h1pt = summary_of(h1.results[0], "motor", robot="tb3_0").get("psi_t")
+            h1pt = summary_of(h1.results[0], "motor", robot="tb3_0").get("psi_t")
         m = got.get("motor")
         s = got.get("sensor")
-        rows.append(
-            [
-                label,
-                (pool if j == 0 else 1) * ctx.reps(minimum=2),
-                "–" if m is None else f"{f2(m[0])} / {f2(m[1])}",
-                "–" if m is None else f2(m[2]),
-                "–" if m is None else f2(m[4], 0),
-                "–" if s is None else f"{f2(s[0])} / {f2(s[1])}",
-                "–" if s is None else f2(s[2]),
-                "–" if s is None else f2(s[4], 0),
-                "–" if s is None else f2(s[3]),
-                f2(h1pt),
-            ]
-        )
+        rows.append(_cal_row(label, (pool if j == 0 else 1) * ctx.reps(minimum=2), m, s, h1pt))
         data[label] = {"motor": m, "sensor": s, "H1": h1pt}
+        if j == 0 and pool > 1:
+            label0 = "default, first seed set only (the variants' replicates)"
+            m0, s0 = first.get("motor"), first.get("sensor")
+            rows.append(_cal_row(label0, ctx.reps(minimum=2), m0, s0, h1pt))
+            data[label0] = {"motor": m0, "sensor": s0, "H1": h1pt}
     rows.append(
         [
             "paper",
@@ -1085,7 +1198,7 @@ def exp_calibration(ctx: Context) -> Section:
     body = "\n\n".join(
         [
             "Table 2's (0.75, 1) cells and H1 at N = 10, one change at a time, paper parameters "
-            f"unchanged. The default row's motor cells pool {pool} seed sets of "
+            f"unchanged. The default row's cells pool {pool} seed sets of "
             f"{ctx.reps(minimum=2)} replicates "
             "(each set builds its own leave-one-out Y, as the paper's protocol); the variants "
             "use one set. Ψ_T / δ are order-0 medians, 'Ψ_T o1' is the first order's; the "
@@ -1117,10 +1230,37 @@ def exp_calibration(ctx: Context) -> Section:
                 "outliers (Ψ_T up) and possibly more false positives (see Ψ_F). It stays a "
                 "labelled option: DESIGN.md §7 makes per-sample noise the default and the "
                 "paper does not say which it used.",
+                "Wheel lag (τ = 0.5 s, a first-order lag of each wheel's speed and motor "
+                "power, as a real TurtleBot3's motor and wheel inertia; `wheel_lag_s`) "
+                "filters the 5 % per-sample noise on v, ω and ΔP, so two healthy paratopes "
+                "match closer and the u test (s = 1.5, u = 1.2) starts rejecting "
+                "near-duplicates: Y_M.1 about halves (30 pooled replicates, measured when "
+                "this was written: 659 → 293; τ = 1 s: 239), still above the paper's 99. "
+                "Pooled motor Ψ_T o0/o1/o2 .68/.73/.73 → .71/.74/.75 (δ o0 .47 → .50), "
+                "sensor .51/.60/.60 → .54/.67/.67: less than the spread between seed sets, "
+                "and not toward the paper on every count (motor o0 Ψ_T and δ move away), so "
+                "it stays a labelled option (default off).",
+                "Noise held for 1 s (`noise_period_s = 1`, the paper's degradation clock) "
+                "keeps the noise amplitude, so the residual sums of the u test (Σ|p − q|) "
+                "barely change and Y_M.1 stays near the default's: what shrinks Y is less "
+                "noise per sample (smoothing), not correlated noise (with the lag too, Y_M.1 "
+                "is 554: held noise passes the lag). Held r noise makes R1's asymmetry "
+                "persist: pooled sensor Ψ_T o0/o1/o2 .61/.69/.69 (default .51/.60/.60), "
+                "close to noise on r per robot (.61/.72/.72, motor unchanged); Ψ_F 0 in "
+                "both. Neither closes the sensor gap (paper .85/.85/.97).",
                 "Reading of the evidence: the joint reading stays the default (per-dimension "
                 "G loses H1, which the paper detects with Ψ_T = 1, and lowers motor Ψ_T); the "
-                "max-offset u test shrinks Y but not to the paper's sizes; none of these "
-                "variants closes the sensor gap at order 0.",
+                "max-offset u test and the wheel lag shrink Y but not to the paper's sizes; "
+                "none of these variants closes the sensor gap at order 0. That gap is the "
+                "matching: R1's γ lies in (r_1, r_j], so its 5 s block differs from a flat "
+                "γ = r_max window by at most 30·(1 − √d_S) in normalised units, and "
+                "suppression by the healthy (mostly flat) windows (k̂2·Σ m(p, W_j), s = 5) "
+                "only vanishes once that exceeds s = 5, i.e. d_S ≲ 0.7 over a whole block: "
+                "δ ≈ 0.5 at every order. Y_S.1/Y_S.2 hold only late, deeply non-flat R1 "
+                "paratopes (no flat ones, all faulty), so max m(p, ŷ) is 0 for R1's early "
+                "faulty paratopes, and the order-1 model detects at the same computations "
+                "as order 0 with few exceptions; the order-2 Y is built from those same "
+                "detections, which is why order 2 equals order 1.",
             ),
         ]
     )

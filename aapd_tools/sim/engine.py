@@ -235,6 +235,9 @@ def run_batch(
 
     apply_faults(0)
     zn = un = None
+    # Scenario.noise_period_s: hold each noise draw this many samples (1: fresh each)
+    hold = max(1, round(sc.noise_period_s / DT)) if sc.noise_period_s > 0 else 1
+    z_held = None
     for k in range(S):
         j = k % CHUNK
         if j == 0:
@@ -242,7 +245,12 @@ def run_batch(
             # [chunk, rep, 6 | 4, robot]: each step's slice is C-contiguous
             zn = np.stack([g.standard_normal((CHUNK, N_NORMAL, N))[:n_] for g in rngs], 1)
             un = np.stack([g.random((CHUNK, N_UNIFORM, N))[:n_] for g in rngs], 1)
-        step(k, s, c, zn[j], un[j], recf, recm, recs)
+        zk = zn[j]
+        if hold > 1:
+            if k % hold == 0:
+                z_held = zk.copy()
+            zk = z_held
+        step(k, s, c, zk, un[j], recf, recm, recs)
 
         # -- events of sample k ----------------------------------------------------------
         if s.flags.any():

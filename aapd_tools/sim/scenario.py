@@ -46,6 +46,8 @@ CHOICES: dict[str, tuple[str, ...]] = {
     "maintenance": ("none", "oracle", "oracle-instant"),
     "range_noise": ("per-sample", "per-robot"),
     "nest_range": ("r_max", "sensing"),
+    "battery_rule": ("fixed", "range"),
+    "avoid_mode": ("basic", "escape"),
 }
 
 #: Range fields where a single number x means (x, 1) (initial coefficient ranges); for the
@@ -103,9 +105,43 @@ class Scenario:
             (median .85-.88) for ``sensing``, where the blind robot never approaches a
             nest, wanders by the walls away from the foraging traffic and its γ swings
             up to r_max. Ψ_F was 0 in both.
+        wheel_lag_s: time constant τ (s) of a first-order lag of each wheel (motor and
+            wheel inertia, as Gazebo's TurtleBot3 has): per sample the wheel speed
+            moves a fraction α = 1 − exp(−dt/τ) from its present value toward the
+            target u·v(d)·(1 + noise) of equ:velocity, and the motor power of the wheel
+            (u·equ:power_wheels·(1 + noise)) follows with the same lag; the lagged speeds
+            move the robot and are what odometry records. Wheels start at rest. 0
+            (default): no lag, today's behaviour (the paper does not model it).
+            Labelled calibration variant (issue 6, the u-test noise floor).
+        noise_period_s: how long each draw of the 5 % Gaussian noise (wheel speeds,
+            powers, range r) is held: 0 (default) draws afresh every 6 Hz sample;
+            e.g. 1.0 draws once per simulated second (the paper's degradation clock)
+            and holds it, rounded to whole samples. The random stream is the same
+            either way (a held sample's draw is discarded). Labelled calibration
+            variant.
         battery_low: battery-low threshold (fraction of P_max). Choice: 0.25, about
             2.5× the energy a healthy robot needs to drive home from the farthest nest
             (8 m at 0.22 m/s drawing 0.8 ΔP_max ≈ 0.1).
+        battery_rule: when the battery is "low" (alg_fo "Battery low"; the paper gives
+            no rule): ``fixed`` (default) P < ``battery_low``; ``range`` (labelled
+            variant) P < max(``battery_low``, ``battery_margin`` · E_home), with
+            E_home = (y − base_y) / v̂ · P̂ the energy to drive straight home at the
+            robot's own recent speed v̂ and power P̂: exponential averages (time
+            constant ``battery_ema_s``) of its odometry v and its power draw ΔP over
+            the samples where it steers forward (return or approach with both wheel
+            efforts > 0), starting from a healthy robot's v(1), ΔP(1); v̂ is floored at
+            0.01 m/s. Endogenous (what a robot measures of itself); for a healthy
+            robot margin · E_home stays below 0.25 (≈ 0.18 at the nests), so the rule
+            is the fixed one, while a degraded (slow) one returns earlier. The
+            distance is the straight vertical one (the constrained arena's detour to a
+            corridor mouth, ≤ 1.5 m, is left to the margin). Measured (GPF and LPF,
+            empty, N = 10, 10 replicates, AAPD closed loop): robots lost to battery
+            1.2 / 1.9 per replicate against 1.3 / 1.9 with ``fixed``, resources
+            unchanged, the oracle's Fig. 5 sweep identical: most robots are lost
+            trapped in avoidance (which has priority over return), not on the way
+            home; hence not the default.
+        battery_margin: the range rule's margin (≥ 1), 2.5 as in the fixed choice.
+        battery_ema_s: the range rule's averaging time constant (s) > 0.
         lost_when_immobile: a robot outside the base whose wheels both manage less
             than ``immobile_speed`` is lost (stops, becomes an obstacle). Off for
             complete-failure runs, where the failed robot keeps running its controller.
@@ -117,6 +153,28 @@ class Scenario:
             seeing it beside itself).
         avoid_commit_s: after turning clear, drive straight this long before the other
             behaviours resume (choice: breaks approach/avoid oscillation at nests).
+        avoid_mode: the avoidance manoeuvre (DESIGN.md §7 leaves it to us). ``basic``
+            (default): turn in place away from the obstacle side (direction chosen
+            anew at every trigger) until nothing is in the ±``avoid_cone_deg`` sector
+            (or touching ahead), then ``avoid_commit_s`` straight with equal wheel
+            efforts. Measured livelock (issue 6): a robot with lopsided wheels beside
+            a wall turns one sample until parallel, its straight leg curves back into
+            the wall within 1-2 samples, the turn re-triggers and the commit restarts,
+            so it stays in ``avoid`` (which outranks return) for minutes, crawling
+            along the wall until its battery is empty. ``escape`` (labelled variant):
+            the same until a turn re-triggers within ``avoid_memory_s`` of the end of
+            the last one; such an escalated turn keeps the previous direction
+            (hysteresis, no chattering) and goes on until nothing within
+            ``avoid_distance`` lies in the wider ±``avoid_exit_cone_deg`` sector
+            (obstacle behind the robot, not just outside the sensor cone), and its
+            commit leg holds the heading reached (the ``steer_gain`` heading
+            controller, which compensates lopsided wheels) instead of equal efforts.
+        avoid_memory_s: ``escape``: a turn starting this soon (s) after the previous
+            turn ended is escalated (choice: 3 s, a turn plus the 1 s commit leg and
+            a little).
+        avoid_exit_cone_deg: ``escape``: half-angle of the sector an escalated turn
+            must clear (choice: 120°, the obstacle at least 30° behind abeam; < 135°
+            so a robot in a corner can still clear both walls).
         turn_effort: wheel effort |u| when turning in place (avoid, deploy, explore).
         steer_gain: proportional gain of the heading controller (approach, return).
         gpf_collect_m: GPF collects within this distance of a nest centre (0.75 m).
@@ -153,12 +211,20 @@ class Scenario:
     d0: float = 0.75
     range_noise: str = "per-sample"
     nest_range: str = "r_max"
+    wheel_lag_s: float = 0.0
+    noise_period_s: float = 0.0
     battery_low: float = 0.25
+    battery_rule: str = "fixed"
+    battery_margin: float = 2.5
+    battery_ema_s: float = 10.0
     lost_when_immobile: bool = True
     immobile_speed: float = 0.011
     avoid_distance: float = 0.5
     avoid_cone_deg: float = 60.0
     avoid_commit_s: float = 1.0
+    avoid_mode: str = "basic"
+    avoid_memory_s: float = 3.0
+    avoid_exit_cone_deg: float = 120.0
     turn_effort: float = 0.5
     steer_gain: float = 1.5
     gpf_collect_m: float = 0.75
@@ -215,12 +281,16 @@ class Scenario:
             "lpf_collect_m",
             "lpf_link_m",
             "explore_turn_max_s",
+            "battery_ema_s",
         )
         for name in positive:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 msg = f"scenario {name}={value!r}: must be > 0"
                 raise ScenarioError(msg)
+        if not (math.isfinite(self.battery_margin) and self.battery_margin >= 1):
+            msg = f"scenario battery_margin={self.battery_margin!r}: must be ≥ 1"
+            raise ScenarioError(msg)
         if self.turn_effort > 1:
             msg = f"scenario turn_effort={self.turn_effort}: must lie in (0, 1]"
             raise ScenarioError(msg)
@@ -228,11 +298,14 @@ class Scenario:
             "battery_low",
             "immobile_speed",
             "avoid_commit_s",
+            "avoid_memory_s",
             "explore_turn_rate_hz",
             "service_time_s",
             "fault_time_s",
             "sudden_time_s",
             "start_spacing_m",
+            "wheel_lag_s",
+            "noise_period_s",
         )
         for name in nonneg:
             value = getattr(self, name)
@@ -241,6 +314,12 @@ class Scenario:
                 raise ScenarioError(msg)
         if not (0 < self.avoid_cone_deg <= 180):
             msg = f"scenario avoid_cone_deg={self.avoid_cone_deg}: must lie in (0, 180]"
+            raise ScenarioError(msg)
+        if not (self.avoid_cone_deg <= self.avoid_exit_cone_deg <= 180):
+            msg = (
+                f"scenario avoid_exit_cone_deg={self.avoid_exit_cone_deg}: must lie in "
+                f"[avoid_cone_deg={self.avoid_cone_deg}, 180]"
+            )
             raise ScenarioError(msg)
         if not (0 < self.start_y < 10):
             msg = f"scenario start_y={self.start_y}: must lie inside the arena (0, 10)"

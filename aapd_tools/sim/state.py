@@ -50,6 +50,18 @@ EV_LOST_IMMOBILE = 64
 REC_FLOAT = ("x", "y", "theta", "v", "omega", "power", "gamma", "battery", "d_l", "d_r", "d_s")
 
 
+def _healthy_estimate(m: RobotModel, reps: int, robots: int) -> np.ndarray:
+    """[rep, 2, robot]: v (m/s) and ΔP (fraction of P_max per s) of a healthy robot
+    (d = 1) driving straight (equ:velocity, equ:power_wheels, equ:P_S), the starting
+    v̂, P̂ of `Scenario.battery_rule` ``range``."""
+    v = m.v_max / (1.0 + math.exp(-5.0))
+    p = float(sensing_power(m)) + 2.0 * m.motor_share * m.dp_max / (1.0 + math.exp(-1.1))
+    out = np.empty((reps, 2, robots))
+    out[:, 0] = v
+    out[:, 1] = p
+    return out
+
+
 @dataclass
 class SwarmState:
     """Per-robot arrays of a batch (updated in place by a step)."""
@@ -75,6 +87,12 @@ class SwarmState:
     service: np.ndarray  # [rep, robot] int32 steps of service left
     flags: np.ndarray  # [rep, robot] int8 event bits of the last step
     rep_bits: np.ndarray  # [rep, robot] int8 channels repaired in the last step
+    wheel: np.ndarray | None = None  # [rep, 4, robot] lagged v_l, v_r (m/s), ΔP_l, ΔP_r
+    bat_est: np.ndarray | None = None  # [rep, 2, robot] own v̂ (m/s), P̂ (battery_rule)
+    # Scenario.avoid_mode escape: samples since the last avoid turn ended (frozen while
+    # turning); heading (rad) the commit leg after an escalated turn holds, NaN: none
+    avoid_ago: np.ndarray | None = None  # [rep, robot] int32
+    commit_h: np.ndarray | None = None  # [rep, robot] rad
 
     @classmethod
     def start(cls, sc: Scenario, arena: Arena, model: RobotModel, d_init, z_robot):
@@ -127,6 +145,10 @@ class SwarmState:
             service=zeros(np.int32),
             flags=zeros(np.int8),
             rep_bits=zeros(np.int8),
+            wheel=np.zeros((R, 4, N)),
+            bat_est=_healthy_estimate(model, R, N),
+            avoid_ago=np.full((R, N), 1 << 20, np.int32),
+            commit_h=np.full((R, N), np.nan),
         )
 
 
@@ -168,6 +190,11 @@ class StepConstants:
     corridors: np.ndarray  # [C]
     corridor_bottom: float
     corridor_top: float
+    lag_a: float = 1.0  # wheel lag: fraction α of the way to the target per sample (1: none)
+    # Scenario.battery_rule: (range rule on 1/0, margin, EMA fraction per sample)
+    bat_rule: tuple[float, float, float] = (0.0, 2.5, 1.0)
+    # Scenario.avoid_mode: (escape on 1/0, memory in samples, cos of the exit cone)
+    avoid_esc: tuple[float, float, float] = (0.0, 18.0, -0.5)
 
     @cached_property
     def packed(self) -> tuple[np.ndarray, np.ndarray]:
@@ -226,4 +253,15 @@ class StepConstants:
             corridors=np.asarray(arena.corridors_x, dtype=float),
             corridor_bottom=arena.corridor_y[0],
             corridor_top=arena.corridor_y[1],
+            lag_a=1.0 - math.exp(-DT / sc.wheel_lag_s) if sc.wheel_lag_s > 0 else 1.0,
+            bat_rule=(
+                float(sc.battery_rule == "range"),
+                float(sc.battery_margin),
+                1.0 - math.exp(-DT / sc.battery_ema_s),
+            ),
+            avoid_esc=(
+                float(sc.avoid_mode == "escape"),
+                float(round(sc.avoid_memory_s / DT)),
+                math.cos(math.radians(sc.avoid_exit_cone_deg)),
+            ),
         )

@@ -48,7 +48,7 @@ def _kernel(
     k, fp, ip, nests, walls, corridors,
     x, y, th, bat, d, d_init, z_robot, carrying, lost, dead, recall, st, turning_prev,
     avoid_dir, commit, turn_left, turn_dir, deploy_h, service, flags, rep_bits,
-    z, u, recf, recm, recs,
+    z, u, recf, recm, recs, wheel, lag_a, bat_est, bat_rule, avoid_ago, commit_h, esc,
 ):  # fmt: skip
     (r_max, nf, rad, axle, v_max, dp_motor, ps_base, avoid_d, cos_cone, touch_m, bump_m,
      turn_p, te, gain, collect_m, link_m, battery_low, immobile, size, base_y, p_max,
@@ -60,6 +60,7 @@ def _kernel(
     lpf, finite, per_robot, lost_immobile = ip[0] != 0, ip[1] != 0, ip[2] != 0, ip[3] != 0
     commit_steps, service_steps, turn_max = ip[4], ip[5], ip[6]
     nest_r_max = ip[7] != 0
+    escape, memory, cos_x = esc[0] != 0.0, esc[1], esc[2]  # Scenario.avoid_mode
     R, N = x.shape
     W = walls.shape[0]
     C = corridors.shape[0]
@@ -120,6 +121,7 @@ def _kernel(
             gamma = r_max
             side = 0.0
             obst = False
+            wide = False  # escape: anything within avoid_d in the wide exit sector
             for j in range(N):
                 if j == i:
                     continue
@@ -133,6 +135,8 @@ def _kernel(
                     dy = y[r, j] - y[r, i]
                     side += dy * cs[i] - dx * sn[i]
                     obst = True
+                if escape and dd - rad <= avoid_d and f >= dd * cos_x:
+                    wide = True
             xi = x[r, i]
             yi = y[r, i]
             for w in range(4 + W):
@@ -154,6 +158,8 @@ def _kernel(
                 if (wd <= avoid_d and wf >= wd * cos_cone) or (wd < touch_m - rad and wf > 0.0):
                     side += wdy * cs[i] - wdx * sn[i]
                     obst = True
+                if escape and wd <= avoid_d and wf >= wd * cos_x:
+                    wide = True
             # nearest nest
             best = np.inf
             near = 0
@@ -175,13 +181,27 @@ def _kernel(
                 waiting = active and not close[i]
                 free = active and close[i]
             turning = free and obst
-            if turning and not turning_prev[r, i]:
+            recent = escape and avoid_ago[r, i] < memory  # escalated turn (ago frozen)
+            if recent and free and turning_prev[r, i] and wide:
+                turning = True  # an escalated turn goes on until the wide sector clears
+            if turning and not turning_prev[r, i] and not recent:
                 avoid_dir[r, i] = -1.0 if side > 0 else 1.0
-            if turning_prev[r, i] and not turning and free:
+            ended = turning_prev[r, i] and not turning and free
+            if ended:
                 commit[r, i] = commit_steps
             committed = free and (not turning) and commit[r, i] > 0
+            if escape:  # heading the commit leg holds: after escalated turns only
+                if ended:
+                    commit_h[r, i] = th[r, i] if recent else np.nan
+                if ended:
+                    avoid_ago[r, i] = 0
+                elif not turning:
+                    avoid_ago[r, i] = min(avoid_ago[r, i] + 1, 1 << 20)
             avoiding = turning or committed
             low = finite and bat[r, i] < battery_low
+            if finite and bat_rule[0] != 0.0:  # Scenario.battery_rule "range"
+                need = bat_rule[1] * (max(yi - base_y, 0.0) / max(bat_est[r, 0, i], 0.01))
+                low = low or bat[r, i] < need * bat_est[r, 1, i]
             want_home = carrying[r, i] or low or recall[r, i] > 0
             returning = free and (not avoiding) and want_home
             arrive = returning and in_base
@@ -251,6 +271,13 @@ def _kernel(
                 straight = True
             if straight:
                 ul, ur = 1.0, 1.0
+            if escape and committed and not math.isnan(commit_h[r, i]):
+                herr = _wrap(commit_h[r, i] - th[r, i])  # hold the heading (steer_gain)
+                if abs(herr) > _PI / 3:
+                    ul, ur = (-te, te) if herr >= 0 else (te, -te)
+                else:
+                    ul = min(max(1.0 - gain * herr, -1.0), 1.0)
+                    ur = min(max(1.0 + gain * herr, -1.0), 1.0)
 
             # -- fault model: equ:velocity, equ:power_wheels, equ:P_S -----------------------
             dl = d[r, 0, i]
@@ -261,16 +288,25 @@ def _kernel(
             pbr = dp_motor / (1.0 + math.exp(-10.0 * ((1.0 - dr) + 0.11)))
             vl = ul * vbl * (1.0 + nf * z[r, 0, i])
             vr = ur * vbr * (1.0 + nf * z[r, 1, i])
-            power = (
-                abs(ul) * pbl * (1.0 + nf * z[r, 2, i])
-                + abs(ur) * pbr * (1.0 + nf * z[r, 3, i])
-                + ps_base * (1.0 + nf * z[r, 4, i])
-            )
+            pl = abs(ul) * pbl * (1.0 + nf * z[r, 2, i])
+            pr = abs(ur) * pbr * (1.0 + nf * z[r, 3, i])
+            if lag_a < 1.0:  # wheel lag (Scenario.wheel_lag_s): w += α (target − w)
+                wheel[r, 0, i] = wheel[r, 0, i] + lag_a * (vl - wheel[r, 0, i])
+                wheel[r, 1, i] = wheel[r, 1, i] + lag_a * (vr - wheel[r, 1, i])
+                wheel[r, 2, i] = wheel[r, 2, i] + lag_a * (pl - wheel[r, 2, i])
+                wheel[r, 3, i] = wheel[r, 3, i] + lag_a * (pr - wheel[r, 3, i])
+                vl, vr, pl, pr = wheel[r, 0, i], wheel[r, 1, i], wheel[r, 2, i], wheel[r, 3, i]
+            power = pl + pr + ps_base * (1.0 + nf * z[r, 4, i])
             if dead[r, i]:
                 power = 0.0
                 gamma = np.nan
             v = 0.5 * (vl + vr)
             omega = (vr - vl) / axle
+            if bat_rule[0] != 0.0 and (returning or approaching) and ul > 0.0 and ur > 0.0:
+                if not dead[r, i]:  # own v̂, P̂ while steering forward
+                    a = bat_rule[2]
+                    bat_est[r, 0, i] = bat_est[r, 0, i] + a * (v - bat_est[r, 0, i])
+                    bat_est[r, 1, i] = bat_est[r, 1, i] + a * (power - bat_est[r, 1, i])
 
             # -- record sample k -------------------------------------------------------
             recf[0, r, k, i] = xi
@@ -380,4 +416,5 @@ def step(k: int, s: SwarmState, c: StepConstants, z, u, recf, recm, recs) -> Non
         s.x, s.y, s.th, s.bat, s.d, s.d_init, s.z_robot, s.carrying, s.lost, s.dead,
         s.recall, s.st, s.turning_prev, s.avoid_dir, s.commit, s.turn_left, s.turn_dir,
         s.deploy_h, s.service, s.flags, s.rep_bits, z, u, recf, recm, recs,
+        s.wheel, c.lag_a, s.bat_est, c.bat_rule, s.avoid_ago, s.commit_h, c.avoid_esc,
     )  # fmt: skip

@@ -92,6 +92,11 @@ def step(k: int, s: SwarmState, c: StepConstants, z, u, recf, recm, recs) -> Non
     whit |= (wd < c.touch_m - rad) & (wfwd > 0.0)
     side += np.where(whit, wdy * cc - wdx * ss, 0.0).sum(-1)
     obst |= whit.any(-1)
+    escape = bool(c.avoid_esc[0])  # Scenario.avoid_mode "escape"
+    if escape:  # anything within avoid_d in the wide exit sector (escalated turns)
+        cos_x = c.avoid_esc[2]
+        wide = ((dist - rad <= c.avoid_d) & (fwd >= dist * cos_x)).any(-1)
+        wide |= ((wd <= c.avoid_d) & (wfwd >= wd * cos_x)).any(-1)
 
     nests = c.nests
     ndx = nests[:, 0] - x[..., None]  # [rep, robot, 3]
@@ -114,12 +119,27 @@ def step(k: int, s: SwarmState, c: StepConstants, z, u, recf, recm, recs) -> Non
         waiting = np.zeros((R, N), bool)
         free = active
     turning = free & obst
-    new_turn = turning & ~s.turning_prev
+    if escape:  # a turn re-triggered within the memory is escalated (ago frozen)
+        recent = s.avoid_ago < c.avoid_esc[1]
+        turning |= free & s.turning_prev & recent & wide  # clear the wide sector
+        new_turn = turning & ~s.turning_prev & ~recent  # escalated: keep direction
+    else:
+        new_turn = turning & ~s.turning_prev
     s.avoid_dir[...] = np.where(new_turn, np.where(side > 0, -1.0, 1.0), s.avoid_dir)
-    s.commit[...] = np.where(s.turning_prev & ~turning & free, c.commit_steps, s.commit)
+    ended = s.turning_prev & ~turning & free
+    s.commit[...] = np.where(ended, c.commit_steps, s.commit)
     committed = free & ~turning & (s.commit > 0)
+    if escape:  # heading the commit leg holds: after escalated turns only
+        s.commit_h[...] = np.where(ended, np.where(recent, th, np.nan), s.commit_h)
+        s.avoid_ago[...] = np.where(
+            ended, 0, np.where(turning, s.avoid_ago, np.minimum(s.avoid_ago + 1, 1 << 20))
+        )
     avoiding = turning | committed
     low = s.bat < c.battery_low if c.finite else np.zeros((R, N), bool)
+    if c.finite and c.bat_rule[0]:  # Scenario.battery_rule "range": margin · E_home
+        est = s.bat_est  # [rep, 2, robot] v̂, P̂
+        need = c.bat_rule[1] * (np.maximum(y - c.base_y, 0.0) / np.maximum(est[:, 0], 0.01))
+        low |= s.bat < need * est[:, 1]
     want_home = s.carrying | low | (s.recall > 0)
     returning = free & ~avoiding & want_home
     arrive = returning & in_base
@@ -165,21 +185,34 @@ def step(k: int, s: SwarmState, c: StepConstants, z, u, recf, recm, recs) -> Non
         straight |= exploring
     ul = np.where(straight, 1.0, ul)
     ur = np.where(straight, 1.0, ur)
+    if escape:  # escalated commit leg: hold the heading reached (steer_gain controller)
+        hold = committed & ~np.isnan(s.commit_h)
+        hl, hr = heading_command(wrap(np.nan_to_num(s.commit_h) - th), gain=c.gain, turn_effort=te)
+        ul = np.where(hold, hl, ul)
+        ur = np.where(hold, hr, ur)
 
     # -- fault model: equ:velocity, equ:power_wheels, equ:P_S ------------------------
     vb = c.v_max / (1.0 + np.exp(-5.0 * (2.0 * d[:, :2] - 1.0)))  # [rep, 2, robot]
     pb = c.dp_motor / (1.0 + np.exp(-10.0 * ((1.0 - d[:, :2]) + 0.11)))
     vl = ul * vb[:, 0] * (1.0 + nf * z[:, 0])
     vr = ur * vb[:, 1] * (1.0 + nf * z[:, 1])
-    power = (
-        np.abs(ul) * pb[:, 0] * (1.0 + nf * z[:, 2])
-        + np.abs(ur) * pb[:, 1] * (1.0 + nf * z[:, 3])
-        + c.ps_base * (1.0 + nf * z[:, 4])
-    )
+    pl = np.abs(ul) * pb[:, 0] * (1.0 + nf * z[:, 2])
+    pr = np.abs(ur) * pb[:, 1] * (1.0 + nf * z[:, 3])
+    if c.lag_a < 1.0:  # wheel lag (Scenario.wheel_lag_s): w += α (target − w)
+        w = s.wheel  # [rep, 4, robot]
+        for idx, target in enumerate((vl, vr, pl, pr)):
+            w[:, idx] = w[:, idx] + c.lag_a * (target - w[:, idx])
+        vl, vr, pl, pr = w[:, 0].copy(), w[:, 1].copy(), w[:, 2].copy(), w[:, 3].copy()
+    power = pl + pr + c.ps_base * (1.0 + nf * z[:, 4])
     power[s.dead] = 0.0
     gamma[s.dead] = np.nan
     v = 0.5 * (vl + vr)
     omega = (vr - vl) / c.axle
+    if c.bat_rule[0]:  # own v̂, P̂ while steering forward (Scenario.battery_rule)
+        upd = (returning | approaching) & (ul > 0.0) & (ur > 0.0) & ~s.dead
+        a, est = c.bat_rule[2], s.bat_est
+        est[:, 0] = np.where(upd, est[:, 0] + a * (v - est[:, 0]), est[:, 0])
+        est[:, 1] = np.where(upd, est[:, 1] + a * (power - est[:, 1]), est[:, 1])
 
     # -- record sample k --------------------------------------------------------------
     for idx, col in enumerate((x, y, th, v, omega, power, gamma, s.bat, dl, dr, ds)):
