@@ -9,7 +9,12 @@ Input: a simulated single-degrading recording (N = 20, every channel of R1 degra
 with Y_1 built from 4 simulated training replicates at order 0 and Y_2 from 4 others at
 order 1; a synthetic table (smoothed random walks) when the simulator is missing.
 
-Run: ``/work/venv/bin/python benchmarks/bench_detect.py [--repeats 5]``
+A second figure: an order-1 motor pass over a complete-failure H2 recording (N = 10,
+900 s) with Y_M.C built from 10 H1 + 10 H2 order-0 runs (~1700 ŷ, as `aapd reproduce`
+builds it for Fig. 10), beside the numpy reference engine on its first 200 s; and one
+paratope against that Y, `kernels.spec_rows` (SIMD lanes over ŷ) beside a `spec_one` loop.
+
+Run: ``/work/venv/bin/python benchmarks/bench_detect.py [--repeats 5] [--skip-complete]``
 """
 
 from __future__ import annotations
@@ -47,6 +52,7 @@ def _tables():
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--skip-complete", action="store_true", help="skip the Y_M.C figure")
     args = ap.parse_args()
     config = ModelConfig()
     t0 = time.perf_counter()
@@ -107,6 +113,75 @@ def main() -> None:
     print(
         f"small case (400 paratope-window pairs): scalar reference {t_ref:.3f} s, "
         f"kernel {min(t_k) * 1e3:.2f} ms, speed-up x{t_ref / min(t_k):.0f}"
+    )
+    if not args.skip_complete:
+        _complete(args.repeats)
+
+
+def _complete(repeats: int) -> None:
+    """Order-1 pass with a ~1700-ŷ Y_M.C (the Fig. 10 H2 case), against the numpy engine."""
+    from aapd_tools.sim import simulate
+
+    config = ModelConfig()
+    cands = []
+    for h in ("H1", "H2"):
+        runs = simulate(
+            "complete-failure",
+            seed=0,
+            replicates=10,
+            overrides={"fault": h, "robots": 10, "duration_s": 900.0},
+        )
+        for k, r in enumerate(runs):
+            det = run_detection(r.telemetry, config, None, ("motor",), f"{h}/r{k}")
+            cands += [c for c in det.candidates if c.robot == "tb3_0"]
+    dims = {"motor": ("v", "omega", "power")}
+    y = build_repertoire(cands, order=1, config=config, channels=("motor",), dims=dims)
+    test = simulate(
+        "complete-failure",
+        seed=1,
+        replicates=1,
+        overrides={"fault": "H2", "robots": 10, "duration_s": 900.0},
+    )[0]
+    cpu = []
+    for _ in range(repeats):
+        c0 = time.process_time()
+        run_detection(test.telemetry, config, y, ("motor",))
+        cpu.append(time.process_time() - c0)
+    # the numpy reference engine is slow (~75 s on 900 s): compare on the first 200 s
+    tab = test.telemetry
+    short = tab[tab["t_ns"] < 200 * 10**9].reset_index(drop=True)
+    cpu_short = []
+    for _ in range(repeats):
+        c0 = time.process_time()
+        run_detection(short, config, y, ("motor",))
+        cpu_short.append(time.process_time() - c0)
+    c0 = time.process_time()
+    run_detection(short, config, y, ("motor",), engine="numpy")
+    t_np = time.process_time() - c0
+    print(
+        f"order-1 motor pass, complete-failure H2 N = 10 900 s, |Y_M.C| = {y.size('motor')}: "
+        f"{min(cpu):.3f} s CPU (min of {repeats}); first 200 s: {min(cpu_short):.3f} s, "
+        f"numpy engine {t_np:.2f} s, speed-up x{t_np / min(cpu_short):.0f}"
+    )
+    ym = y.paratopes["motor"]
+    p = np.ascontiguousarray(ym[0])
+    cp, cy, yt = kernels.prefix(p), kernels.prefix(ym), kernels.rows_layout(ym)
+    out = np.empty(len(ym))
+    t_rows, t_loop = [], []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        kernels.spec_rows(p, yt, len(ym), 1.5, 1, 10, True, out)
+        t_rows.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        loop = [
+            kernels.spec_one(p, q, cp, c, 1.5, 1, 10, True, False)
+            for q, c in zip(ym, cy, strict=True)
+        ]
+        t_loop.append(time.perf_counter() - t0)
+    assert out.tolist() == loop
+    print(
+        f"one paratope vs {len(ym)} ŷ: spec_rows {min(t_rows) * 1e3:.2f} ms, spec_one loop "
+        f"{min(t_loop) * 1e3:.2f} ms, ratio x{min(t_loop) / min(t_rows):.1f} (identical values)"
     )
 
 

@@ -12,6 +12,14 @@ only work whose result is known without doing it:
   minus the suppression summed so far is already < 0, x_i is removed whatever the rest
   would add; its exact x is never needed (removed populations leave no trace).
 
+Paratope vs Y (`spec_rows`, used by `update`): one paratope against every ŷ at once, with
+Y stored transposed ([dim, l, n_y], ŷ last) so the innermost loop runs over ŷ and
+compiles to SIMD lanes; each lane adds the same terms in the same order as `spec_one`,
+so every m(p, ŷ_j) is bit-for-bit `spec_one`'s. A paratope's max_j m(p_i, ŷ_j) and its
+argmax never change during a run (p_i and Y are fixed), so `update` computes them once per
+population (the first computation it reaches the Y term) and the monitor keeps them
+beside X (``y_known``, ``y_arg``, ``y_val``).
+
 The first call compiles (``cache=True`` keeps the machine code in ``__pycache__``);
 `warm_up` triggers it on tiny inputs.
 """
@@ -21,7 +29,18 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["admit", "admit_all", "prefix", "spec_bound", "spec_one", "update", "warm_up"]
+__all__ = [
+    "admit",
+    "admit_all",
+    "may_reach",
+    "prefix",
+    "rows_layout",
+    "spec_bound",
+    "spec_one",
+    "spec_rows",
+    "update",
+    "warm_up",
+]
 
 _EPS = 1e-9
 
@@ -32,6 +51,11 @@ def prefix(a: np.ndarray) -> np.ndarray:
     out = np.zeros((*a.shape[:-1], a.shape[-1] + 1))
     np.cumsum(a, axis=-1, out=out[..., 1:])
     return out
+
+
+def rows_layout(y: np.ndarray) -> np.ndarray:
+    """Y [n_y, dim, l] -> [dim, l, n_y] (C-contiguous), the layout `spec_rows` reads."""
+    return np.ascontiguousarray(np.asarray(y, dtype=np.float64).transpose(1, 2, 0))
 
 
 @njit(cache=True)
@@ -132,9 +156,136 @@ def spec_bound(a, b, ca, cb, s, g, k, joint, use_max):
 
 
 @njit(cache=True)
+def spec_rows(a, bt, n_b, s, g, k, joint, out):
+    """m(A, B_j) of equ:ok_spec (mean over offsets) for every j < ``n_b`` into ``out``.
+
+    A [dim, L_A] is the longer or equal one (A = p); ``bt`` [dim, L_B, ≥ n_b] holds the
+    B_j with j last (`rows_layout`). Each value equals `spec_one`'s bit for bit: the
+    residual of lane j sums |A − B_j| in `spec_one`'s order, and the terms `spec_one`
+    skips (sum bound, early exit) are exactly those whose G it sets to 0.
+    """
+    dim = a.shape[0]
+    len_a = a.shape[1]
+    len_b = bt.shape[1]
+    tau = len_a - len_b + k + 1
+    n_off = (tau - 1) // g + 1
+    acc = np.zeros((1 if joint else dim, n_b))  # [1 | dim, n_b] sum of G over offsets
+    r = np.empty(n_b)  # [n_b] residual at this offset
+    lim = s * dim
+    for io in range(n_off):
+        o = io * g
+        eta = max(min(len_b, len_a - o), 0)
+        for d in range(dim):
+            if d == 0 or not joint:
+                r[:] = 0.0
+            for n in range(eta):
+                av = a[d, o + n]
+                for j in range(n_b):
+                    r[j] += abs(av - bt[d, n, j])
+            if not joint:
+                for j in range(n_b):
+                    gv = s - r[j]  # r ≥ s (spec_one's early exit) gives gv ≤ 0
+                    if gv > 0.0:
+                        acc[d, j] += gv
+        if joint:
+            for j in range(n_b):
+                if r[j] < lim:  # spec_one: r ≥ s·dim -> G = 0
+                    gv = s - r[j] / dim
+                    if gv > 0.0:
+                        acc[0, j] += gv
+    for j in range(n_b):
+        if joint:
+            out[j] = acc[0, j] / n_off
+        else:
+            tot = 0.0
+            for d in range(dim):
+                tot += acc[d, j] / n_off
+            out[j] = tot / dim
+
+
+@njit(cache=True)
+def may_reach(a, b, ca, cb, s, g, k, joint, target):
+    """False only when m(A, B) (mean over offsets) is surely below ``target``.
+
+    Starts from the sum bound of every offset's G and replaces the bounds by exact G
+    offset by offset; stops as soon as the bound of the mean falls below ``target``,
+    or a residual being summed is already large enough to make it fall. A margin of
+    1e-9 absorbs rounding, so True may also mean "within rounding of ``target``".
+    """
+    dim = a.shape[0]
+    len_a = a.shape[1]
+    len_b = b.shape[1]
+    tau = len_a - len_b + k + 1
+    n_off = (tau - 1) // g + 1
+    nt = 1 if joint else dim
+    ub = np.empty((n_off, nt))  # [offset, 1 | dim] bound of G
+    tot = 0.0
+    for io in range(n_off):
+        o = io * g
+        eta = max(min(len_b, len_a - o), 0)
+        for d in range(dim):
+            lb = abs((ca[d, o + eta] - ca[d, o]) - cb[d, eta]) - _EPS
+            if joint:
+                ub[io, 0] = lb if d == 0 else ub[io, 0] + lb
+            else:
+                gv = s - lb
+                ub[io, d] = gv if gv > 0.0 else 0.0
+                tot += ub[io, d]
+        if joint:
+            gv = s - ub[io, 0] / dim
+            ub[io, 0] = gv if gv > 0.0 else 0.0
+            tot += ub[io, 0]
+    slack = tot - target * n_off * nt + _EPS  # the pair is out once slack < 0
+    if slack < 0.0:
+        return False
+    for io in range(n_off):
+        o = io * g
+        eta = max(min(len_b, len_a - o), 0)
+        if joint:
+            ubo = ub[io, 0]
+            if ubo <= 0.0:
+                continue
+            # out when G < ubo − slack, i.e. r > dim·(s − ubo + slack)
+            rstop = dim * (s - ubo + slack) if ubo > slack else np.inf
+            r = 0.0
+            for d in range(dim):
+                for n in range(eta):
+                    r += abs(a[d, o + n] - b[d, n])
+                if r > rstop:
+                    return False
+            gv = s - r / dim
+            slack -= ubo - (gv if gv > 0.0 else 0.0)
+        else:
+            for d in range(dim):
+                ubo = ub[io, d]
+                if ubo <= 0.0:
+                    continue
+                rstop = s - ubo + slack if ubo > slack else np.inf
+                r = 0.0
+                for n in range(eta):
+                    r += abs(a[d, o + n] - b[d, n])
+                    if r > rstop:
+                        return False
+                gv = s - r
+                slack -= ubo - (gv if gv > 0.0 else 0.0)
+        if slack < 0.0:
+            return False
+    return True
+
+
+@njit(cache=True)
 def admit(p, cp, members, cmembers, count, s, g, k, u, joint, use_max):
-    """True when no member j < count has m(p, member_j) > u (A = p: equal lengths)."""
+    """True when no member j < count has m(p, member_j) > u (A = p: equal lengths).
+
+    A member whose `spec_bound` is ≤ u has m ≤ u and is passed over without its
+    residuals; so is one `may_reach` rules out (u = 1.2 of s = 1.5 needs near-identical
+    paratopes, so most are ruled out after a few offsets).
+    """
     for j in range(count):
+        if spec_bound(p, members[j], cp, cmembers[j], s, g, k, joint, use_max) <= u:
+            continue
+        if not use_max and not may_reach(p, members[j], cp, cmembers[j], s, g, k, joint, u):
+            continue
         if spec_one(p, members[j], cp, cmembers[j], s, g, k, joint, use_max) > u:
             return False
     return True
@@ -207,8 +358,9 @@ def _suppression(p, cp, windows, cwindows, others, s_w, g_w, k_w, joint, limit, 
 
 
 @njit(cache=True)
-def update(pops, cpops, xs, n, windows, cwindows, self_i, others, y, cy, n_y, s_w, g_w,
-           k_w, s_y, g_y, k_y, k1, k2hat, k3, joint, prune, y_best, y_max):  # fmt: skip
+def update(pops, cpops, xs, n, windows, cwindows, self_i, others, yt, n_y, s_w, g_w, k_w,
+           s_y, g_y, k_y, k1, k2hat, k3, joint, prune, y_known, y_arg, y_val, y_best,
+           y_max):  # fmt: skip
     """One equ:ok step for one robot's X, compacting survivors in place.
 
     Args:
@@ -216,9 +368,12 @@ def update(pops, cpops, xs, n, windows, cwindows, self_i, others, y, cy, n_y, s_
             ``xs`` [cap] populations.
         windows: [R, dim, |W|] every robot's W, ``cwindows`` their prefix sums.
         self_i: this robot's row in ``windows``; ``others``: rows whose W suppress.
-        y: [n_y_cap, dim, l] repertoire Y (first ``n_y`` rows used), ``cy`` prefix sums.
+        yt: repertoire Y in `rows_layout` [dim, l, ≥ n_y] (first ``n_y`` ŷ used).
+        y_known, y_arg, y_val: [cap] per population (old order): its best-matching ŷ
+            and m are known from an earlier computation (read only).
         y_best, y_max: [cap] outputs: best-matching ŷ (-1 if none > 0) and its m, for
-            the survivors in their new order.
+            the survivors in their new order (exact: the caller may store them as
+            ``y_arg``/``y_val`` with ``y_known`` set).
 
     Returns:
         keep [n] bool (x_i ≥ 0 after the step); ``xs`` holds the new values of survivors
@@ -229,6 +384,7 @@ def update(pops, cpops, xs, n, windows, cwindows, self_i, others, y, cy, n_y, s_
     yb = np.full(n, -1, dtype=np.int64)
     ym = np.zeros(n)
     y_cap = s_y if n_y > 0 else 0.0
+    mrow = np.empty(max(n_y, 1))  # [n_y] m(p_i, ŷ_j)
     wself = windows[self_i]
     cself = cwindows[self_i]
     for i in range(n):
@@ -244,22 +400,23 @@ def update(pops, cpops, xs, n, windows, cwindows, self_i, others, y, cy, n_y, s_
         if supp < 0.0:
             continue
         base = xs[i] + ms - k2hat * supp - k3
-        # the Y term: survival needs best >= need; a ŷ whose bound is below both the
-        # best so far and need can be neither the max of a survivor nor make it survive
+        # the Y term: survival needs best >= need; max m(p, Y) ≤ s_Y
         need = 0.0
         if prune and base < 0.0:
             need = -base / (ms * k1) if ms * k1 > 0.0 else np.inf
+            if need > y_cap:
+                continue  # cannot survive whatever Y gives
         best = 0.0
         arg = -1
-        for j in range(n_y):
-            if prune:
-                bnd = spec_bound(p, y[j], cp, cy[j], s_y, g_y, k_y, joint, False)
-                if bnd < need or bnd <= best:
-                    continue
-            m = spec_one(p, y[j], cp, cy[j], s_y, g_y, k_y, joint, False)
-            if m > best:
-                best = m
-                arg = j
+        if n_y > 0 and y_known[i]:
+            best = y_val[i]
+            arg = y_arg[i]
+        elif n_y > 0:
+            spec_rows(p, yt, n_y, s_y, g_y, k_y, joint, mrow)
+            for j in range(n_y):  # the first ŷ of the largest m > 0
+                if mrow[j] > best:
+                    best = mrow[j]
+                    arg = j
         if prune and base < 0.0 and best < need:
             continue  # cannot survive; its exact value is not needed
         xi = xs[i] + ms * (1.0 + k1 * best) - k2hat * supp - k3
@@ -287,14 +444,17 @@ def warm_up() -> None:
     for joint in (True, False):
         spec_one(w[0], a[0, 0], cw[0], ca[0, 0], 1.0, 1, 0, joint, False)
         spec_bound(a[0, 0], a[0, 1], ca[0, 0], ca[0, 1], 1.0, 1, 2, joint, False)
+        may_reach(a[0, 0], a[0, 1], ca[0, 0], ca[0, 1], 1.0, 1, 2, joint, 0.5)
         admit(a[0, 0], ca[0, 0], a[0], ca[0], 1, 1.0, 1, 2, 0.5, joint, False)
         admit_all(
             w.copy(), np.array([8, 8], dtype=i64), np.array([0], dtype=i64), 4, a.copy(),
             ca.copy(), np.zeros((2, 4)), np.zeros((2, 4), dtype=i64), np.zeros(2, dtype=i64),
             np.zeros(2, dtype=i64), 1.0, 1, 2, 0.5, joint, True,
         )  # fmt: skip
+        spec_rows(a[0, 0], rows_layout(a[0]), 2, 1.0, 1, 2, joint, np.zeros(2))
         update(
             a[0].copy(), ca[0].copy(), np.zeros(4), 1, w, cw, 0, np.array([1], dtype=i64),
-            a[0], ca[0], 1, 1.0, 1, 0, 1.0, 1, 2, 0.1, 0.1, 0.1, joint, True,
+            rows_layout(a[0]), 1, 1.0, 1, 0, 1.0, 1, 2, 0.1, 0.1, 0.1, joint, True,
+            np.zeros(4, dtype=np.bool_), np.zeros(4, dtype=i64), np.zeros(4),
             np.zeros(4, dtype=i64), np.zeros(4),
         )  # fmt: skip

@@ -100,6 +100,10 @@ class _Channel:
         self.cpops = np.zeros((n_robots, cap, self.dim, config.l + 1))  # prefix sums
         self.xs = np.zeros((n_robots, cap))  # populations
         self.ids = np.zeros((n_robots, cap), dtype=np.int64)
+        # per population: max_j m(p_i, ŷ_j) and its argmax, once computed (fixed in a run)
+        self.y_known = np.zeros((n_robots, cap), dtype=bool)
+        self.y_arg = np.zeros((n_robots, cap), dtype=np.int64)
+        self.y_val = np.zeros((n_robots, cap))
         self.count = np.zeros(n_robots, dtype=np.int64)  # |X| per robot
         self.next_id = np.zeros(n_robots, dtype=np.int64)
         self.detected = np.zeros(n_robots, dtype=bool)
@@ -112,19 +116,20 @@ class _Channel:
         else:
             self.y = np.zeros((1, self.dim, config.l))
             self.y_labels = np.array([], dtype=object)
-        self.cy = kernels.prefix(self.y)
+        self.yt = kernels.rows_layout(self.y)  # [dim, l, n_y] for kernels.spec_rows
         self.n_y = n_y
 
     def reset(self, r: int) -> None:
         self.pos[r] = self.n[r] = self.since[r] = 0
         self.count[r] = 0
+        self.y_known[r] = False
         self.detected[r] = False
 
     def room(self) -> None:
         """Make room for one more member in every X (grow by doubling)."""
         if int(self.count.max(initial=0)) < self.xs.shape[1]:
             return
-        for name in ("pops", "cpops", "xs", "ids"):
+        for name in ("pops", "cpops", "xs", "ids", "y_known", "y_arg", "y_val"):
             arr = getattr(self, name)
             setattr(self, name, np.concatenate([arr, np.zeros_like(arr)], axis=1))
 
@@ -408,10 +413,11 @@ class Monitor:
         if self.engine == "numba":
             keep = kernels.update(
                 ch.pops[r], ch.cpops[r], ch.xs[r], n, windows, cwindows, r,
-                others.astype(np.int64), ch.y, ch.cy, ch.n_y,
+                others.astype(np.int64), ch.yt, ch.n_y,
                 cc.window.s, cc.window.g, cc.window.k,
                 cc.repertoire.s, cc.repertoire.g, cc.repertoire.k,
-                cc.k1, k2hat, cc.k3, cfg.joint, True, y_best, y_max,
+                cc.k1, k2hat, cc.k3, cfg.joint, True, ch.y_known[r], ch.y_arg[r],
+                ch.y_val[r], y_best, y_max,
             )  # fmt: skip
         else:
             keep = self._update_numpy(ch, r, windows, others, k2hat, y_best, y_max)
@@ -420,6 +426,10 @@ class Monitor:
         ch.pops[r, :m] = ch.pops[r, idx]
         ch.cpops[r, :m] = ch.cpops[r, idx]
         ch.ids[r, :m] = ch.ids[r, idx]
+        ch.y_arg[r, :m] = y_best[:m]
+        ch.y_val[r, :m] = y_max[:m]
+        ch.y_known[r, :m] = True
+        ch.y_known[r, m:] = False
         ch.count[r] = m
         xs = ch.xs[r, :m]
         above_idx = np.flatnonzero(xs > cfg.F)

@@ -224,8 +224,9 @@ class Context:
             cands = [c for c in candidates_from(results[order - 1]) if keep is None or keep(c)]
             kw: dict[str, Any] = {"order": order, "config": cfg, "channels": tuple(channels),
                                   "dims": dims}  # fmt: skip
-            full[order] = build_repertoire(cands, **kw)
-            loo[order] = {t.run: build_repertoire(cands, exclude_runs=(t.run,), **kw) for t in base}
+            built = self.build_repertoires(cands, [()] + [(t.run,) for t in base], **kw)
+            full[order] = built[0]
+            loo[order] = {t.run: y for t, y in zip(base, built[1:], strict=True)}
             tasks = [
                 dataclasses.replace(t, order=order, repertoire=loo[order][t.run]) for t in base
             ]
@@ -235,11 +236,34 @@ class Context:
             self.cleanup(off)
         return off
 
+    def build_repertoires(
+        self, cands: Sequence[Candidate], excludes: Sequence[tuple[str, ...]], **kw: Any
+    ) -> list[Repertoire]:
+        """`build_repertoire` of ``cands`` once per ``excludes`` entry (runs left out).
+
+        The builds are independent, so they run on the executor (each u test of a
+        leave-one-out Y over ~1700 candidates takes ~1 s); results in ``excludes`` order,
+        the same as building them here.
+        """
+        jobs = [(list(cands), tuple(ex), dict(kw)) for ex in excludes]
+        if len(jobs) <= 1 or self.executor.workers <= 1:
+            return [_build(job) for job in jobs]
+        out: list[Repertoire | None] = [None] * len(jobs)
+        for i, rep in self.executor.map_unordered(_build, jobs):
+            out[i] = rep
+        return [r for r in out if r is not None]
+
     def cleanup(self, off: Offline) -> None:
         """Delete the telemetry an offline run kept for its later orders."""
         for t in off.base:
             if t.telemetry_path:
                 Path(t.telemetry_path).unlink(missing_ok=True)
+
+
+def _build(job: tuple[list[Candidate], tuple[str, ...], dict[str, Any]]) -> Repertoire:
+    """One `build_repertoire` (a picklable top-level function for the executor)."""
+    cands, exclude, kw = job
+    return build_repertoire(cands, exclude_runs=exclude, **kw)
 
 
 def mean_size(reps: dict[str, Repertoire], channel: str) -> float:
