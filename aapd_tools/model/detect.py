@@ -90,7 +90,7 @@ def plan_channels(table: pd.DataFrame, channels: Sequence[str]) -> ChannelPlan:
             notes.append(
                 f"{ch} channel runs on {tuple(use)} only: column {col!r} is null throughout"
             )
-        out = []
+        out: list[str] = []
         for col in use:
             vals = _col(table, col)
             ok = pd.Series(np.isfinite(vals)).groupby(robots).any()
@@ -281,7 +281,10 @@ def _timeline(
             parts["n_populations"].append(held([c.n_populations for c in cs], 0, np.int64))
             parts["population_id"].append(held([c.population_id for c in cs], -1, np.int64))
             parts["x"].append(held([c.x for c in cs], np.nan, np.float64))
-            dg = np.array([_DIAG.get(c.diagnosis, -1) for c in cs] + [-1], dtype=np.int32)
+            dg = np.array(
+                [-1 if c.diagnosis is None else _DIAG.get(c.diagnosis, -1) for c in cs] + [-1],
+                dtype=np.int32,
+            )
             diag_parts.append(np.where(has, dg[li], -1))
             parts["t_ns"].append(t)
             parts["robot"].append(np.full(n, names.index(robot), dtype=np.int32))

@@ -110,7 +110,7 @@ class _Channel:
         self.active = np.ones(n_robots, dtype=bool)
         self.moving_rule = config.lpf and name == "motor"
         n_y = repertoire.size(name) if repertoire is not None else 0
-        if n_y:
+        if repertoire is not None and n_y:
             self.y = np.ascontiguousarray(repertoire.paratopes[name], dtype=np.float64)
             self.y_labels = repertoire.labels(name)
         else:

@@ -164,11 +164,17 @@ class Scenario:
             along the wall until its battery is empty. ``escape`` (labelled variant):
             the same until a turn re-triggers within ``avoid_memory_s`` of the end of
             the last one; such an escalated turn keeps the previous direction
-            (hysteresis, no chattering) and goes on until nothing within
-            ``avoid_distance`` lies in the wider ±``avoid_exit_cone_deg`` sector
-            (obstacle behind the robot, not just outside the sensor cone), and its
-            commit leg holds the heading reached (the ``steer_gain`` heading
-            controller, which compensates lopsided wheels) instead of equal efforts.
+            (hysteresis, no chattering) and goes on until no obstacle within
+            ``avoid_distance`` on the side it turns away from lies in the wider
+            ±``avoid_exit_cone_deg`` sector (the obstacle behind the robot, not just
+            outside the sensor cone; only that side, so a robot between two walls
+            still finishes its turn), and its commit leg holds the heading reached
+            (the ``steer_gain`` heading controller, which compensates lopsided
+            wheels) instead of equal efforts. Measured (issue 6, N = 10, empty):
+            removes the long avoid spells and most battery losses of the AAPD closed
+            loop and the degrading robot's stuck spells in Table 2's runs, oracle and
+            H1/H2 unchanged; but in the constrained arena the oracle collects ~10 %
+            less (cause not isolated; not the exit sector). Hence not the default.
         avoid_memory_s: ``escape``: a turn starting this soon (s) after the previous
             turn ended is escalated (choice: 3 s, a turn plus the 1 s commit leg and
             a little).

@@ -122,6 +122,7 @@ def _kernel(
             side = 0.0
             obst = False
             wide = False  # escape: anything within avoid_d in the wide exit sector
+            touch = False  # escape: a touch test fired (body contact ahead)
             for j in range(N):
                 if j == i:
                     continue
@@ -129,14 +130,17 @@ def _kernel(
                 if dd <= rr[j] and dd > rr[i] and dd < gamma:
                     gamma = dd
                 f = fwd[i, j]
-                hit = (dd - rad <= avoid_d and f >= dd * cos_cone) or (dd < touch_m and f > 0.0)
+                tch = dd < touch_m and f > 0.0
+                touch = touch or tch
+                hit = (dd - rad <= avoid_d and f >= dd * cos_cone) or tch
                 if hit:
                     dx = x[r, j] - x[r, i]
                     dy = y[r, j] - y[r, i]
                     side += dy * cs[i] - dx * sn[i]
                     obst = True
                 if escape and dd - rad <= avoid_d and f >= dd * cos_x:
-                    wide = True
+                    lat = (y[r, j] - y[r, i]) * cs[i] - (x[r, j] - x[r, i]) * sn[i]
+                    wide = wide or lat * avoid_dir[r, i] < 0.0  # on the side turned from
             xi = x[r, i]
             yi = y[r, i]
             for w in range(4 + W):
@@ -155,11 +159,13 @@ def _kernel(
                 wdy = py - yi
                 wd = math.sqrt(wdx * wdx + wdy * wdy)
                 wf = wdx * cs[i] + wdy * sn[i]
-                if (wd <= avoid_d and wf >= wd * cos_cone) or (wd < touch_m - rad and wf > 0.0):
+                tch = wd < touch_m - rad and wf > 0.0
+                touch = touch or tch
+                if (wd <= avoid_d and wf >= wd * cos_cone) or tch:
                     side += wdy * cs[i] - wdx * sn[i]
                     obst = True
                 if escape and wd <= avoid_d and wf >= wd * cos_x:
-                    wide = True
+                    wide = wide or (wdy * cs[i] - wdx * sn[i]) * avoid_dir[r, i] < 0.0
             # nearest nest
             best = np.inf
             near = 0
@@ -182,6 +188,9 @@ def _kernel(
                 free = active and close[i]
             turning = free and obst
             recent = escape and avoid_ago[r, i] < memory  # escalated turn (ago frozen)
+            if recent and turning and not turning_prev[r, i] and not touch:
+                avoid_ago[r, i] = 1 << 20  # re-triggered by the cone only: forget, basic
+                recent = False
             if recent and free and turning_prev[r, i] and wide:
                 turning = True  # an escalated turn goes on until the wide sector clears
             if turning and not turning_prev[r, i] and not recent:

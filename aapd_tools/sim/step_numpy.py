@@ -71,7 +71,9 @@ def step(k: int, s: SwarmState, c: StepConstants, z, u, recf, recm, recs) -> Non
     fwd = dxr * cc + dyr * ss  # [rep, i, j] along i's heading
     lat = dyr * cc - dxr * ss  # left of i positive
     hit = (dist - rad <= c.avoid_d) & (fwd >= dist * c.cos_cone)
-    hit |= (dist < c.touch_m) & (fwd > 0.0)  # touching bodies ahead are felt anywhere
+    touch = (dist < c.touch_m) & (fwd > 0.0)  # touching bodies ahead are felt anywhere
+    hit |= touch
+    touch = touch.any(-1)  # [rep, robot] escape: a touch test fired
     side = np.where(hit, lat, 0.0).sum(-1)
     obst = hit.any(-1)
     walls = c.walls
@@ -89,14 +91,17 @@ def step(k: int, s: SwarmState, c: StepConstants, z, u, recf, recm, recs) -> Non
     wd = np.sqrt(wdx * wdx + wdy * wdy)
     wfwd = wdx * cc + wdy * ss
     whit = (wd <= c.avoid_d) & (wfwd >= wd * c.cos_cone)
-    whit |= (wd < c.touch_m - rad) & (wfwd > 0.0)
+    wtouch = (wd < c.touch_m - rad) & (wfwd > 0.0)
+    whit |= wtouch
+    touch |= wtouch.any(-1)
     side += np.where(whit, wdy * cc - wdx * ss, 0.0).sum(-1)
     obst |= whit.any(-1)
     escape = bool(c.avoid_esc[0])  # Scenario.avoid_mode "escape"
-    if escape:  # anything within avoid_d in the wide exit sector (escalated turns)
-        cos_x = c.avoid_esc[2]
-        wide = ((dist - rad <= c.avoid_d) & (fwd >= dist * cos_x)).any(-1)
-        wide |= ((wd <= c.avoid_d) & (wfwd >= wd * cos_x)).any(-1)
+    if escape:  # within avoid_d in the wide exit sector, on the side turned away from
+        cos_x, away = c.avoid_esc[2], s.avoid_dir[..., None]
+        wide = ((dist - rad <= c.avoid_d) & (fwd >= dist * cos_x) & (lat * away < 0)).any(-1)
+        wlat = wdy * cc - wdx * ss
+        wide |= ((wd <= c.avoid_d) & (wfwd >= wd * cos_x) & (wlat * away < 0)).any(-1)
 
     nests = c.nests
     ndx = nests[:, 0] - x[..., None]  # [rep, robot, 3]
@@ -121,6 +126,9 @@ def step(k: int, s: SwarmState, c: StepConstants, z, u, recf, recm, recs) -> Non
     turning = free & obst
     if escape:  # a turn re-triggered within the memory is escalated (ago frozen)
         recent = s.avoid_ago < c.avoid_esc[1]
+        forget = recent & turning & ~s.turning_prev & ~touch  # cone re-trigger: basic
+        s.avoid_ago[...] = np.where(forget, 1 << 20, s.avoid_ago)
+        recent &= ~forget
         turning |= free & s.turning_prev & recent & wide  # clear the wide sector
         new_turn = turning & ~s.turning_prev & ~recent  # escalated: keep direction
     else:
