@@ -180,8 +180,9 @@ def run_batch(
     oracle = all(isinstance(p, OracleMaintenance) for p in policies)
     call_policy = not oracle and not all(isinstance(p, NoMaintenance) for p in policies)
     if oracle:
-        oracle_d0 = np.array([p.d0 for p in policies])[:, None]  # type: ignore[union-attr]
-        oracle_instant = np.array([p.instant for p in policies])[:, None]  # type: ignore[union-attr]
+        oracles = [p for p in policies if isinstance(p, OracleMaintenance)]  # (all of them)
+        oracle_d0 = np.array([p.d0 for p in oracles])[:, None]
+        oracle_instant = np.array([p.instant for p in oracles])[:, None]
 
     inits = [_initial_draws(sc, g, N, seconds) for g in rngs]
     d_init = np.stack([i[0] for i in inits])  # [rep, 3, robot]
@@ -234,10 +235,10 @@ def run_batch(
             s.bat[...] = np.where(bits > 0, sc.p_max, s.bat)
 
     apply_faults(0)
-    zn = un = None
+    zn = un = np.empty((0, R, 0, N))  # [chunk, rep, draws, robot], drawn per CHUNK steps
     # Scenario.noise_period_s: hold each noise draw this many samples (1: fresh each)
     hold = max(1, round(sc.noise_period_s / DT)) if sc.noise_period_s > 0 else 1
-    z_held = None
+    z_held = np.empty(0)
     for k in range(S):
         j = k % CHUNK
         if j == 0:
