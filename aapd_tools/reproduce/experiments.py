@@ -537,33 +537,28 @@ def exp_multi(ctx: Context) -> Section:
 
 
 # -- Fig. 9: diagnosis ---------------------------------------------------------------
-def exp_diagnosis(ctx: Context) -> Section:
-    """Fig. 9: first order, motor, online (return to base), sub-class diagnosis."""
-    tr = training(ctx)
-    reps = ctx.reps(minimum=1)
-    loop = ClosedLoop({"motor": tr["Y1"]}, ("motor",), instant=False)
-    res = ctx.run(
-        [
-            ctx.task("diagnosis", "diagnosis", None, replicate=k, closed_loop=loop)
-            for k in range(reps)
-        ]
-    )
-    cats = {"both": 0, "left": 0, "right": 0, "false-positive": 0}
+_DIAG_TRUTH = ("both", "left", "right", "false-positive")
+_DIAG_LABELS = (*_DIAG_TRUTH, "undiagnosed")
+
+
+def _diag_counts(results: Sequence[dict[str, Any]], d0: float = 0.75) -> dict[str, Any]:
+    """Detection categories, diagnoses and the truth × diagnosis table of closed-loop runs.
+
+    A detection's true category is read at its recall (d_l, d_r vs d0, aapd-paper.tex
+    Fig. 9 categories); its diagnosis is the label of the best-matching ŷ, or
+    ``undiagnosed`` when none matches (m = 0).
+    """
+    cats = dict.fromkeys(_DIAG_TRUTH, 0)
+    confusion = {t: dict.fromkeys(_DIAG_LABELS, 0) for t in _DIAG_TRUTH}
     correct = diagnosed = correct_tp = diagnosed_tp = 0
-    for r in res:
+    for r in results:
         for rc in r.get("recalls", []):
-            left, right = rc["d_l"] <= 0.75, rc["d_r"] <= 0.75
-            truth = (
-                "both"
-                if left and right
-                else "left"
-                if left
-                else "right"
-                if right
-                else "false-positive"
-            )
+            left, right = rc["d_l"] <= d0, rc["d_r"] <= d0
+            truth = ("both" if left and right else "left" if left else "right" if right
+                     else "false-positive")  # fmt: skip
             cats[truth] += 1
             dg = rc.get("diagnosis")
+            confusion[truth][dg if dg in cats else "undiagnosed"] += 1
             if dg in cats:
                 diagnosed += 1
                 correct += dg == truth
@@ -571,58 +566,136 @@ def exp_diagnosis(ctx: Context) -> Section:
                     diagnosed_tp += 1
                     correct_tp += dg == truth
     total = sum(cats.values())
-    share = {k: v / total if total else math.nan for k, v in cats.items()}
-    acc = correct / diagnosed if diagnosed else math.nan
-    acc_tp = correct_tp / diagnosed_tp if diagnosed_tp else math.nan
+    return {
+        "cats": cats,
+        "total": total,
+        "share": {k: v / total if total else math.nan for k, v in cats.items()},
+        "diagnosed": diagnosed,
+        "correct": correct,
+        "accuracy": correct / diagnosed if diagnosed else math.nan,
+        "diagnosed_tp": diagnosed_tp,
+        "accuracy_tp": correct_tp / diagnosed_tp if diagnosed_tp else math.nan,
+        "correct_tp": correct_tp,
+        "confusion": confusion,
+    }
+
+
+def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """Wilson score interval of a proportion k/n (95 % by default); (nan, nan) if n = 0."""
+    if n <= 0:
+        return (math.nan, math.nan)
+    ph = k / n
+    den = 1 + z * z / n
+    mid = (ph + z * z / (2 * n)) / den
+    half = z * math.sqrt(ph * (1 - ph) / n + z * z / (4 * n * n)) / den
+    return (max(0.0, mid - half), min(1.0, mid + half))
+
+
+def _ci(k: int, n: int) -> str:
+    lo, hi = wilson(k, n)
+    return f"{k / n:.2f} [{lo:.2f}, {hi:.2f}]" if n else "–"
+
+
+def _verdict(in_ci: dict[str, bool]) -> str:
+    """Whether the paper's accuracy and 'both' share lie inside our pooled intervals."""
+    where = {k: "inside" if v else "outside" for k, v in in_ci.items()}
+    tail = (
+        "so the difference at R replicates is within binomial noise."
+        if all(in_ci.values())
+        else "so the difference is more than binomial noise."
+    )
+    return (
+        f"Pooled, the paper's 79 % correct is {where['accuracy']} our 95 % interval and its "
+        f"75 % 'both' share is {where['both_share']} it; {tail}"
+    )
+
+
+def exp_diagnosis(ctx: Context) -> Section:
+    """Fig. 9: first order, motor, online (return to base), sub-class diagnosis.
+
+    The paper's protocol is R replicates; the counts are small (≈ 2 detections per
+    replicate), so the same experiment is also pooled over 3R replicates (replicates
+    R … 3R − 1 are new seeds) with 95 % Wilson intervals, to tell a real difference
+    from the paper from binomial noise.
+    """
+    tr = training(ctx)
+    reps = ctx.reps(minimum=1)
+    loop = ClosedLoop({"motor": tr["Y1"]}, ("motor",), instant=False)
+    res_all = ctx.run(
+        [
+            ctx.task("diagnosis", "diagnosis", None, replicate=k, closed_loop=loop)
+            for k in range(3 * reps)
+        ]
+    )
+    c = _diag_counts(res_all[:reps])
+    cp = _diag_counts(res_all)
+    share, acc, acc_tp = c["share"], c["accuracy"], c["accuracy_tp"]
     p = paper.DIAGNOSIS
+    quantities = [
+        ("detections: both motors", "both_share", share["both"],
+         _ci(cp["cats"]["both"], cp["total"])),
+        ("detections: false positive", "fp_share", share["false-positive"],
+         _ci(cp["cats"]["false-positive"], cp["total"])),
+        ("diagnoses correct", "accuracy", acc, _ci(cp["correct"], cp["diagnosed"])),
+        ("diagnoses correct, FP left out", "accuracy_without_fp", acc_tp,
+         _ci(cp["correct_tp"], cp["diagnosed_tp"])),
+    ]  # fmt: skip
     rows = [
-        [
-            "detections: both motors",
-            f2(p["both_share"].value),
-            f2(share["both"]),
-            diff(share["both"], p["both_share"].value),
-            p["both_share"].source,
-        ],
-        [
-            "detections: false positive",
-            f2(p["fp_share"].value),
-            f2(share["false-positive"]),
-            diff(share["false-positive"], p["fp_share"].value),
-            p["fp_share"].source,
-        ],
-        [
-            "diagnoses correct",
-            f2(p["accuracy"].value),
-            f2(acc),
-            diff(acc, p["accuracy"].value),
-            p["accuracy"].source,
-        ],
-        [
-            "diagnoses correct, FP left out",
-            f2(p["accuracy_without_fp"].value),
-            f2(acc_tp),
-            diff(acc_tp, p["accuracy_without_fp"].value),
-            p["accuracy_without_fp"].source,
-        ],
+        [name, f2(p[key].value), f2(ours), diff(ours, p[key].value), pooled, p[key].source]
+        for name, key, ours, pooled in quantities
     ]
+    conf_rows = [
+        [t, cp["cats"][t], *(cp["confusion"][t][lab] for lab in _DIAG_LABELS)] for t in _DIAG_TRUTH
+    ]
+    wrong = {
+        t: sum(n for lab, n in cp["confusion"][t].items() if lab not in (t, "undiagnosed"))
+        for t in _DIAG_TRUTH
+    }
+    to_both = sum(cp["confusion"][t]["both"] for t in ("left", "right"))
+    single = cp["cats"]["left"] + cp["cats"]["right"]
+    lab_counts = {lab: int((tr["Y1"].labels("motor") == lab).sum()) for lab in _DIAG_TRUTH}
+    in_ci = {}
+    for key, k_, n_ in (("accuracy", cp["correct"], cp["diagnosed"]),
+                        ("both_share", cp["cats"]["both"], cp["total"])):  # fmt: skip
+        lo, hi = wilson(k_, n_)
+        in_ci[key] = lo <= p[key].value <= hi
+    fig = figures.pies(
+        ctx.figures / "fig09_diagnosis.png",
+        {
+            f"A: detections ({cp['total']}, {3 * reps} replicates)": {
+                k: v for k, v in cp["cats"].items() if v
+            },
+            f"B: diagnoses ({cp['diagnosed']})": {
+                "correct": cp["correct"],
+                "incorrect": cp["diagnosed"] - cp["correct"],
+            },
+        },
+        title="Fig. 9: sub-class diagnosis, first order, N = 10",
+    )
     body = "\n\n".join(
         [
             f"N = 10, R1's motors degrade; first order model with the training Y_M.1 "
-            f"({tr['Y1'].size('motor')} ŷ, labelled by ground truth at detection) runs live; "
-            f"a detected robot returns to base for repair. {reps} replicates, {total} "
-            f"detections ({cats['left']} left, {cats['right']} right), {diagnosed} diagnosed.",
-            table(["quantity", "paper", "ours", "diff", "source"], rows),
+            f"({tr['Y1'].size('motor')} ŷ, labelled by ground truth at detection: "
+            + ", ".join(f"{n} {lab}" for lab, n in lab_counts.items())
+            + f") runs live; a detected robot returns to base for repair. {reps} replicates "
+            f"(the paper's protocol): {c['total']} detections ({c['cats']['left']} left, "
+            f"{c['cats']['right']} right), {c['diagnosed']} diagnosed. Pooled over "
+            f"{3 * reps} replicates: {cp['total']} detections, {cp['diagnosed']} diagnosed "
+            "(column 'pooled', with 95 % Wilson intervals).",
+            table(["quantity", "paper", "ours", "diff", f"pooled ({3 * reps})", "source"], rows),
+            f"True category × diagnosis, pooled over {3 * reps} replicates:",
+            table(["true category", "detections", *_DIAG_LABELS], conf_rows),
             _notes(
                 "A detection is diagnosed by the label of the best-matching ŷ (highest m > 0); "
                 "no match leaves it undiagnosed (aapd-paper.tex:459).",
-                "Our Y_M.1 is several times the paper's 99, so nearly every detection finds "
-                "a matching ŷ (in the paper many TPs had none); the share of 'both' "
-                "detections follows how late R1 is caught: the lower δ, the more often both "
-                "motors are already below 0.75.",
-                "Where our accuracy is below the paper's, the reason we believe is the "
-                "training Y: its ŷ are labelled by the ground truth at their (often late) "
-                "detection, so most are 'both', and a left or right detection's best match "
-                "is often a 'both' ŷ.",
+                _verdict(in_ci),
+                f"Where diagnoses are wrong: {to_both} of {single} single-motor detections "
+                f"take a 'both' label ({wrong['left']} left and {wrong['right']} right "
+                "detections wrong in all). The reason we believe: the training Y_M.1 is "
+                "mostly 'both' (its ŷ are labelled at their often late detection, where both "
+                "motors are below 0.75), so a single-motor paratope's best match is often a "
+                "'both' ŷ; and our Y is several times the paper's 99, so nearly every "
+                "detection finds some match (in the paper many TPs had none).",
             ),
         ]
     )
@@ -630,13 +703,15 @@ def exp_diagnosis(ctx: Context) -> Section:
         "diagnosis",
         "Diagnosis (Fig. 9)",
         body,
-        [],
+        [fig],
         {
             "shares": share,
             "accuracy": acc,
             "accuracy_without_fp": acc_tp,
-            "diagnosed": diagnosed,
-            "detections": total,
+            "diagnosed": c["diagnosed"],
+            "detections": c["total"],
+            "pooled": {k: v for k, v in cp.items() if k != "confusion"},
+            "confusion": cp["confusion"],
         },
     )
 

@@ -10,7 +10,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
-__all__ = ["bars", "lines", "panels"]
+__all__ = ["bars", "lines", "panels", "pies"]
 
 
 def lines(
@@ -105,6 +105,30 @@ def panels(
     fig.legend(handles, labels, loc="upper right", fontsize=7, ncol=1, frameon=False)
     fig.suptitle(title, fontsize=9)
     fig.tight_layout(rect=(0.0, 0.0, 0.86, 1.0))
+    fig.savefig(path, metadata={"Software": None})
+    plt.close(fig)
+    return path.name
+
+
+def pies(
+    path: Path,
+    charts: Mapping[str, Mapping[str, float]],
+    *,
+    title: str,
+) -> str:
+    """One pie per chart (label -> count, shares printed); returns the file name."""
+    n = max(1, len(charts))
+    fig, axes = plt.subplots(1, n, figsize=(3.4 * n, 3.4), dpi=110, squeeze=False)
+    for ax, (name, parts) in zip(axes[0], charts.items(), strict=False):
+        vals = [float(v) for v in parts.values()]
+        if sum(vals) > 0:
+            ax.pie(vals, labels=list(parts), autopct="%1.0f%%", textprops={"fontsize": 7})
+        else:
+            ax.text(0.5, 0.5, "none", ha="center", va="center", transform=ax.transAxes)
+            ax.set_axis_off()
+        ax.set_title(name, fontsize=8)
+    fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
     fig.savefig(path, metadata={"Software": None})
     plt.close(fig)
     return path.name
