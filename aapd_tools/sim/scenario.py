@@ -170,14 +170,20 @@ class Scenario:
             outside the sensor cone; only that side, so a robot between two walls
             still finishes its turn), and its commit leg holds the heading reached
             (the ``steer_gain`` heading controller, which compensates lopsided
-            wheels) instead of equal efforts. Measured (issue 6, N = 10, empty):
-            removes the long avoid spells and most battery losses of the AAPD closed
-            loop and the degrading robot's stuck spells in Table 2's runs, oracle and
-            H1/H2 unchanged; but in the constrained arena the oracle collects ~10 %
-            less (cause not isolated; not the exit sector). Hence not the default.
+            wheels) instead of equal efforts. Measured (issue 6, N = 10, oracle at
+            d0 = 0.75 and AAPD closed loop, empty and constrained arenas): removes the
+            long avoid spells and most battery losses of the AAPD closed loop, oracle,
+            Table 2 motor and H1/H2 within noise of ``basic``.
         avoid_memory_s: ``escape``: a turn starting this soon (s) after the previous
-            turn ended is escalated (choice: 3 s, a turn plus the 1 s commit leg and
-            a little).
+            turn ended is escalated (choice: 0.5 s = 3 samples, i.e. a re-trigger
+            during the first half of the 1 s commit leg). The livelock re-triggers 1-2
+            samples after the turn ends; ordinary encounters re-trigger later. A
+            longer memory also escalates those: with 3 s, robots meeting in the
+            constrained arena's 2 m corridors kept the old direction and turned until
+            the other robot was behind them, i.e. back the way they came (corridor
+            transits halved, turns > 120° in corridors 3.6 % → 16 %), and the oracle
+            at d0 = 0.75 collected 13 % less (GPF + LPF, 10 replicates; 1 s: 5 %
+            less; 0.5 s: none). 0 disables escalation (``escape`` = ``basic``).
         avoid_exit_cone_deg: ``escape``: half-angle of the sector an escalated turn
             must clear (choice: 120°, the obstacle at least 30° behind abeam; < 135°
             so a robot in a corner can still clear both walls).
@@ -229,7 +235,7 @@ class Scenario:
     avoid_cone_deg: float = 60.0
     avoid_commit_s: float = 1.0
     avoid_mode: str = "basic"
-    avoid_memory_s: float = 3.0
+    avoid_memory_s: float = 0.5
     avoid_exit_cone_deg: float = 120.0
     turn_effort: float = 0.5
     steer_gain: float = 1.5

@@ -194,7 +194,7 @@ class StepConstants:
     # Scenario.battery_rule: (range rule on 1/0, margin, EMA fraction per sample)
     bat_rule: tuple[float, float, float] = (0.0, 2.5, 1.0)
     # Scenario.avoid_mode: (escape on 1/0, memory in samples, cos of the exit cone)
-    avoid_esc: tuple[float, float, float] = (0.0, 18.0, -0.5)
+    avoid_esc: tuple[float, float, float] = (0.0, 3.0, -0.5)
 
     @cached_property
     def packed(self) -> tuple[np.ndarray, np.ndarray]:

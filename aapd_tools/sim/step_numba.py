@@ -122,7 +122,6 @@ def _kernel(
             side = 0.0
             obst = False
             wide = False  # escape: anything within avoid_d in the wide exit sector
-            touch = False  # escape: a touch test fired (body contact ahead)
             for j in range(N):
                 if j == i:
                     continue
@@ -130,9 +129,7 @@ def _kernel(
                 if dd <= rr[j] and dd > rr[i] and dd < gamma:
                     gamma = dd
                 f = fwd[i, j]
-                tch = dd < touch_m and f > 0.0
-                touch = touch or tch
-                hit = (dd - rad <= avoid_d and f >= dd * cos_cone) or tch
+                hit = (dd - rad <= avoid_d and f >= dd * cos_cone) or (dd < touch_m and f > 0.0)
                 if hit:
                     dx = x[r, j] - x[r, i]
                     dy = y[r, j] - y[r, i]
@@ -159,9 +156,7 @@ def _kernel(
                 wdy = py - yi
                 wd = math.sqrt(wdx * wdx + wdy * wdy)
                 wf = wdx * cs[i] + wdy * sn[i]
-                tch = wd < touch_m - rad and wf > 0.0
-                touch = touch or tch
-                if (wd <= avoid_d and wf >= wd * cos_cone) or tch:
+                if (wd <= avoid_d and wf >= wd * cos_cone) or (wd < touch_m - rad and wf > 0.0):
                     side += wdy * cs[i] - wdx * sn[i]
                     obst = True
                 if escape and wd <= avoid_d and wf >= wd * cos_x:
@@ -188,9 +183,6 @@ def _kernel(
                 free = active and close[i]
             turning = free and obst
             recent = escape and avoid_ago[r, i] < memory  # escalated turn (ago frozen)
-            if recent and turning and not turning_prev[r, i] and not touch:
-                avoid_ago[r, i] = 1 << 20  # re-triggered by the cone only: forget, basic
-                recent = False
             if recent and free and turning_prev[r, i] and wide:
                 turning = True  # an escalated turn goes on until the wide sector clears
             if turning and not turning_prev[r, i] and not recent:

@@ -71,9 +71,7 @@ def step(k: int, s: SwarmState, c: StepConstants, z, u, recf, recm, recs) -> Non
     fwd = dxr * cc + dyr * ss  # [rep, i, j] along i's heading
     lat = dyr * cc - dxr * ss  # left of i positive
     hit = (dist - rad <= c.avoid_d) & (fwd >= dist * c.cos_cone)
-    touch = (dist < c.touch_m) & (fwd > 0.0)  # touching bodies ahead are felt anywhere
-    hit |= touch
-    touch = touch.any(-1)  # [rep, robot] escape: a touch test fired
+    hit |= (dist < c.touch_m) & (fwd > 0.0)  # touching bodies ahead are felt anywhere
     side = np.where(hit, lat, 0.0).sum(-1)
     obst = hit.any(-1)
     walls = c.walls
@@ -91,9 +89,7 @@ def step(k: int, s: SwarmState, c: StepConstants, z, u, recf, recm, recs) -> Non
     wd = np.sqrt(wdx * wdx + wdy * wdy)
     wfwd = wdx * cc + wdy * ss
     whit = (wd <= c.avoid_d) & (wfwd >= wd * c.cos_cone)
-    wtouch = (wd < c.touch_m - rad) & (wfwd > 0.0)
-    whit |= wtouch
-    touch |= wtouch.any(-1)
+    whit |= (wd < c.touch_m - rad) & (wfwd > 0.0)
     side += np.where(whit, wdy * cc - wdx * ss, 0.0).sum(-1)
     obst |= whit.any(-1)
     escape = bool(c.avoid_esc[0])  # Scenario.avoid_mode "escape"
@@ -126,9 +122,6 @@ def step(k: int, s: SwarmState, c: StepConstants, z, u, recf, recm, recs) -> Non
     turning = free & obst
     if escape:  # a turn re-triggered within the memory is escalated (ago frozen)
         recent = s.avoid_ago < c.avoid_esc[1]
-        forget = recent & turning & ~s.turning_prev & ~touch  # cone re-trigger: basic
-        s.avoid_ago[...] = np.where(forget, 1 << 20, s.avoid_ago)
-        recent &= ~forget
         turning |= free & s.turning_prev & recent & wide  # clear the wide sector
         new_turn = turning & ~s.turning_prev & ~recent  # escalated: keep direction
     else:

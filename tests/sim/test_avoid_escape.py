@@ -50,6 +50,32 @@ def test_basic_is_the_default_and_escape_changes_only_retriggered_turns() -> Non
     assert len(differ) and differ[0] > first_avoid
 
 
+def test_escape_without_memory_is_basic() -> None:
+    # escalation is the only thing "escape" changes: with avoid_memory_s = 0 no turn
+    # is escalated, so the run is byte for byte the basic one
+    kw = {"robots": 10, "duration_s": 60, "replicates": 1, "seed": 3}
+    basic = simulate("foraging", **kw)[0]
+    over = {"avoid_mode": "escape", "avoid_memory_s": "0"}
+    esc = simulate("foraging", overrides=over, **kw)[0]
+    pd.testing.assert_frame_equal(basic.telemetry, esc.telemetry)
+    pd.testing.assert_frame_equal(basic.events, esc.events)
+
+
+def test_escape_costs_nothing_in_the_corridors() -> None:
+    # oracle at d0 = 0.75, N = 10, seed 0, replicates 0-5, GPF + LPF pooled: basic 842
+    # resources; escape with the old 3 s memory 731 (0.87: robots meeting in the 2 m
+    # corridors escalated and turned back), with the default 0.5 s memory 849 (1.01)
+    def total(mode: str) -> int:
+        n = 0
+        for alg in ("GPF", "LPF"):
+            over = {"arena": "constrained", "d0": 0.75, "algorithm": alg, "avoid_mode": mode}
+            for r in simulate("foraging", seed=0, replicates=6, overrides=over):
+                n += int((r.events["kind"].astype(object) == "deposited").sum())
+        return n
+
+    assert total("escape") >= 0.95 * total("basic")
+
+
 def _beside_wall(mode: str, step, seconds: float = 40.0) -> tuple[np.ndarray, np.ndarray]:
     """One robot with lopsided wheels (d_l = 0.63, d_r = 0.45: it curves right) at the
     right wall, heading 1° into it, carrying a resource (wants home); no noise.
