@@ -154,15 +154,16 @@ class Scenario:
         avoid_commit_s: after turning clear, drive straight this long before the other
             behaviours resume (choice: breaks approach/avoid oscillation at nests).
         avoid_mode: the avoidance manoeuvre (DESIGN.md §7 leaves it to us). ``basic``
-            (default): turn in place away from the obstacle side (direction chosen
-            anew at every trigger) until nothing is in the ±``avoid_cone_deg`` sector
+            (labelled variant, the default before issue 6's livelock finding): turn
+            in place away from the obstacle side (direction chosen anew at every
+            trigger) until nothing is in the ±``avoid_cone_deg`` sector
             (or touching ahead), then ``avoid_commit_s`` straight with equal wheel
             efforts. Measured livelock (issue 6): a robot with lopsided wheels beside
             a wall turns one sample until parallel, its straight leg curves back into
             the wall within 1-2 samples, the turn re-triggers and the commit restarts,
             so it stays in ``avoid`` (which outranks return) for minutes, crawling
-            along the wall until its battery is empty. ``escape`` (labelled variant):
-            the same until a turn re-triggers within ``avoid_memory_s`` of the end of
+            along the wall until its battery is empty. ``escape`` (default, on
+            evidence): the same until a turn re-triggers within ``avoid_memory_s`` of the end of
             the last one; such an escalated turn keeps the previous direction
             (hysteresis, no chattering) and goes on until no obstacle within
             ``avoid_distance`` on the side it turns away from lies in the wider
@@ -171,9 +172,15 @@ class Scenario:
             still finishes its turn), and its commit leg holds the heading reached
             (the ``steer_gain`` heading controller, which compensates lopsided
             wheels) instead of equal efforts. Measured (issue 6, N = 10, oracle at
-            d0 = 0.75 and AAPD closed loop, empty and constrained arenas): removes the
-            long avoid spells and most battery losses of the AAPD closed loop, oracle,
-            Table 2 motor and H1/H2 within noise of ``basic``.
+            d0 = 0.75 and AAPD closed loop, empty and constrained arenas, 20 paired
+            replicates): robot-time in avoid spells > 30 s under AAPD 5-8 % → ≤ 0.14 %
+            in every arena/algorithm, AAPD battery losses per replicate GPF/empty
+            1.2 → 0.45, LPF/constrained 2.15 → 1.2; the oracle's resources within
+            noise of ``basic`` in all four cells (paired differences +2.1 ± 1.0,
+            −0.7 ± 1.4, +0.5 ± 2.0, −1.1 ± 2.3); Table 2 (0.75, 1) motor order 0 Ψ_T
+            0.72 → 0.73, δ 0.45 → 0.47; H1/H2 at N = 10 Ψ_T 1, Ψ_F 0 either way. The
+            paper reports no GPF robot lost under AAPD, which ``basic`` cannot
+            reproduce.
         avoid_memory_s: ``escape``: a turn starting this soon (s) after the previous
             turn ended is escalated (choice: 0.5 s = 3 samples, i.e. a re-trigger
             during the first half of the 1 s commit leg). The livelock re-triggers 1-2
@@ -234,7 +241,7 @@ class Scenario:
     avoid_distance: float = 0.5
     avoid_cone_deg: float = 60.0
     avoid_commit_s: float = 1.0
-    avoid_mode: str = "basic"
+    avoid_mode: str = "escape"
     avoid_memory_s: float = 0.5
     avoid_exit_cone_deg: float = 120.0
     turn_effort: float = 0.5

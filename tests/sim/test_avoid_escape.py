@@ -35,13 +35,14 @@ def test_numba_step_equals_numpy_reference_with_escape(over: dict[str, str]) -> 
         pd.testing.assert_frame_equal(a.events, b.events)
 
 
-def test_basic_is_the_default_and_escape_changes_only_retriggered_turns() -> None:
+def test_escape_is_the_default_and_changes_only_retriggered_turns() -> None:
     kw = {"robots": 10, "duration_s": 60, "replicates": 1, "seed": 3}
-    base = simulate("foraging", **kw)[0]
-    basic = simulate("foraging", overrides={"avoid_mode": "basic"}, **kw)[0]
-    pd.testing.assert_frame_equal(base.telemetry, basic.telemetry)
-    pd.testing.assert_frame_equal(base.events, basic.events)
-    esc = simulate("foraging", overrides={"avoid_mode": "escape"}, **kw)[0].telemetry
+    default = simulate("foraging", **kw)[0]
+    escape = simulate("foraging", overrides={"avoid_mode": "escape"}, **kw)[0]
+    pd.testing.assert_frame_equal(default.telemetry, escape.telemetry)
+    pd.testing.assert_frame_equal(default.events, escape.events)
+    base = simulate("foraging", overrides={"avoid_mode": "basic"}, **kw)[0]
+    esc = escape.telemetry
     st0 = base.telemetry["state"].astype(object).to_numpy().reshape(10, -1)  # [robot, step]
     st1 = esc["state"].astype(object).to_numpy().reshape(10, -1)
     # the same swarm until some robot re-triggers a turn (so after the first avoid)
@@ -54,7 +55,7 @@ def test_escape_without_memory_is_basic() -> None:
     # escalation is the only thing "escape" changes: with avoid_memory_s = 0 no turn
     # is escalated, so the run is byte for byte the basic one
     kw = {"robots": 10, "duration_s": 60, "replicates": 1, "seed": 3}
-    basic = simulate("foraging", **kw)[0]
+    basic = simulate("foraging", overrides={"avoid_mode": "basic"}, **kw)[0]
     over = {"avoid_mode": "escape", "avoid_memory_s": "0"}
     esc = simulate("foraging", overrides=over, **kw)[0]
     pd.testing.assert_frame_equal(basic.telemetry, esc.telemetry)
