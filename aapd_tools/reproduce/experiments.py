@@ -1108,31 +1108,40 @@ def exp_foraging(ctx: Context) -> Section:
             "GPF: empty d_l = 0.41, d_r = 0.65; constrained 0.35 / 0.49, aapd-paper.tex:564):",
             table(["scenario", "robot", "d_l", "d_r"], final_rows),
             _notes(
-                "Fairness of the comparison: pairing the oracle with AAPD's replicates "
-                "and using the full R barely moves the share (measured at N = 10, empty, "
-                "R = 10: GPF 63 % → 64 %, median of paired ratios 67 %; LPF 48 % → 48 %, "
-                "48 %; the grid's max-of-7 median was 109 vs 107 paired, 60 vs 60), so "
-                "the gap is AAPD's, not the denominator's.",
+                "Fairness of the comparison: the oracle runs at d0* on AAPD's own "
+                "replicates (same seeds, full R) instead of the grid's 3-replicate median "
+                "at d0* (a max of 7 noisy medians, biased up); the columns 'ours', "
+                "'paired' and 'vs grid' show that this moves the share by a few points "
+                "at most, so the gap is AAPD's, not the denominator's.",
                 "Where AAPD keeps less than the paper's share, the reason we believe is "
                 "late detection: every robot degrades at once, so the majority suppresses "
                 "itself (the mechanism of Figs. 8 and 11), and AAPD recalls ≈ 16 times "
                 "per replicate against the oracle's ≈ 120 (GPF/empty/N = 10), at motor δ "
-                "median 0.45 (IQR 0.41-0.51; LPF 0.57) and sensor δ 0.34. Robots with one "
-                "wheel far below the other then move forwards (alg_fo) in tight circles (GPF "
-                "robot-time exploring 35 % vs the oracle's 26 %, approaching nests 14 % vs "
-                "20 %) and can be trapped in avoid/commit cycles at walls or other robots "
-                "(5 % of robot-time in avoid spells > 30 s, none under the oracle); avoid "
-                "has priority over return in alg_fo, so a trapped robot cannot go home.",
-                "Robots lost (GPF/empty/N = 10, 10 replicates, 13 to battery, 2 "
-                "immobile): 12 of 15 were never recalled; 13 of 15 spent their last "
-                "53-424 s in one avoid spell, 10 of them begun with 0.45-0.99 of P_max "
-                "left. LPF (23 lost): 8 never recalled, 7 waited for the network for their "
-                "last minute. A battery rule that returns "
-                "earlier cannot help them: Scenario battery_rule=range (P < 2.5 × the "
-                "energy home at the robot's own speed and power) left losses at 1.2 (GPF) "
-                "and 1.9 (LPF) per replicate (fixed: 1.3, 1.9) and resources unchanged "
-                "(69, 28.5), the oracle's Fig. 5 sweep identical (best d0 0.75); so fixed "
-                "stays the default. In LPF, X_M also computes only while the robot and ≥ 4 "
+                "median 0.45 (IQR 0.41-0.51; LPF 0.57) and sensor δ 0.34, far below the "
+                "oracle's d0* (0.6-0.75). Robots with one wheel far below the other move "
+                "forwards (alg_fo) in tight circles meanwhile (GPF robot-time exploring "
+                "35 % vs the oracle's 26 %, approaching nests 14 % vs 20 %).",
+                "Robots lost, and the avoid livelock we found and fixed (a simulator "
+                "choice, Scenario.avoid_mode): with the earlier manoeuvre (avoid_mode="
+                "basic), a robot with lopsided wheels beside a wall or another robot "
+                "re-triggered its turn 1-2 samples after each one (its straight leg curved "
+                "back), stayed in avoid (which outranks return in alg_fo) for minutes and "
+                "ran flat: 13 of 15 GPF/empty robots lost in 10 replicates spent their "
+                "last 53-424 s in one avoid spell, and AAPD never detected them (their "
+                "5 s paratopes are erratic, so m(p, W_self) < k3). The default is now "
+                "avoid_mode=escape (an escalated turn keeps its direction, clears a wider "
+                "sector and holds its heading); measured over 20 paired replicates at "
+                "N = 10, basic → escape: AAPD robot-time in avoid spells > 30 s 5-8 % → "
+                "≤ 0.14 % in all four arena/algorithm cells, AAPD battery losses per "
+                "replicate 1.2 → 0.45 (GPF/empty), 1.3 → 0.95 (GPF/constrained), "
+                "2.15 → 1.2 (LPF/constrained), 1.3 → 1.3 (LPF/empty: those die returning "
+                "with worn wheels, a detection matter), AAPD resources +5.5 ± 2.0 "
+                "(GPF/empty), +3.5 ± 1.9 (LPF/constrained), within noise elsewhere; the "
+                "oracle within noise in every cell. A battery rule that returns earlier "
+                "does not help: Scenario battery_rule=range (P < 2.5 × the energy home at "
+                "the robot's own speed and power) left losses at 1.2 (GPF) and 1.9 (LPF) "
+                "per replicate against 1.3 and 1.9 (measured with basic), so fixed stays "
+                "the default. In LPF, X_M also computes only while the robot and ≥ 4 "
                 "others move, and our LPF robots wait for the network often.",
                 "Closed loop vs oracle: both repair only the recalled channel; a "
                 "detection on the second channel while a recall is pending now joins it "
@@ -1201,6 +1210,7 @@ def exp_calibration(ctx: Context) -> Section:
         ("u test on the best offset (max)", dataclasses.replace(base, similarity_reduce="max"), {}),
         ("noise on r per robot", base, {"range_noise": "per-robot"}),
         ("no avoidance commit (avoid_commit_s = 0)", base, {"avoid_commit_s": 0.0}),
+        ("earlier avoidance manoeuvre (avoid_mode = basic)", base, {"avoid_mode": "basic"}),
         ("wheel lag τ = 0.5 s (wheel_lag_s)", base, {"wheel_lag_s": 0.5}),
         ("noise held 1 s (noise_period_s = 1)", base, {"noise_period_s": 1.0}),
     ]
@@ -1301,6 +1311,11 @@ def exp_calibration(ctx: Context) -> Section:
                 "(DESIGN.md §5).",
                 "The max-offset u test rejects near-duplicates, so Y shrinks toward the "
                 "paper's 99/93; compare the sizes of Y and the order-1 Ψ_T.",
+                "The earlier avoidance manoeuvre (avoid_mode = basic, the default until the "
+                "foraging livelock was found; see the foraging section) barely moves the "
+                "offline motor cell: its livelock needs a robot with lopsided wheels beside "
+                "a wall, which in Table 2 only R1 late in some runs is (2 of 10 replicates "
+                "had R1 stuck in avoid for 193 s and 667 s, its Ψ_T 0.26 and 0 there).",
                 "Noise on r per robot gives each robot a persistent range offset: more sensor "
                 "outliers (Ψ_T up) and possibly more false positives (see Ψ_F). It stays a "
                 "labelled option: DESIGN.md §7 makes per-sample noise the default and the "
