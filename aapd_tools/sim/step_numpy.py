@@ -51,6 +51,9 @@ def step(k: int, s: SwarmState, c: StepConstants, z, u, recf, recm, recs) -> Non
     """
     x, y, th, d = s.x, s.y, s.th, s.d
     R, N = x.shape
+    # (SwarmState.start always sets the optional buffers; narrowed here for the checker)
+    assert s.wheel is not None and s.bat_est is not None
+    assert s.avoid_ago is not None and s.commit_h is not None
     nf, rad, te = c.nf, c.rad, c.turn_effort
     dl, dr, ds = d[:, 0], d[:, 1], d[:, 2]  # [rep, robot] views
 
