@@ -1082,7 +1082,8 @@ def exp_foraging(ctx: Context) -> Section:
         [_combo_name(*c) for c in COMBOS],
         {"paper": [paper.TABLE3[c] for c in COMBOS], "ours": ratios},
         ylabel="AAPD / best-d0 (median resources)",
-        title="Table 3",
+        title="Table 3 (Fig. 13): AAPD as a share of the best-d0 oracle",
+        hline=(0.7, "bar (DESIGN.md §8): 70 %"),
     )
     fin_ok = [r for r in ratios if math.isfinite(r)]
     ok = bool(fin_ok) and min(fin_ok) >= 0.7

@@ -44,19 +44,26 @@ def bars(
     *,
     ylabel: str,
     title: str,
+    hline: tuple[float, str] | None = None,
 ) -> str:
-    """Grouped bar chart (one group per label); returns the file name."""
+    """Grouped bar chart (one group per label); returns the file name.
+
+    ``hline``: (y, label) of a dashed reference line (e.g. a bar), None for none.
+    """
     fig, ax = plt.subplots(figsize=(max(5.5, 0.5 * len(labels) + 2), 3.4), dpi=110)
     n = max(1, len(series))
     w = 0.8 / n
     for j, (name, ys) in enumerate(series.items()):
         xs = [i + (j - (n - 1) / 2) * w for i in range(len(labels))]
         ax.bar(xs, [0.0 if v is None else v for v in ys], width=w, label=name)
+    if hline is not None:
+        ax.axhline(hline[0], color="0.3", ls="--", lw=1, label=hline[1])
+        ax.set_ylim(top=ax.get_ylim()[1] * 1.25)  # room for the legend above the bars
     ax.set_xticks(range(len(labels)), labels, rotation=30, ha="right", fontsize=7)
     ax.set_ylabel(ylabel)
     ax.set_title(title, fontsize=9)
     ax.grid(alpha=0.3, axis="y")
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=7, ncol=3 if hline is not None else 1, loc="upper left")
     fig.tight_layout()
     fig.savefig(path, metadata={"Software": None})
     plt.close(fig)
