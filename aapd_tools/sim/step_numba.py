@@ -31,6 +31,35 @@ from aapd_tools.sim.states import State
 
 __all__ = ["step"]
 
+#: The state codes and event flags this kernel was compiled against. numba's on-disk
+#: cache is keyed on THIS file only and freezes other modules' globals at compile time,
+#: so a change to `State` or the EV_* flags alone would keep running a stale cached
+#: kernel. The import check below refuses that; updating this literal edits this file,
+#: which invalidates the cache.
+_COMPILED_AGAINST = {
+    "state": {"explore": 0, "approach": 1, "collect": 2, "ret": 3, "avoid": 4, "wait": 5,
+              "deploy": 6, "service": 7, "lost": 8},
+    "events": {"EV_COLLECT": 1, "EV_DEPOSIT": 2, "EV_REPAIR": 4, "EV_RECHARGE_ARRIVE": 8,
+               "EV_RECHARGE_EMPTY": 16, "EV_LOST_BATTERY": 32, "EV_LOST_IMMOBILE": 64},
+}  # fmt: skip
+
+
+def _live_constants() -> dict[str, dict[str, int]]:
+    """The state codes and event flags as the simulator defines them now."""
+    events = {
+        "EV_COLLECT": EV_COLLECT, "EV_DEPOSIT": EV_DEPOSIT, "EV_REPAIR": EV_REPAIR,
+        "EV_RECHARGE_ARRIVE": EV_RECHARGE_ARRIVE, "EV_RECHARGE_EMPTY": EV_RECHARGE_EMPTY,
+        "EV_LOST_BATTERY": EV_LOST_BATTERY, "EV_LOST_IMMOBILE": EV_LOST_IMMOBILE,
+    }  # fmt: skip
+    return {"state": {s.name: int(s) for s in State}, "events": events}
+
+
+if _live_constants() != _COMPILED_AGAINST:  # pragma: no cover (a developer's edit)
+    raise ImportError(
+        "aapd_tools/sim/step_numba.py: the state codes or event flags changed; update "
+        "_COMPILED_AGAINST in that file (which also invalidates numba's cached kernel)"
+    )
+
 _LOST, _SERVICE, _WAIT = int(State.lost), int(State.service), int(State.wait)
 _AVOID, _RET, _DEPLOY = int(State.avoid), int(State.ret), int(State.deploy)
 _COLLECT, _APPROACH, _EXPLORE = int(State.collect), int(State.approach), int(State.explore)

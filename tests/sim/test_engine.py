@@ -256,3 +256,10 @@ def test_unknown_engine() -> None:
 
     with pytest.raises(SimError, match="engine"):
         simulate("training", duration_s=1, engine="fortran")
+
+
+def test_numba_kernel_constants_snapshot_is_current() -> None:
+    """The kernel's cache is keyed on its own file: the snapshot must track states.py."""
+    from aapd_tools.sim import step_numba
+
+    assert step_numba._live_constants() == step_numba._COMPILED_AGAINST
