@@ -19,22 +19,6 @@ from aapd_tools.sim.states import State
 AVOID, RET = int(State.avoid), int(State.ret)
 
 
-@pytest.mark.parametrize(
-    "over",
-    [
-        {"avoid_mode": "escape"},
-        {"avoid_mode": "escape", "algorithm": "LPF", "avoid_exit_cone_deg": "100"},
-    ],
-)
-def test_numba_step_equals_numpy_reference_with_escape(over: dict[str, str]) -> None:
-    kw = {"robots": 6, "duration_s": 40, "replicates": 2, "overrides": over}
-    fast = simulate("foraging", engine="numba", **kw)
-    ref = simulate("foraging", engine="numpy", **kw)
-    for a, b in zip(fast, ref, strict=True):
-        pd.testing.assert_frame_equal(a.telemetry, b.telemetry, check_exact=False, atol=1e-9)
-        pd.testing.assert_frame_equal(a.events, b.events)
-
-
 def test_escape_is_the_default_and_changes_only_retriggered_turns() -> None:
     kw = {"robots": 10, "duration_s": 60, "replicates": 1, "seed": 3}
     default = simulate("foraging", **kw)[0]

@@ -239,6 +239,13 @@ def test_replicate_does_not_depend_on_its_batch() -> None:
         {},
         {"algorithm": "LPF", "arena": "constrained"},
         {"range_noise": "per-robot", "maintenance": "oracle-instant", "d0": "0.97"},
+        # the labelled simulator options (tests/sim/test_wheel_lag.py, test_avoid_escape.py)
+        {"wheel_lag_s": "0.5"},
+        {"noise_period_s": "1.0", "algorithm": "LPF"},
+        {"wheel_lag_s": "0.3", "noise_period_s": "1.0", "range_noise": "per-robot"},
+        {"avoid_mode": "basic"},
+        {"avoid_mode": "escape", "algorithm": "LPF", "avoid_exit_cone_deg": "100"},
+        {"battery_rule": "range", "p_max": "1"},
     ],
 )
 def test_numba_step_equals_numpy_reference(over: dict[str, str]) -> None:

@@ -20,23 +20,6 @@ def _by_robot(tel: pd.DataFrame, column: str) -> np.ndarray:
     return tel[column].to_numpy(dtype=float).reshape(n, -1)
 
 
-@pytest.mark.parametrize(
-    "over",
-    [
-        {"wheel_lag_s": "0.5"},
-        {"noise_period_s": "1.0", "algorithm": "LPF"},
-        {"wheel_lag_s": "0.3", "noise_period_s": "1.0", "range_noise": "per-robot"},
-    ],
-)
-def test_numba_step_equals_numpy_reference_with_options(over: dict[str, str]) -> None:
-    kw = {"robots": 6, "duration_s": 40, "replicates": 2, "overrides": over}
-    fast = simulate("foraging", engine="numba", **kw)
-    ref = simulate("foraging", engine="numpy", **kw)
-    for a, b in zip(fast, ref, strict=True):
-        pd.testing.assert_frame_equal(a.telemetry, b.telemetry, check_exact=False, atol=1e-9)
-        pd.testing.assert_frame_equal(a.events, b.events)
-
-
 def test_options_off_are_todays_behaviour() -> None:
     kw = {"robots": 5, "duration_s": 30, "replicates": 1}
     base = simulate("single-degrading", **kw)[0]
