@@ -13,6 +13,21 @@ import matplotlib.pyplot as plt
 __all__ = ["bars", "lines", "panels", "pies"]
 
 
+def _dress(ax, ylabel: str, title: str, *, grid_axis: str) -> None:
+    """The y label, a small title and a light grid."""
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=9)
+    ax.grid(alpha=0.3, axis=grid_axis)
+
+
+def _save(fig, path: Path, **layout) -> str:
+    """Lay out, write (no software stamp, so the bytes are deterministic), close."""
+    fig.tight_layout(**layout)
+    fig.savefig(path, metadata={"Software": None})
+    plt.close(fig)
+    return path.name
+
+
 def lines(
     path: Path,
     x: Sequence[float],
@@ -27,14 +42,9 @@ def lines(
     for label, ys in series.items():
         ax.plot(list(x), [float("nan") if v is None else v for v in ys], marker="o", label=label)
     ax.set_xlabel(xlabel)
-    ax.set_ylabel(ylabel)
-    ax.set_title(title, fontsize=9)
-    ax.grid(alpha=0.3)
+    _dress(ax, ylabel, title, grid_axis="both")
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, metadata={"Software": None})
-    plt.close(fig)
-    return path.name
+    return _save(fig, path)
 
 
 def bars(
@@ -60,14 +70,9 @@ def bars(
         ax.axhline(hline[0], color="0.3", ls="--", lw=1, label=hline[1])
         ax.set_ylim(top=ax.get_ylim()[1] * 1.25)  # room for the legend above the bars
     ax.set_xticks(range(len(labels)), labels, rotation=30, ha="right", fontsize=7)
-    ax.set_ylabel(ylabel)
-    ax.set_title(title, fontsize=9)
-    ax.grid(alpha=0.3, axis="y")
+    _dress(ax, ylabel, title, grid_axis="y")
     ax.legend(fontsize=7, ncol=3 if hline is not None else 1, loc="upper left")
-    fig.tight_layout()
-    fig.savefig(path, metadata={"Software": None})
-    plt.close(fig)
-    return path.name
+    return _save(fig, path)
 
 
 def panels(
@@ -111,10 +116,7 @@ def panels(
     handles, labels = axes[0][0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="upper right", fontsize=7, ncol=1, frameon=False)
     fig.suptitle(title, fontsize=9)
-    fig.tight_layout(rect=(0.0, 0.0, 0.86, 1.0))
-    fig.savefig(path, metadata={"Software": None})
-    plt.close(fig)
-    return path.name
+    return _save(fig, path, rect=(0.0, 0.0, 0.86, 1.0))
 
 
 def pies(
@@ -135,7 +137,4 @@ def pies(
             ax.set_axis_off()
         ax.set_title(name, fontsize=8)
     fig.suptitle(title, fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, metadata={"Software": None})
-    plt.close(fig)
-    return path.name
+    return _save(fig, path)
