@@ -25,6 +25,13 @@ Choices the paper does not make (written down here):
   stop, their W leaves the others' suppression);
 - a robot is recalled at most once per computation; the channel recalled is the channel
   whose computation detected it.
+- LPF (``config.lpf``): the paper says only when X_M computes ("if it and at least 4
+  other robots are moving simultaneously", aapd-paper.tex:527), not what enters W_M.
+  ``lpf_window="all"`` (default) feeds every sample, so a robot's W_M and its l-blocks
+  (candidate paratopes) include the samples it stood still (waiting for a chain);
+  ``lpf_window="moving"`` (labelled option, off by default) feeds the motor monitor
+  only the samples where the robot moves (a stationary sample is treated as absent on
+  X_M: no block, no W sample, counters paused); X_S always gets every sample.
 
 Speed: detections change only at computations, so samples are buffered and fed to the
 monitor as one block ending at the next sample where any robot's computation can be due
@@ -34,11 +41,12 @@ Block feeding gives the same result as feeding sample by sample (`Monitor.feed`)
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from aapd_tools.errors import ConfigError
 from aapd_tools.model.config import ModelConfig
 from aapd_tools.model.monitor import Computation, Monitor
 from aapd_tools.model.repertoire import Repertoire
@@ -46,6 +54,9 @@ from aapd_tools.sim.policy import Recall, Sample
 from aapd_tools.sim.scenario import Scenario
 
 __all__ = ["AapdPolicy", "AapdPolicyFactory", "RecallRecord"]
+
+#: What enters W_M in LPF mode (module docstring): every sample, or moving samples only.
+LPF_WINDOWS = ("all", "moving")
 
 #: The `Sample` fields fed to the monitor.
 _FED = ("v", "omega", "power", "gamma", "moving")
@@ -76,6 +87,12 @@ class AapdPolicy:
         instant: reset in place (True) or return to base (False).
         merge_pending: a detection on a channel not yet pending joins a pending recall
             (module docstring); False drops every detection while a recall is pending.
+        lpf_window: in LPF mode, "all" samples (default) or only "moving" samples enter
+            the motor monitor (module docstring).
+        oracle: channels recalled by ground truth instead of a monitor, with their d0
+            (e.g. ``{"sensor": 0.7}``: a robot is recalled on the sensor when d_S < 0.7,
+            as `OracleMaintenance` does). For the foraging experiment's split of AAPD's
+            cost between the channels; a channel may not be both monitored and oracle.
     """
 
     def __init__(
@@ -87,7 +104,20 @@ class AapdPolicy:
         channels: Sequence[str] = ("motor", "sensor"),
         instant: bool = False,
         merge_pending: bool = True,
+        lpf_window: str = "all",
+        oracle: Mapping[str, float] | None = None,
     ) -> None:
+        self.oracle = dict(oracle or {})
+        for ch, d0 in self.oracle.items():
+            if ch not in ("motor", "sensor") or ch in channels or not 0.0 <= d0 <= 1.0:
+                msg = (
+                    f"oracle channel {ch}={d0}: needs motor or sensor, not monitored, "
+                    "with d0 in [0, 1]"
+                )
+                raise ConfigError(msg)
+        if lpf_window not in LPF_WINDOWS:
+            msg = f"lpf_window must be one of {LPF_WINDOWS}, got {lpf_window!r}"
+            raise ConfigError(msg)
         self.names = [f"tb3_{i}" for i in range(robots)]
         self.config = config or ModelConfig()
         reps = repertoires or {}
@@ -104,6 +134,7 @@ class AapdPolicy:
         }
         self.instant = instant
         self.merge_pending = merge_pending
+        self.moving_only = lpf_window == "moving" and self.config.lpf
         self.pending = np.zeros(robots, dtype=np.int8)  # [robot] recall bits
         self.recalls: list[RecallRecord] = []
         # buffered samples, preallocated (a block never exceeds |W| samples)
@@ -135,7 +166,8 @@ class AapdPolicy:
         self._n = 0
         out: list[tuple[str, Computation]] = []
         for ch, mon in self.monitors.items():
-            out.extend((ch, comp) for comp in mon.feed(t, block, present))
+            pres = present & block["moving"] if self.moving_only and ch == "motor" else present
+            out.extend((ch, comp) for comp in mon.feed(t, block, pres))
         self._due = self._next_due()
         return out
 
@@ -163,9 +195,10 @@ class AapdPolicy:
         self._n = k + 1
         if self._n >= self._due:
             comps.extend(self._flush())
-        if not comps:
+        obits = self._oracle_bits(sample) if self.oracle else None
+        if not comps and obits is None:
             return []
-        bits = np.zeros(len(self.names), dtype=np.int8)
+        bits = np.zeros(len(self.names), dtype=np.int8) if obits is None else obits
         diag: dict[int, str | None] = {}
         for ch, comp in comps:
             if comp.detected:
@@ -199,6 +232,15 @@ class AapdPolicy:
             else:
                 self.pending[i] |= bits[i]
         return out
+
+    def _oracle_bits(self, sample: Sample) -> np.ndarray | None:
+        """Recall bits of the oracle channels (None when nobody is below its d0)."""
+        bits = np.zeros(len(self.names), dtype=np.int8)  # [robot]
+        if "motor" in self.oracle:
+            bits |= (np.minimum(sample.d_l, sample.d_r) < self.oracle["motor"]).astype(np.int8)
+        if "sensor" in self.oracle:
+            bits |= 2 * (np.asarray(sample.d_s) < self.oracle["sensor"]).astype(np.int8)
+        return bits if bits.any() else None
 
     def _repair(self, i: int, bits: int) -> None:
         for ch, bit in (("motor", 1), ("sensor", 2)):
@@ -235,6 +277,8 @@ class AapdPolicyFactory:
     channels: tuple[str, ...] = ("motor", "sensor")
     instant: bool = False
     merge_pending: bool = True
+    lpf_window: str = "all"
+    oracle: dict[str, float] = field(default_factory=dict)
     made: dict[int, AapdPolicy] = field(default_factory=dict)
 
     def __call__(self, scenario: Scenario, replicate: int) -> AapdPolicy:
@@ -246,6 +290,8 @@ class AapdPolicyFactory:
             channels=self.channels,
             instant=self.instant,
             merge_pending=self.merge_pending,
+            lpf_window=self.lpf_window,
+            oracle=self.oracle,
         )
         self.made[replicate] = pol
         return pol

@@ -993,6 +993,54 @@ def paired_ratios(aapd: Sequence[float], oracle: Sequence[float]) -> tuple[float
     return of_medians, med(per)
 
 
+#: Scenarios whose AAPD cost is split by channel (AAPD on one channel, the oracle on the
+#: other), N = 10 empty arena for both algorithms.
+SPLIT_COMBOS = (("GPF", "empty", 10), ("LPF", "empty", 10))
+
+
+def _split_rows(ctx: Context, c, best: float, cfg: ModelConfig, tr, reps: int,
+                dep, odep, res, orc) -> list[list[Any]]:  # fmt: skip
+    """Rows of the channel split: oracle, AAPD on one channel + oracle on the other, AAPD.
+
+    Same R replicates (seeds) as Table 3's AAPD and paired oracle runs, so the four rows
+    differ only in who recalls on which channel.
+    """
+    a, e, n = c
+    mixed = {}
+    for ch, other in (("motor", "sensor"), ("sensor", "motor")):
+        y = tr["Y2"] if ch == "motor" else tr["Y1"]
+        loop = ClosedLoop({ch: y}, (ch,), oracle=((other, best),))
+        mixed[ch] = ctx.run(
+            [
+                ctx.task(
+                    f"forage-split-{ch}-{_combo_name(*c)}",
+                    "foraging",
+                    {"algorithm": a, "arena": e, "robots": n},
+                    replicate=k,
+                    closed_loop=loop,
+                    config=cfg,
+                    swarm=True,
+                )
+                for k in range(reps)
+            ]
+        )
+
+    def row(label: str, runs: list[dict[str, Any]], deps: list[float]) -> list[Any]:
+        sw = [r["swarm"] if "swarm" in r else r for r in runs]
+        lost = float(np.mean([s["lost_battery"] + s["lost_immobile"] for s in sw]))
+        return [_combo_name(*c), label, f2(med(deps), 1), _pct(med(deps) / med(odep)),
+                f2(lost, 1)]  # fmt: skip
+
+    return [
+        row(f"oracle at d0* = {best:.2f} on both", orc, odep),
+        row("AAPD motor, oracle sensor", mixed["motor"],
+            [r["swarm"]["deposited"] for r in mixed["motor"]]),
+        row("oracle motor, AAPD sensor", mixed["sensor"],
+            [r["swarm"]["deposited"] for r in mixed["sensor"]]),
+        row("AAPD on both (Table 3)", res, dep),
+    ]  # fmt: skip
+
+
 def exp_foraging(ctx: Context) -> Section:
     """Fig. 13 / Table 3 / Fig. 14: AAPD (Y_M.2, Y_S.1, return to base) vs best-d0 oracle.
 
@@ -1009,6 +1057,7 @@ def exp_foraging(ctx: Context) -> Section:
     d12, _ = ctx.store["fig12_meta"]
     reps = ctx.reps(minimum=1) if not ctx.quick else 1
     rows, data, lost_rows, final_rows = [], {}, [], []
+    split_rows: list[list[Any]] = []
     ratios = []
     for c in COMBOS:
         a, e, n = c
@@ -1035,6 +1084,8 @@ def exp_foraging(ctx: Context) -> Section:
         dep = [r["swarm"]["deposited"] for r in res]
         odep = [s["deposited"] for s in orc]
         ours, oracle = med(dep), med(odep)
+        if c in SPLIT_COMBOS:
+            split_rows += _split_rows(ctx, c, best, cfg, tr, reps, dep, odep, res, orc)
         ratio, paired = paired_ratios(dep, odep)
         grid_ratio = ours / meds[best] if meds[best] else math.nan
         ratios.append(ratio)
@@ -1101,6 +1152,10 @@ def exp_foraging(ctx: Context) -> Section:
             "replicates); paired = median of per-replicate ratios; vs grid = med(AAPD) / "
             "the grid's median at d0*):",
             table(_TABLE3_HEADER, rows),
+            "**Where AAPD's cost comes from, by channel** (same replicates; AAPD recalls on "
+            "one channel, the oracle at d0* on the other; share = median resources / the "
+            "paired oracle's):",
+            table(["scenario", "who recalls", "resources", "share", "lost (mean)"], split_rows),
             "**Fig. 14A**: robots that deplete their battery outside the base under AAPD "
             "(paper: none for GPF; some for LPF, most in the constrained arena, "
             "aapd-paper.tex:562), and robots the oracle at d0* loses (battery + immobile):",
@@ -1142,8 +1197,23 @@ def exp_foraging(ctx: Context) -> Section:
                 "does not help: Scenario battery_rule=range (P < 2.5 × the energy home at "
                 "the robot's own speed and power) left losses at 1.2 (GPF) and 1.9 (LPF) "
                 "per replicate against 1.3 and 1.9 (measured with basic), so fixed stays "
-                "the default. In LPF, X_M also computes only while the robot and ≥ 4 "
-                "others move, and our LPF robots wait for the network often.",
+                "the default.",
+                "LPF (the split table above; measured when this was written, LPF/empty/"
+                "N = 10, 10 replicates): the cost is the motor channel. AAPD on the motors "
+                "alone keeps ≈ 68 % of the oracle, AAPD on the sensor alone ≈ 96 %; motor "
+                "recalls come at δ ≈ 0.5, as late as in GPF, but in LPF the motors keep "
+                "wearing while a robot waits for the network and its return along the "
+                "chain is slow, so robots run flat on the way home (16 lost in 10 "
+                "replicates, all with min(d_l, d_r) < 0.3); late sensor recalls (δ ≈ 0.4) "
+                "then break chains, doubling the time robots wait (11 % → 22 %). The "
+                "paper's own explanation (aapd-paper.tex:563). The ≥ 4 movers rule is "
+                "implemented as written (a computation needs the robot and ≥ 4 others "
+                "moving at that sample; only those others enter the suppression sum and "
+                "k̂2's count) and costs ≈ 15 % of motor computations (22 % deferred, mean "
+                "19 s), not later recalls. Feeding the motor monitor only moving samples "
+                "(closed_loop lpf_window=moving, a labelled option) halved motor recalls "
+                "and made them later (δ 0.30), resources unchanged, so every sample enters "
+                "W (default).",
                 "Closed loop vs oracle: both repair only the recalled channel; a "
                 "detection on the second channel while a recall is pending now joins it "
                 "(closed_loop merge_pending; GPF numbers identical, LPF ± 0.5); robots "

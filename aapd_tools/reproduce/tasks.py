@@ -71,19 +71,25 @@ class ClosedLoop:
         repertoires: per channel its Y (None: order 0 on it).
         channels: channels monitored.
         instant: reset in place (Figs. 7-8) or return to base (Figs. 9, 13).
+        oracle: (channel, d0) pairs recalled by ground truth instead of a monitor
+            (`AapdPolicy`'s ``oracle``; the foraging section's split by channel).
     """
 
     repertoires: dict[str, Repertoire | None] = field(default_factory=dict)
     channels: tuple[str, ...] = ("motor", "sensor")
     instant: bool = False
+    oracle: tuple[tuple[str, float], ...] = ()
 
     def key(self) -> dict[str, Any]:
         """What identifies it in a cache key."""
-        return {
+        key = {
             "y": {c: repertoire_digest(r) for c, r in sorted(self.repertoires.items())},
             "channels": list(self.channels),
             "instant": self.instant,
         }
+        if self.oracle:  # (absent otherwise, so earlier cache keys stay valid)
+            key["oracle"] = [list(o) for o in self.oracle]
+        return key
 
 
 @dataclass(frozen=True)
@@ -156,6 +162,7 @@ def _simulate(task: Task):
             repertoires=dict(cl.repertoires),
             channels=cl.channels,
             instant=cl.instant,
+            oracle=dict(cl.oracle),
         )
     res = simulate(
         task.scenario,

@@ -71,8 +71,13 @@ def test_oracle_runs_on_the_aapd_replicates(tmp_path: Path):
     ctx.store["fig12_meta"] = (d0s, 1)
     sec = ex.exp_foraging(ctx)
     oracle = [t for t in ctx.ran if "d0" in dict(t.overrides)]
-    aapd = [t for t in ctx.ran if t.closed_loop is not None]
+    aapd = [t for t in ctx.ran if t.closed_loop is not None and not t.closed_loop.oracle]
     assert len(oracle) == len(aapd) == 4 * len(ex.COMBOS)
+    # the channel split: AAPD on one channel, the oracle at d0* on the other, same seeds
+    split = [t for t in ctx.ran if t.closed_loop is not None and t.closed_loop.oracle]
+    assert len(split) == 2 * 4 * len(ex.SPLIT_COMBOS)
+    assert {t.closed_loop.oracle for t in split} == {(("sensor", 0.75),), (("motor", 0.75),)}
+    assert "| who recalls |" in sec.body
     for c in ex.COMBOS:
         name = ex._combo_name(*c)
         o = [t for t in oracle if t.cell == f"d0-{name}-0.75"]  # the grid's cell: cached
