@@ -38,10 +38,35 @@ __all__ = [
     "label_from_log",
     "label_from_truth",
     "read_maintenance_log",
+    "true_category",
 ]
 
 MOTOR_LABELS = ("left", "right", "both")
 LABELS = ("left", "right", "both", "sensor", "false-positive", "unlabelled")
+
+
+def true_category(d_l: np.ndarray, d_r: np.ndarray, d0: float = 0.75) -> np.ndarray:
+    """True sub-class of motor detections from ground truth (DESIGN.md §5 Diagnosis).
+
+    Args:
+        d_l: left motor degradation at the detections, shape ``[n]``.
+        d_r: right motor degradation, shape ``[n]``.
+        d0: the threshold.
+
+    Returns:
+        Object array ``[n]`` of "both" / "left" / "right" / "false-positive", ``None``
+        where either coefficient is null.
+    """
+    d_l = np.asarray(d_l, dtype=float)
+    d_r = np.asarray(d_r, dtype=float)
+    left = d_l <= d0
+    right = d_r <= d0
+    out = np.full(d_l.shape, "false-positive", dtype=object)
+    out[left & right] = "both"
+    out[left & ~right] = "left"
+    out[~left & right] = "right"
+    out[np.isnan(d_l) | np.isnan(d_r)] = None
+    return out
 
 
 def label_from_truth(channel: str, d_l: float, d_r: float, d_s: float, *, d0: float = 0.75) -> str:
@@ -49,14 +74,7 @@ def label_from_truth(channel: str, d_l: float, d_r: float, d_s: float, *, d0: fl
     if channel == "motor":
         if not (np.isfinite(d_l) and np.isfinite(d_r)):
             return "unlabelled"
-        left, right = d_l <= d0, d_r <= d0
-        if left and right:
-            return "both"
-        if left:
-            return "left"
-        if right:
-            return "right"
-        return "false-positive"
+        return str(true_category(np.array([d_l]), np.array([d_r]), d0)[0])
     if not np.isfinite(d_s):
         return "unlabelled"
     return "sensor" if d_s <= d0 else "false-positive"

@@ -51,6 +51,7 @@ import numpy as np
 import pandas as pd
 
 from aapd_tools.errors import ConfigError
+from aapd_tools.model.diagnosis import true_category
 from aapd_tools.model.timeline import CHANNELS, validate_timeline
 from aapd_tools.telemetry import SAMPLE_RATE_HZ
 
@@ -208,30 +209,6 @@ def jsonable(obj: Any) -> Any:
     if obj is pd.NA or obj is pd.NaT:
         return None
     return obj
-
-
-def true_category(d_l: np.ndarray, d_r: np.ndarray, d0: float = 0.75) -> np.ndarray:
-    """True sub-class of motor detections from ground truth (DESIGN.md §5 Diagnosis).
-
-    Args:
-        d_l: left motor degradation at the detections, shape ``[n]``.
-        d_r: right motor degradation, shape ``[n]``.
-        d0: the threshold.
-
-    Returns:
-        Object array ``[n]`` of "both" / "left" / "right" / "false-positive", ``None``
-        where either coefficient is null.
-    """
-    d_l = np.asarray(d_l, dtype=float)
-    d_r = np.asarray(d_r, dtype=float)
-    left = d_l <= d0
-    right = d_r <= d0
-    out = np.full(d_l.shape, "false-positive", dtype=object)
-    out[left & right] = "both"
-    out[left & ~right] = "left"
-    out[~left & right] = "right"
-    out[np.isnan(d_l) | np.isnan(d_r)] = None
-    return out
 
 
 def has_ground_truth(timeline: pd.DataFrame) -> bool:

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from aapd_tools.model.config import ModelConfig
+from aapd_tools.model.diagnosis import true_category
 from aapd_tools.model.repertoire import Repertoire
 from aapd_tools.reproduce import figures, paper
 from aapd_tools.reproduce.context import Context, Section, mean_size, summary_of
@@ -551,20 +552,20 @@ def _diag_counts(results: Sequence[dict[str, Any]], d0: float = 0.75) -> dict[st
     cats = dict.fromkeys(_DIAG_TRUTH, 0)
     confusion = {t: dict.fromkeys(_DIAG_LABELS, 0) for t in _DIAG_TRUTH}
     correct = diagnosed = correct_tp = diagnosed_tp = 0
-    for r in results:
-        for rc in r.get("recalls", []):
-            left, right = rc["d_l"] <= d0, rc["d_r"] <= d0
-            truth = ("both" if left and right else "left" if left else "right" if right
-                     else "false-positive")  # fmt: skip
-            cats[truth] += 1
-            dg = rc.get("diagnosis")
-            confusion[truth][dg if dg in cats else "undiagnosed"] += 1
-            if dg in cats:
-                diagnosed += 1
-                correct += dg == truth
-                if truth != "false-positive":
-                    diagnosed_tp += 1
-                    correct_tp += dg == truth
+    recalls = [rc for r in results for rc in r.get("recalls", [])]
+    truths = true_category(
+        np.array([rc["d_l"] for rc in recalls]), np.array([rc["d_r"] for rc in recalls]), d0
+    )
+    for rc, truth in zip(recalls, truths, strict=True):
+        cats[truth] += 1
+        dg = rc.get("diagnosis")
+        confusion[truth][dg if dg in cats else "undiagnosed"] += 1
+        if dg in cats:
+            diagnosed += 1
+            correct += dg == truth
+            if truth != "false-positive":
+                diagnosed_tp += 1
+                correct_tp += dg == truth
     total = sum(cats.values())
     return {
         "cats": cats,
