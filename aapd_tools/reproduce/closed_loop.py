@@ -50,7 +50,7 @@ from aapd_tools.errors import ConfigError
 from aapd_tools.model.config import ModelConfig
 from aapd_tools.model.monitor import Computation, Monitor
 from aapd_tools.model.repertoire import Repertoire
-from aapd_tools.sim.policy import Recall, Sample
+from aapd_tools.sim.policy import Recall, Sample, below_d0
 from aapd_tools.sim.scenario import Scenario
 
 __all__ = ["AapdPolicy", "AapdPolicyFactory", "RecallRecord"]
@@ -236,10 +236,11 @@ class AapdPolicy:
     def _oracle_bits(self, sample: Sample) -> np.ndarray | None:
         """Recall bits of the oracle channels (None when nobody is below its d0)."""
         bits = np.zeros(len(self.names), dtype=np.int8)  # [robot]
+        d = sample.d_l, sample.d_r, sample.d_s
         if "motor" in self.oracle:
-            bits |= (np.minimum(sample.d_l, sample.d_r) < self.oracle["motor"]).astype(np.int8)
+            bits |= below_d0(*d, self.oracle["motor"])[0].astype(np.int8)
         if "sensor" in self.oracle:
-            bits |= 2 * (np.asarray(sample.d_s) < self.oracle["sensor"]).astype(np.int8)
+            bits |= 2 * below_d0(*d, self.oracle["sensor"])[1].astype(np.int8)
         return bits if bits.any() else None
 
     def _repair(self, i: int, bits: int) -> None:

@@ -44,6 +44,7 @@ from aapd_tools.sim.policy import (
     OracleMaintenance,
     Recall,
     Sample,
+    below_d0,
 )
 from aapd_tools.sim.scenario import Scenario
 from aapd_tools.sim.state import (
@@ -269,8 +270,7 @@ def run_batch(
         # -- maintenance policy: decides on sample k ---------------------------------------
         if oracle:
             dk = recf[8:11, :, k]  # [3, rep, robot]: d_l, d_r, d_S at sample k
-            mot = np.minimum(dk[0], dk[1]) < oracle_d0
-            sen = dk[2] < oracle_d0
+            mot, sen = below_d0(dk[0], dk[1], dk[2], oracle_d0)  # [rep, robot] each
             new = (mot | sen) & (s.recall == 0) & ~s.lost
             if new.any():
                 bits = np.where(new, mot * 1 + sen * 2, 0).astype(np.int8)

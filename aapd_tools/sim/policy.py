@@ -28,6 +28,7 @@ __all__ = [
     "OracleMaintenance",
     "Recall",
     "Sample",
+    "below_d0",
 ]
 
 #: Channels a recall can name: the motors (d_l, d_r), the sensor (d_S) or both.
@@ -96,6 +97,16 @@ class Sample:
         return [STATE_NAMES[c] for c in self.state]
 
 
+def below_d0(d_l, d_r, d_s, d0) -> tuple[np.ndarray, np.ndarray]:
+    """The oracle rule's faulty channels: (min(d_l, d_r) < d0, d_S < d0), elementwise.
+
+    Strictly below, the Fig. 5 baseline ("drops below threshold d0", aapd-paper.tex:302).
+    Any broadcastable shapes: one replicate's [robot] arrays, or [rep, robot] with a
+    [rep, 1] d0 (the simulator's batched oracle).
+    """
+    return np.minimum(d_l, d_r) < d0, np.asarray(d_s) < d0
+
+
 @runtime_checkable
 class MaintenancePolicy(Protocol):
     """Anything with ``decide(t_ns, sample) -> recalls``, called once per sample."""
@@ -136,8 +147,7 @@ class OracleMaintenance:
 
     def decide(self, t_ns: int, sample: Sample) -> Sequence[Recall]:
         """Recall robots with a coefficient below d0."""
-        motor = np.minimum(sample.d_l, sample.d_r) < self.d0  # [robot]
-        sensor = sample.d_s < self.d0  # [robot]
+        motor, sensor = below_d0(sample.d_l, sample.d_r, sample.d_s, self.d0)  # [robot]
         hit = (motor | sensor) & ~sample.recalled & ~sample.lost
         if not hit.any():
             return ()
