@@ -124,6 +124,10 @@ class Context:
         """Replicates for a grid: ``fraction`` of R (at least ``minimum``)."""
         return max(minimum, round(self.replicates * fraction))
 
+    def per_point(self, fraction: float = 1.0) -> int:
+        """Replicates per point of a sweep: ``fraction`` of R (≥ 1), one when quick."""
+        return 1 if self.quick else self.reps(fraction, minimum=1)
+
     def grid(self, full: Sequence[Any], quick: Sequence[Any]) -> list[Any]:
         """The full grid, or the quick one."""
         return list(quick if self.quick else full)

@@ -165,7 +165,7 @@ def fig12(ctx: Context) -> dict[tuple, dict[float, list]]:
     """
     if "fig12" not in ctx.store:
         d0s = ctx.grid((0.5, 0.55, 0.6, 0.65, 0.7, 0.75, 0.8), (0.6, 0.75))
-        reps = ctx.reps(0.3, minimum=1) if not ctx.quick else 1
+        reps = ctx.per_point(0.3)
         ctx.store["fig12"] = {c: _oracle_grid(ctx, c, d0s, reps) for c in COMBOS}
         ctx.store["fig12_meta"] = (d0s, reps)
     return ctx.store["fig12"]
@@ -434,7 +434,7 @@ def _recall_stats(results: list[dict[str, Any]], channel: str, d0: float = 0.75)
 def _online_grid(ctx: Context, name: str, axis: str, values: Sequence[int]) -> Section:
     tr = training(ctx)
     orders = ctx.grid((0, 1, 2), (0, 1))
-    reps = ctx.reps(minimum=1) if not ctx.quick else 1
+    reps = ctx.per_point()
     rows, data = [], {}
     series: dict[str, list[float]] = {}
     for ch in ("motor", "sensor"):
@@ -485,7 +485,7 @@ def exp_swarm_size(ctx: Context) -> Section:
         [
             f"Closed loop: the monitor runs live; a detected robot is reset in place to its "
             f"initial d (aapd-paper.tex:410); k̂2 = k2·9/(N−1). N ∈ {ns}; "
-            f"{ctx.reps() if not ctx.quick else 1} replicate(s) per point (the paper: 10 "
+            f"{ctx.per_point()} replicate(s) per point (the paper: 10 "
             "replicates). δ = min(d_l, d_r) "
             "(motor) or d_S (sensor) at each recall; TP when δ ≤ 0.75.",
             sec.body,
@@ -519,7 +519,7 @@ def exp_multi(ctx: Context) -> Section:
     sec.body = "\n\n".join(
         [
             f"N = 10, K ∈ {ks} robots degrade (R1…R_K), the rest static in (0.75, 1); closed "
-            f"loop with instant reset as Fig. 7; {ctx.reps() if not ctx.quick else 1} "
+            f"loop with instant reset as Fig. 7; {ctx.per_point()} "
             "replicate(s) per point (the paper: 10).",
             sec.body,
             "Paper (aapd-paper.tex:427): order 0 stable with few FPs for any K; more TPs and a "
@@ -1056,7 +1056,7 @@ def exp_foraging(ctx: Context) -> Section:
     tr = training(ctx)
     g12 = fig12(ctx)
     d12, _ = ctx.store["fig12_meta"]
-    reps = ctx.reps(minimum=1) if not ctx.quick else 1
+    reps = ctx.per_point()
     rows, data, lost_rows, final_rows = [], {}, [], []
     split_rows: list[list[Any]] = []
     ratios = []
