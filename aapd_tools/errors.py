@@ -9,6 +9,7 @@ from __future__ import annotations
 
 __all__ = [
     "AapdError",
+    "AapdWarning",
     "ConfigError",
     "IngestError",
     "ModelError",
@@ -23,6 +24,10 @@ class AapdError(Exception):
     """Root of every error this package raises on purpose (user input, files, config)."""
 
 
+class AapdWarning(UserWarning):
+    """Root of the warnings meant for the user (`aapd_tools.warnlog.WarningLog` collects them)."""
+
+
 class ConfigError(AapdError):
     """A configuration value or file is invalid (unknown key, out-of-range value)."""
 
@@ -32,7 +37,8 @@ class TelemetryError(AapdError):
 
 
 class OutputError(AapdError):
-    """An output cannot be written (exists without ``--force``, unwritable folder)."""
+    """An output cannot be written (exists without ``--force``, unwritable folder, an OS
+    error while writing it: a full disk, a folder where no file can be made)."""
 
 
 class SimError(AapdError):

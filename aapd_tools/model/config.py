@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from aapd_tools.errors import ConfigError
+from aapd_tools.errors import AapdWarning, ConfigError
 from aapd_tools.tomlfile import load_toml
 from aapd_tools.vocab import Channel, Matching, Reduce, choices, parse
 
@@ -57,7 +57,7 @@ MATCHING_READINGS = choices(Matching)
 SIMILARITY_REDUCE = choices(Reduce)
 
 
-class ModelWarning(UserWarning):
+class ModelWarning(AapdWarning):
     """A model choice made on the input's behalf (e.g. motor channel run without power)."""
 
 

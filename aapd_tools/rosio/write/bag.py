@@ -122,7 +122,7 @@ def write_bag(
     if fmt not in BAG_FORMATS:
         msg = f"unknown bag format {fmt!r} (choose from {', '.join(BAG_FORMATS)})"
         raise OutputError(msg)
-    path = check_writable(Path(path))
+    path = check_writable(Path(path), folder=fmt == "rosbag2")
     strings = bag_meta(meta)
     if fmt == "mcap":
         with atomic_file(path) as tmp, tmp.open("wb") as stream:
