@@ -58,14 +58,25 @@ SCHEMA_VERSION = "1"
 
 
 def grid_ns(k: np.ndarray | int) -> np.ndarray:
-    """Time of sample index ``k`` on the 6 Hz grid: ``k * 10**9 // 6`` ns (exact, no drift)."""
-    return (np.asarray(k, dtype=np.int64) * NS_PER_S) // SAMPLE_RATE_HZ
+    """Time of sample index ``k`` on the 6 Hz grid: ``k * 10**9 // 6`` ns (exact, no drift).
+
+    Computed as ``(k // 6)·10⁹ + (k % 6)·10⁹ // 6``, the same integers without the
+    int64 overflow of ``k·10⁹`` (times since the Unix epoch are ~1.7·10¹⁸ ns).
+    """
+    k = np.asarray(k, dtype=np.int64)
+    q, r = np.divmod(k, SAMPLE_RATE_HZ)
+    return q * NS_PER_S + (r * NS_PER_S) // SAMPLE_RATE_HZ
 
 
 def grid_index(t_ns: np.ndarray | int) -> np.ndarray:
-    """Nearest 6 Hz grid index of times ``t_ns`` (inverse of `grid_ns` on grid points)."""
+    """Nearest 6 Hz grid index of times ``t_ns`` (inverse of `grid_ns` on grid points).
+
+    ``round(t·6 / 10⁹)`` (halves up), computed per whole second so that no product
+    overflows int64 whatever the clock (a naive ``t·6`` wraps past 1.5·10¹⁸ ns).
+    """
     t = np.asarray(t_ns, dtype=np.int64)
-    return (t * SAMPLE_RATE_HZ + NS_PER_S // 2) // NS_PER_S
+    sec, sub = np.divmod(t, NS_PER_S)
+    return sec * SAMPLE_RATE_HZ + (sub * SAMPLE_RATE_HZ + NS_PER_S // 2) // NS_PER_S
 
 
 #: Parquet key-value metadata keys (values are strings; ``aapd.scenario`` is JSON).

@@ -15,19 +15,43 @@ import pandas as pd
 
 from aapd_tools.ingest.collect import ChannelData
 from aapd_tools.ingest.plan import Key
-from aapd_tools.ingest.resample import Series, grid_span, hold, order_samples, runs
+from aapd_tools.ingest.resample import (
+    Series,
+    absent_runs,
+    fresh_grid,
+    hold,
+    order_samples,
+    span_index,
+)
 from aapd_tools.ingest.topic_map import TopicMap
 from aapd_tools.rosio.well_known import (
     BATTERY_DESIGN_CAPACITY_AH,
     BATTERY_VOLTAGE_V,
     SECONDS_PER_HOUR,
 )
+from aapd_tools.telemetry import grid_index, grid_ns
 from aapd_tools.units import NS_PER_S, SAMPLE_RATE_HZ
 
-__all__ = ["LATE_S", "MOVING_EPS", "RobotBuilder"]
+__all__ = [
+    "LATE_S",
+    "MOVING_EPS",
+    "MOVING_FROM_COMMAND",
+    "MOVING_FROM_ODOMETRY",
+    "MOVING_FROM_STATE",
+    "RobotBuilder",
+]
+
+#: Where a robot's ``moving`` came from (ingest's metadata ``aapd.moving_from``, per robot).
+MOVING_FROM_STATE = "controller_state"
+MOVING_FROM_COMMAND = "command"
+MOVING_FROM_ODOMETRY = "odometry"
 
 LATE_S = 1.0  # s: a robot whose first sample comes later than this "joins late" (reported)
 MOVING_EPS = 1e-3  # m/s and rad/s: "moving" from odometry when no command is recorded
+
+
+#: Columns in the words of a recording (warnings name what is missing, not a column).
+_COLUMN_WORDS = {"gamma": "the handshake distance γ", "battery": "the battery percentage"}
 
 
 def _series(cd: ChannelData, names: tuple[str, ...], start: int) -> Series:
@@ -90,20 +114,24 @@ class RobotBuilder:
         if pose.t_ns.size == 0 or twist.t_ns.size == 0:
             self.warn(f"robot {robot}: no usable pose/twist sample, robot left out")
             return None, info
-        grid = grid_span(int(pose.t_ns[0]), int(pose.t_ns[-1]))  # [m]
+        # rows: the grid points from the first to the last pose sample where both pose
+        # and twist are fresh, built from the samples (never over the whole span, so a
+        # jump of the clock costs nothing: docs/decisions.md, "Clocks")
+        k0, k1 = span_index(int(pose.t_ns[0]), int(pose.t_ns[-1]))
+        grid = grid_ns(fresh_grid(pose.t_ns, self.gap["fast"], k0, k1))  # [m]
         pi, pv = hold(pose.t_ns, grid, self.gap["fast"])
         ti, tv = hold(twist.t_ns, grid, self.gap["fast"])
         keep = pv & tv
-        info["gap_rows"] = int(grid.size - np.count_nonzero(keep))
-        gaps = runs(~keep)
+        grid, pi, ti = grid[keep], pi[keep], ti[keep]
+        info["gap_rows"] = int(max(k1 - k0 + 1, 0) - grid.size)
+        gaps = absent_runs(grid_index(grid), k0, k1)
         for a, b in gaps[:3]:
             self.warn(
                 f"robot {robot}: no fresh pose/twist for {(b - a) / SAMPLE_RATE_HZ:.2f} s"
-                f" from t = {grid[a] / NS_PER_S:.2f} s ({b - a} rows absent)"
+                f" from t = {int(grid_ns(a)) / NS_PER_S:.2f} s ({b - a} rows absent)"
             )
         if len(gaps) > 3:
             self.warn(f"robot {robot}: {len(gaps) - 3} more pose/twist gaps")
-        grid, pi, ti = grid[keep], pi[keep], ti[keep]
         m = grid.size
         if m == 0:
             self.warn(f"robot {robot}: no grid sample with a fresh pose, robot left out")
@@ -159,7 +187,8 @@ class RobotBuilder:
         info["sources"][name] = key[0]
         nonfinite = int(np.count_nonzero(~np.isfinite(vals)))
         if nonfinite and name != "battery":
-            self.warn(f"{key[0]}: {nonfinite} NaN/inf values of {name} (null where held)")
+            what = _COLUMN_WORDS.get(name, name)
+            self.warn(f"{key[0]}: {nonfinite} NaN/inf values of {what} (null where held)")
         return out
 
     def _moving(self, robot: str, roles: dict[str, Key], grid, cols, info) -> np.ndarray:
@@ -169,6 +198,7 @@ class RobotBuilder:
             if s.t_ns.size:
                 vals = s.values["moving"][idx]
                 info["moving"] = cs[0]
+                info["moving_from"] = MOVING_FROM_STATE
                 return valid & np.isfinite(vals) & (vals != 0)
         cmd = roles.get("cmd_vel")
         if cmd is not None and "cmd" in self.data[cmd].values:
@@ -176,11 +206,13 @@ class RobotBuilder:
             if s.t_ns.size:
                 vals = s.values["cmd"][idx]
                 info["moving"] = cmd[0]
+                info["moving_from"] = MOVING_FROM_COMMAND
                 nan = int(np.count_nonzero(np.isnan(s.values["cmd"])))
                 if nan:
                     self.warn(f"{cmd[0]}: {nan} commands with NaN/inf (read as not moving)")
                 return valid & (vals == 1)
         info["moving"] = "odometry (|v| or |omega| > 1e-3)"
+        info["moving_from"] = MOVING_FROM_ODOMETRY
         self.warn(f"robot {robot}: no cmd_vel or controller state, moving derived from odometry")
         return (np.abs(cols["v"]) > MOVING_EPS) | (np.abs(cols["omega"]) > MOVING_EPS)
 
@@ -219,16 +251,22 @@ class RobotBuilder:
             cap = s.values["capacity"].astype(np.float64)
             cap = cap[np.isfinite(cap) & (cap > 0)]
             if cap.size:
-                self.warn(f"{key[0]}: design_capacity unset, P_max from capacity")
+                self.warn(
+                    f"{key[0]}: the battery's design capacity is not set; power draw is "
+                    "scaled by its capacity instead"
+                )
         if cap.size:
             p_max = v_nom * float(cap[0]) * SECONDS_PER_HOUR
         else:
             p_max = BATTERY_VOLTAGE_V * BATTERY_DESIGN_CAPACITY_AH * SECONDS_PER_HOUR
-            self.warn(f"{key[0]}: no capacity, P_max of the TurtleBot3 pack ({p_max:g} J)")
+            self.warn(
+                f"{key[0]}: the battery's capacity is not set; power draw is scaled to a "
+                f"TurtleBot3 battery ({BATTERY_VOLTAGE_V:g} V, {BATTERY_DESIGN_CAPACITY_AH:g} Ah)"
+            )
         dp = volt * (-cur) / p_max  # [n] ΔP, fraction of P_max per s
         power = nan.copy()
         power[valid] = dp[idx[valid]]
-        info["power"] = f"available (P_max = {p_max:g} J)"
+        info["power"] = f"available (full battery {p_max:g} J)"
         return battery, power
 
     def _state(self, key: Key | None, grid, info) -> np.ndarray:

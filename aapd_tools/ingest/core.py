@@ -44,8 +44,9 @@ from __future__ import annotations
 import json
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from datetime import UTC, datetime
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import pandas as pd
@@ -57,9 +58,29 @@ from aapd_tools.ingest.columns import RobotBuilder
 from aapd_tools.ingest.plan import AUTO_ROLES, Key, Plan, assign
 from aapd_tools.ingest.topic_map import TopicMap
 from aapd_tools.rosio.read import open_input
-from aapd_tools.units import SAMPLE_RATE_HZ
+from aapd_tools.units import NS_PER_S, SAMPLE_RATE_HZ
 
-__all__ = ["AUTO_ROLES", "IngestReport", "IngestResult", "ingest"]
+__all__ = [
+    "AUTO_ROLES",
+    "JOIN_GAP_S",
+    "MOVING_FROM_KEY",
+    "IngestReport",
+    "IngestResult",
+    "Span",
+    "check_clocks",
+    "ingest",
+    "moving_meta",
+]
+
+#: Metadata key: JSON {robot: "command" | "controller_state" | "odometry"}.
+MOVING_FROM_KEY = "aapd.moving_from"
+
+#: Paths whose time ranges are this close (s) still join into one recording (the split
+#: parts of one bag follow each other within a message period; different clocks differ
+#: by hours to decades).
+JOIN_GAP_S = 5.0
+#: Log times from here on (2001-09-09) are shown as UTC dates (a wall clock).
+WALL_CLOCK_NS = 10**18
 
 
 @dataclass(frozen=True)
@@ -123,27 +144,54 @@ def _stem(path: Path) -> str:
     return name or "robot_0"
 
 
-def _read(paths: Sequence[Path], plan: Plan) -> tuple[Collector, dict, int | None, list[str]]:
+class Span(NamedTuple):
+    """One input path's clock: its start (own epoch handling, `_start`) and last log time."""
+
+    path: Path
+    start_ns: int
+    last_ns: int
+
+
+def _path_meta(sources: list[Any]) -> dict[str, str]:
+    meta: dict[str, str] = {}
+    for src in sources:
+        for name, kv in src.metadata.items():
+            for k, v in kv.items():
+                key = k if k.startswith("aapd.") else f"aapd.{k}" if name == "aapd" else None
+                if key:
+                    meta[key] = v
+    return meta
+
+
+def _read(
+    paths: Sequence[Path], plan: Plan
+) -> tuple[Collector, dict, int | None, list[str], list[Span]]:
     collector = Collector(plan.quantities)
     warnings: list[str] = []
     meta: dict[str, str] = {}
+    spans: list[Span] = []
     expected_total: int | None = 0
     for path in paths:
         sources, expected, warns = open_input(path)
         warnings.extend(warns)
         before = collector.messages
         counted = 0
+        lo: int | None = None
+        hi: int | None = None
         for src in sources:
             for batch in src.batches():
                 collector.add(batch, src.channels)
+                if batch.log_time.size:
+                    b_lo, b_hi = int(batch.log_time.min()), int(batch.log_time.max())
+                    lo = b_lo if lo is None else min(lo, b_lo)
+                    hi = b_hi if hi is None else max(hi, b_hi)
             warnings.extend(src.warnings)
-            for name, kv in src.metadata.items():
-                for k, v in kv.items():
-                    key = k if k.startswith("aapd.") else f"aapd.{k}" if name == "aapd" else None
-                    if key:
-                        meta[key] = v
             if src.expected is not None:
                 counted += src.expected
+        own = _path_meta(sources)
+        meta.update(own)
+        if lo is not None and hi is not None:
+            spans.append(Span(path, _start(lo, own), hi))
         if expected is None and counted:
             expected = counted
         got = collector.messages - before
@@ -156,7 +204,48 @@ def _read(paths: Sequence[Path], plan: Plan) -> tuple[Collector, dict, int | Non
             expected_total = None
         else:
             expected_total += expected
-    return collector, meta, expected_total, warnings
+    return collector, meta, expected_total, warnings, spans
+
+
+def _clock_text(span: Span) -> str:
+    """A path's time range in words: a UTC date on a wall clock, else seconds of its clock."""
+    length = (span.last_ns - span.start_ns) / NS_PER_S
+    if span.start_ns >= WALL_CLOCK_NS:
+        when = datetime.fromtimestamp(span.start_ns / NS_PER_S, tz=UTC)
+        return f"{span.path.name} from {when:%Y-%m-%d %H:%M:%S} UTC for {length:.1f} s"
+    return (
+        f"{span.path.name} from t = {span.start_ns / NS_PER_S:.2f} s to "
+        f"{span.last_ns / NS_PER_S:.2f} s of its clock"
+    )
+
+
+def check_clocks(spans: Sequence[Span]) -> None:
+    """Several paths are one recording only when their time ranges overlap.
+
+    The ranges (each path's start, after its own epoch handling, to its last log time)
+    must join into one interval; ranges that touch within `JOIN_GAP_S` count as joined
+    (the split parts of one recording follow each other). Recordings on different
+    clocks (a wall-clock bag and a sim-time bag, two days) would make one table spanning
+    years of absent samples: they are refused (docs/decisions.md, "Clocks").
+
+    Raises:
+        IngestError: the ranges fall apart, naming each file with its range.
+    """
+    if len(spans) < 2:
+        return
+    order = sorted(spans, key=lambda s: (s.start_ns, s.last_ns))
+    reach = order[0].last_ns
+    tol = round(JOIN_GAP_S * NS_PER_S)
+    for s in order[1:]:
+        if s.start_ns > reach + tol:
+            ranges = "; ".join(_clock_text(x) for x in spans)
+            msg = (
+                f"the recordings' clocks do not overlap ({ranges}), so they are not one "
+                "swarm recording: ingest them separately, or run `aapd detect` on them "
+                "(each input is its own run there)"
+            )
+            raise IngestError(msg)
+        reach = max(reach, s.last_ns)
 
 
 def _events(data: dict[Key, ChannelData], plan: Plan, start: int) -> pd.DataFrame:
@@ -237,6 +326,48 @@ def _table(frames: list[pd.DataFrame]) -> pd.DataFrame:
     return df.sort_values(["robot", "t_ns"], kind="stable").reset_index(drop=True)
 
 
+def moving_meta(report: IngestReport) -> dict[str, str]:
+    """``{MOVING_FROM_KEY: JSON}``: where each robot's ``moving`` came from (a command,
+    a controller state, or derived from odometry). ``aapd ingest`` stores it with the
+    table, so ``--annotate`` writes a cmd_vel topic only for robots that had commands."""
+    doc = {r: i.get("moving_from") for r, i in sorted(report.robots.items())}
+    return {MOVING_FROM_KEY: json.dumps(doc, sort_keys=True)}
+
+
+def _alone(robots: dict[str, dict[str, Any]], warn: Any) -> None:
+    """Warn of each robot whose time range overlaps no other robot's (a clock apart)."""
+    if len(robots) < 2:
+        return
+    spans = {r: (i["first_s"], i["last_s"]) for r, i in robots.items()}
+    for r, (a, b) in spans.items():
+        if all(b < c or d < a for o, (c, d) in spans.items() if o != r):
+            warn(
+                f"robot {r} (t = {a:.2f} … {b:.2f} s) overlaps no other robot in time"
+                " (a different clock?): the model compares robots sample by sample, so it"
+                " has no one to compare it with"
+            )
+
+
+#: Words of the builder's warnings that say why a robot was not read.
+_WHY_LEFT_OUT = ("left out", "no field for", "not in the input", "is not a field", "ignored")
+
+
+def _no_robot(label: str, data: dict[Key, ChannelData], tmap: TopicMap, warns: list[str]) -> str:
+    """The one-line error when no robot has rows: what was seen, looked for, and why."""
+    seen = sorted({f"{k[0]} [{k[1] or '?'}]" for k in data})
+    found = ", ".join(seen[:8]) + (f" (+{len(seen) - 8} more)" if len(seen) > 8 else "")
+    looked = "nav_msgs/msg/Odometry topics (found by type)"
+    if tmap.robots:
+        looked += " and the pose/twist topics the topic map names"
+    why = [w for w in dict.fromkeys(warns) if any(k in w for k in _WHY_LEFT_OUT)][:3]
+    return (
+        f"{label}: no odometry topic: looked for {looked}; topics seen: {found or 'none'}"
+        + (f"; {'; '.join(why)}" if why else "")
+        + "; name each robot's pose and twist topics (and [fields]) with --topic-map"
+        " (README, 'Topic maps')"
+    )
+
+
 def ingest(paths: Sequence[Path | str], *, topic_map: TopicMap | None = None) -> IngestResult:
     """Read one recording (one or more bag paths) into a telemetry table.
 
@@ -264,7 +395,8 @@ def _ingest(paths: Sequence[Path | str], topic_map: TopicMap | None) -> IngestRe
         raise IngestError(msg)
     tmap = topic_map or TopicMap()
     plan = Plan(tmap, _stem(files[0]))
-    collector, meta, expected, warnings = _read(files, plan)
+    collector, meta, expected, warnings, spans = _read(files, plan)
+    check_clocks(spans)
     data = collector.finish()
     label = ", ".join(str(p) for p in files)
     if collector.start_ns is None:
@@ -296,9 +428,8 @@ def _ingest(paths: Sequence[Path | str], topic_map: TopicMap | None) -> IngestRe
             frames.append(frame)
             robots[robot] = info
     if not frames:
-        found = ", ".join(sorted({f"{k[0]} [{k[1] or '?'}]" for k in data})[:8]) or "none"
-        msg = f"{label}: no odometry topic (nav_msgs/msg/Odometry) found; topics: {found}"
-        raise IngestError(msg)
+        raise IngestError(_no_robot(label, data, tmap, builder.warnings))
+    _alone(robots, builder.warn)
     table = _table(frames)
     events = _events(data, plan, start)
     topics = []

@@ -1,7 +1,14 @@
-"""One input for the model: a telemetry Parquet file or any bag (`load_input`)."""
+"""One input for the model: a telemetry Parquet file or any bag (`load_input`).
+
+The one reader every command that reads recordings goes through, with the same input
+options (a topic map for bags); the warnings of reading come back in the metadata
+(`aapd_tools.warnlog.META_KEY`), for a bag from ingest's report, for a telemetry Parquet
+file as stored by ``aapd ingest``.
+"""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pandas as pd
@@ -10,6 +17,7 @@ from aapd_tools.errors import IngestError
 from aapd_tools.ingest.core import ingest
 from aapd_tools.ingest.topic_map import TopicMap
 from aapd_tools.telemetry import read_table
+from aapd_tools.warnlog import LEGACY_KEYS, META_KEY
 
 __all__ = ["load_input"]
 
@@ -22,8 +30,9 @@ def load_input(
     """Read a telemetry table from a Parquet file or a bag.
 
     A file starting with the Parquet magic (or named ``*.parquet``) is read with
-    `aapd_tools.telemetry.read_table`; anything else goes through `ingest` (its
-    warnings are in ``meta["aapd.ingest_warnings"]`` as JSON text when there are any).
+    `aapd_tools.telemetry.read_table` (a topic map is not used there: the table is
+    already mapped); anything else goes through `ingest`, its warnings stored in
+    ``meta[aapd_tools.warnlog.META_KEY]`` (read them with `aapd_tools.warnlog.from_meta`).
 
     Returns:
         (telemetry table, ``aapd.*`` metadata).
@@ -42,9 +51,6 @@ def load_input(
         if head == PARQUET_MAGIC or path.suffix == ".parquet":
             return read_table(path)
     result = ingest([path], topic_map=topic_map)
-    meta = dict(result.meta)
-    if result.report.warnings:
-        import json
-
-        meta["aapd.ingest_warnings"] = json.dumps(result.report.warnings)
+    meta = {k: v for k, v in result.meta.items() if k not in (META_KEY, *LEGACY_KEYS)}
+    meta[META_KEY] = json.dumps(result.report.warnings)
     return result.telemetry, meta

@@ -15,7 +15,15 @@ import numpy as np
 
 from aapd_tools.telemetry import grid_index, grid_ns
 
-__all__ = ["Series", "grid_span", "hold", "order_samples"]
+__all__ = [
+    "Series",
+    "absent_runs",
+    "fresh_grid",
+    "grid_span",
+    "hold",
+    "order_samples",
+    "span_index",
+]
 
 
 @dataclass(frozen=True)
@@ -50,15 +58,58 @@ def order_samples(t_ns: np.ndarray, values: dict[str, np.ndarray]) -> Series:
 
 def grid_span(t_first: int, t_last: int) -> np.ndarray:
     """Grid times (int64 ns) within [t_first, t_last] (both ends included)."""
+    k0, k1 = span_index(t_first, t_last)
+    if k1 < k0:
+        return np.zeros(0, dtype=np.int64)
+    return grid_ns(np.arange(k0, k1 + 1, dtype=np.int64))
+
+
+def span_index(t_first: int, t_last: int) -> tuple[int, int]:
+    """Grid indices ``(k0, k1)`` of the first and last grid times in [t_first, t_last]
+    (``k1 < k0`` when no grid time falls inside)."""
     k0 = int(grid_index(t_first))
     if int(grid_ns(k0)) < t_first:
         k0 += 1
     k1 = int(grid_index(t_last))
     if int(grid_ns(k1)) > t_last:
         k1 -= 1
-    if k1 < k0:
+    return k0, k1
+
+
+def fresh_grid(t_src: np.ndarray, gap_ns: int, k0: int, k1: int) -> np.ndarray:
+    """Grid indices in [k0, k1] that hold a fresh sample of ``t_src`` (sorted times).
+
+    Exactly the grid points where `hold` (gap ``gap_ns``) is valid, found per sample
+    (grid times within [t_i, t_i + gap]) instead of over the whole span: the result has at
+    most ``len(t_src) · (gap·6 + 1)`` entries however far apart the samples lie, so a
+    recording whose clock jumps by years costs no memory for the years
+    (docs/decisions.md, "Clocks").
+    """
+    if t_src.size == 0 or k1 < k0:
         return np.zeros(0, dtype=np.int64)
-    return grid_ns(np.arange(k0, k1 + 1, dtype=np.int64))
+    lo = grid_index(t_src)
+    lo = lo + (grid_ns(lo) < t_src)  # first grid time ≥ t_i
+    end = t_src + np.int64(gap_ns)
+    hi = grid_index(end)
+    hi = hi - (grid_ns(hi) > end)  # last grid time ≤ t_i + gap
+    lo, hi = np.maximum(lo, k0), np.minimum(hi, k1)
+    prev = np.maximum.accumulate(np.concatenate([[k0 - 1], hi[:-1]]))
+    start = np.maximum(lo, prev + 1)  # the part not covered by earlier samples
+    n = np.maximum(hi - start + 1, 0)  # [n_src]
+    total = int(n.sum())
+    if total == 0:
+        return np.zeros(0, dtype=np.int64)
+    offsets = np.repeat(np.cumsum(n) - n, n)
+    return np.repeat(start, n) + (np.arange(total, dtype=np.int64) - offsets)
+
+
+def absent_runs(kept: np.ndarray, k0: int, k1: int) -> list[tuple[int, int]]:
+    """Half-open grid-index ranges of [k0, k1] missing from the sorted ``kept``."""
+    if k1 < k0:
+        return []
+    ext = np.concatenate([[k0 - 1], kept.astype(np.int64), [k1 + 1]])
+    jump = np.flatnonzero(np.diff(ext) > 1)
+    return [(int(ext[i]) + 1, int(ext[i + 1])) for i in jump]
 
 
 def hold(t_src: np.ndarray, grid: np.ndarray, gap_ns: int | None) -> tuple[np.ndarray, np.ndarray]:

@@ -44,7 +44,11 @@ from typing import Any
 from aapd_tools.errors import ConfigError
 from aapd_tools.tomlfile import load_toml
 
-__all__ = ["FIELD_KEYS", "ROLES", "TopicMap", "load_topic_map", "robot_of"]
+__all__ = ["FIELD_KEYS", "MAX_GAP_S", "ROLES", "TopicMap", "load_topic_map", "robot_of"]
+
+#: Longest hold limit a topic map may set (s): a value is never held for longer (and the
+#: rows a sample can make stay bounded: `aapd_tools.ingest.resample.fresh_grid`).
+MAX_GAP_S = 3600.0
 
 #: Roles a topic can play for one robot.
 ROLES = (
@@ -126,8 +130,14 @@ class TopicMap:
                 raise ConfigError(msg)
         for key in ("gap_s", "slow_gap_s"):
             value = getattr(self, key)
-            if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
-                msg = f"topic map: resample.{key}: must be a number > 0"
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, int | float)
+                or not 0 < value <= MAX_GAP_S
+            ):
+                msg = (
+                    f"topic map: resample.{key}: must be a number of seconds in (0, {MAX_GAP_S:g}]"
+                )
                 raise ConfigError(msg)
         if not isinstance(self.auto, bool):
             msg = "topic map: options.auto: must be true or false"
