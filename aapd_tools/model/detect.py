@@ -26,7 +26,12 @@ from pandas.api.types import union_categoricals
 from aapd_tools.errors import ModelError
 from aapd_tools.model.config import ModelConfig, ModelWarning
 from aapd_tools.model.monitor import Computation, Monitor
-from aapd_tools.model.paratopes import CHANNEL_COLUMNS, OPTIONAL_COLUMNS, fill_hold
+from aapd_tools.model.paratopes import (
+    CHANNEL_COLUMNS,
+    INPUT_WORDS,
+    OPTIONAL_COLUMNS,
+    fill_hold,
+)
 from aapd_tools.model.repertoire import Candidate, Repertoire
 from aapd_tools.model.timeline import DETECTION_COLUMNS, empty_timeline
 from aapd_tools.telemetry import grid_index, grid_ns, validate
@@ -64,6 +69,10 @@ def _col(table: pd.DataFrame, name: str) -> np.ndarray:
     return table[name].to_numpy(dtype=np.float64, na_value=np.nan)
 
 
+def _words(columns: Sequence[str]) -> str:
+    return " and ".join(INPUT_WORDS.get(c, c) for c in columns)
+
+
 def plan_channels(table: pd.DataFrame, channels: Sequence[str]) -> ChannelPlan:
     """Decide the channels and dimensions that can run on ``table`` (module docstring).
 
@@ -86,11 +95,11 @@ def plan_channels(table: pd.DataFrame, channels: Sequence[str]) -> ChannelPlan:
                 missing.append(col)
         required = [c for c in missing if c not in OPTIONAL_COLUMNS[ch]]
         if required:
-            why.append(f"{ch} channel cannot run: column {required[0]!r} is null throughout")
+            why.append(f"{ch} channel cannot run: the input has no {_words(required[:1])}")
             continue
         for col in missing:
             notes.append(
-                f"{ch} channel runs on {tuple(use)} only: column {col!r} is null throughout"
+                f"{ch} channel runs on {_words(use)} only: the input has no {_words([col])}"
             )
         out: list[str] = []
         for col in use:
@@ -99,7 +108,7 @@ def plan_channels(table: pd.DataFrame, channels: Sequence[str]) -> ChannelPlan:
             out.extend(str(r) for r in ok.index[~ok.to_numpy()])
         if out:
             out = sorted(set(out))
-            notes.append(f"{ch} channel leaves out {', '.join(out)}: no data in {tuple(use)}")
+            notes.append(f"{ch} channel leaves out {', '.join(out)}: no {_words(use)} for them")
         run.append(ch)
         dims[ch] = tuple(use)
         excluded[ch] = tuple(out)
@@ -110,25 +119,30 @@ def plan_channels(table: pd.DataFrame, channels: Sequence[str]) -> ChannelPlan:
 
 
 def _dense(table: pd.DataFrame, robots: list[str]):
-    """Place the table on the grid: times [T], present [T, robot], row index [T, robot]."""
+    """Place the table on the grid: times [T], present [T, robot], row index [T, robot].
+
+    T counts the grid points where at least one robot has a row, not the span from the
+    first to the last: a grid point where every robot is absent advances no counter and
+    computes nothing, so leaving it out gives the same computations (tests hold both
+    equal), and memory stays bounded by the rows whatever the clock (docs/decisions.md,
+    "Clocks").
+    """
     cats = np.asarray(table["robot"].cat.categories, dtype=object)
     remap = np.array([robots.index(str(c)) if str(c) in robots else -1 for c in cats])
     codes = remap[table["robot"].cat.codes.to_numpy()]
     t = table["t_ns"].to_numpy()
     k = grid_index(t)
-    k0 = int(k.min())
-    n_t = int(k.max()) - k0 + 1
-    rowidx = np.full((n_t, len(robots)), -1, dtype=np.int64)
     if np.any(np.abs(grid_ns(k) - t) > 2_000_000):
         msg = "telemetry is not on the 6 Hz grid (resample it with aapd ingest)"
         raise ModelError(msg)
-    flat = (k - k0) * len(robots) + codes
     # rows are sorted by (robot, t_ns): a repeat is two neighbours on one grid point
     if np.any((codes[1:] == codes[:-1]) & (k[1:] == k[:-1])):
         msg = "telemetry has two samples of one robot on one 6 Hz grid point"
         raise ModelError(msg)
-    rowidx.reshape(-1)[flat] = np.arange(len(table))
-    return grid_ns(np.arange(k0, k0 + n_t)), rowidx >= 0, rowidx
+    ks, pos = np.unique(k, return_inverse=True)  # [T] grid points with a row; row -> point
+    rowidx = np.full((ks.size, len(robots)), -1, dtype=np.int64)
+    rowidx[pos.reshape(-1), codes] = np.arange(len(table))
+    return grid_ns(ks), rowidx >= 0, rowidx
 
 
 def run_detection(

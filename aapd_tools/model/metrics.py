@@ -23,6 +23,13 @@ channel) group of the timeline (`aapd_tools.model.timeline`):
   is faulty at some time scores F_β = 0 (as scikit-learn's ``zero_division=0``); F_β is
   undefined when TP + FP + FN = 0 (nothing faulty, nothing detected: nothing to score).
 
+Too little to judge (docs/design.md §6): a row whose block has fewer than
+``min_computations`` computations of Eq. (2) (`MetricsConfig`, default 3; a choice, the
+paper's runs have 18) is *not judged*: ``judged`` is False, the report and ``aapd
+detect`` say so instead of showing a clean result, and 0 computations means the model
+never ran there (docs/decisions.md, "Too little to judge"). Its Ψ and δ are still
+computed from what there is, so the medians do not move.
+
 Diagnosis (§Diagnosis; docs/design.md §5) is judged on motor onsets only (the sensor channel
 has no sub-classes; its "diagnosis" is innate): the true category at the onset sample
 is "both" (d_l ≤ d0 and d_r ≤ d0), "left" (d_l ≤ d0 < d_r), "right" (d_r ≤ d0 < d_l) or
@@ -61,6 +68,7 @@ from aapd_tools.vocab import Channel, CountFrom, Diagnosis
 __all__ = [
     "DIAGNOSIS_CATEGORIES",
     "FIRST_COMPUTATION",
+    "MIN_COMPUTATIONS",
     "ONSET_COLUMNS",
     "ROW_COLUMNS",
     "Metrics",
@@ -76,6 +84,9 @@ __all__ = [
 DIAGNOSIS_CATEGORIES: tuple[str, ...] = tuple(
     d.value for d in (Diagnosis.both, Diagnosis.left, Diagnosis.right, Diagnosis.false_positive)
 )
+
+#: Fewer computations than this per robot × channel: "not judged" (`MetricsConfig`).
+MIN_COMPUTATIONS = 3
 
 #: ``count_from`` value: count time from each robot/channel's first computation.
 FIRST_COMPUTATION = CountFrom.first_computation.value
@@ -102,6 +113,8 @@ ROW_COLUMNS = (
     "min_d_true",  # lowest d_true over the counted time
     "diagnosed",
     "correct",
+    "computations",  # computations of Eq. (2) in the block
+    "judged",  # computations ≥ min_computations
 )
 
 #: Columns of `Metrics.onsets`, one row per counted detection onset.
@@ -134,13 +147,20 @@ class MetricsConfig:
         beta: β of F_β (> 0; 1 weighs precision and recall equally).
         count_from: ``"first-computation"`` (count each robot/channel from its first
             computation, the default) or ``0`` (count the whole run).
+        min_computations: a robot × channel with fewer computations of Eq. (2) is "not
+            judged" (default 3, a choice: docs/decisions.md, "Too little to judge").
     """
 
     d0: float = 0.75
     beta: float = 1.0
     count_from: str | int = FIRST_COMPUTATION
+    min_computations: int = MIN_COMPUTATIONS
 
     def __post_init__(self) -> None:
+        n = self.min_computations
+        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+            msg = f"min_computations must be an integer ≥ 1, got {n!r}"
+            raise ConfigError(msg)
         if not isinstance(self.d0, int | float) or not (0.0 <= float(self.d0) <= 1.0):
             msg = f"d0 must be a number in [0, 1], got {self.d0!r}"
             raise ConfigError(msg)
@@ -186,6 +206,7 @@ class Metrics:
             "d0": self.config.d0,
             "beta": self.config.beta,
             "count_from": self.config.count_from,
+            "min_computations": self.config.min_computations,
             "ground_truth": self.ground_truth,
             "summary": jsonable(self.summary),
             "robots": rows_json(self.rows),
@@ -245,6 +266,7 @@ def compute_metrics(
     d0: float = 0.75,
     beta: float = 1.0,
     count_from: str | int = FIRST_COMPUTATION,
+    min_computations: int = MIN_COMPUTATIONS,
 ) -> Metrics:
     """Ψ_T, Ψ_F, δ, onset counts, F_β and diagnosis accuracy of a detections timeline.
 
@@ -256,6 +278,7 @@ def compute_metrics(
         d0: faulty when d_true ≤ d0.
         beta: β of F_β.
         count_from: ``"first-computation"`` or ``0`` (see `MetricsConfig`).
+        min_computations: fewer computations per row: not judged (`MetricsConfig`).
 
     Returns:
         The `Metrics` (rows, onsets, summary per channel).
@@ -264,7 +287,7 @@ def compute_metrics(
         TelemetryError: the table is not a detections timeline.
         ConfigError: a bad ``d0``, ``beta`` or ``count_from``.
     """
-    cfg = MetricsConfig(d0=d0, beta=beta, count_from=count_from)
+    cfg = MetricsConfig(d0=d0, beta=beta, count_from=count_from, min_computations=min_computations)
     validate_timeline(timeline)
     if len(timeline) == 0:
         rows = pd.DataFrame({c: [] for c in ROW_COLUMNS})
@@ -278,7 +301,7 @@ def compute_metrics(
     idx = np.flatnonzero(b.col("onset", "bool") & counted)  # [k] counted onsets
     # (onsets only happen at computations, so by default every onset is counted)
     onsets = _onsets(b, idx, sev, faulty, healthy, cfg.d0)
-    rows = _rows(b, counted, faulty, healthy, sev, onsets, idx, cfg.beta)
+    rows = _rows(b, counted, faulty, healthy, sev, onsets, idx, cfg)
     onsets = onsets.drop(columns=["_block"])
     onsets = onsets.sort_values(["run", "robot", "channel", "t_ns"], ignore_index=True)
     gt = bool(np.isfinite(sev).any())
@@ -387,9 +410,11 @@ def _rows(
     sev: np.ndarray,
     onsets: pd.DataFrame,
     idx: np.ndarray,
-    beta: float,
+    cfg: MetricsConfig,
 ) -> pd.DataFrame:
     """One row per block, `ROW_COLUMNS`, sorted by (run, robot, channel)."""
+    beta = cfg.beta
+    comps = b.per_block(b.col("computed", "bool")).astype(np.int64)  # [g]
     detected = b.col("detected", "bool")
     n_faulty = b.per_block(counted & faulty)
     n_healthy = b.per_block(counted & healthy)
@@ -430,6 +455,8 @@ def _rows(
             "min_d_true": np.fmin.reduceat(np.where(counted, sev, np.nan), b.starts),
             "diagnosed": count(onsets["diagnosed"].to_numpy()),
             "correct": count(onsets["correct"].to_numpy()),
+            "computations": comps,
+            "judged": comps >= cfg.min_computations,
         }
     )
     return rows.sort_values(["run", "robot", "channel"], kind="stable", ignore_index=True)
@@ -488,6 +515,7 @@ def summarise(
         ``psi_f``, ``psi_f_degrading``, ``delta_tp``, ``delta_all`` (medians), ``iqr``
         (``{name: [q25, q75]}``), ``n`` (``{name: values entering}``), ``tp_onsets``,
         ``fp_onsets``, ``onsets``, ``robots``/``runs`` (row and run counts),
+        ``not_judged`` (rows with too few computations to judge),
         ``pooled`` (``psi_t``, ``psi_f``, ``fbeta``, ``precision``, ``recall`` and
         the times in s), ``fbeta`` (pooled) and ``fbeta_median`` (over rows),
         ``diagnosis`` (counts, ``accuracy``, ``accuracy_without_fp``, ``categories``).
@@ -525,6 +553,7 @@ def summarise(
                 "onsets": len(o),
                 "robots": len(r),
                 "runs": int(r["run"].nunique()),
+                "not_judged": int((~r["judged"].to_numpy(dtype=bool)).sum()),
                 "fbeta": fbeta,
                 "fbeta_median": stats["fbeta"][0],
                 "pooled": {

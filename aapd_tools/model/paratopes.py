@@ -24,7 +24,7 @@ import numpy as np
 from aapd_tools.model.config import ModelConfig
 from aapd_tools.vocab import Channel
 
-__all__ = ["CHANNEL_COLUMNS", "OPTIONAL_COLUMNS", "fill_hold", "normalise"]
+__all__ = ["CHANNEL_COLUMNS", "INPUT_WORDS", "OPTIONAL_COLUMNS", "fill_hold", "normalise"]
 
 #: Telemetry columns of each channel's paratope dimensions, in order.
 CHANNEL_COLUMNS: dict[str, tuple[str, ...]] = {
@@ -36,6 +36,15 @@ CHANNEL_COLUMNS: dict[str, tuple[str, ...]] = {
 OPTIONAL_COLUMNS: dict[str, tuple[str, ...]] = {
     Channel.motor.value: ("power",),
     Channel.sensor.value: (),
+}
+
+
+#: What each channel column is, in the words of a user's recording (for warnings).
+INPUT_WORDS: dict[str, str] = {
+    "v": "speed (odometry twist linear.x)",
+    "omega": "turn rate (odometry twist angular.z)",
+    "power": "power draw (battery current and voltage)",
+    "gamma": "handshake distance γ (an aapd_msgs/msg/Handshake topic)",
 }
 
 

@@ -90,7 +90,7 @@ def test_bad_inputs(files, tmp_path):
     out = tmp_path / "ng.parquet"
     r = runner.invoke(app, ["detect", str(d / "nogamma.parquet"), "--out", str(out)])
     assert r.exit_code == 0, r.output
-    assert "warning: sensor channel cannot run: column 'gamma'" in r.stderr
+    assert "warning: sensor channel cannot run: the input has no handshake distance" in r.stderr
     tl, _ = read_timeline(out)
     assert set(tl["channel"].astype(str)) == {"motor"}
     # a motor-only repertoire refused for the sensor channel

@@ -182,7 +182,9 @@ def test_missing_power_runs_motor_on_two_dims_with_warning():
 
 def test_missing_gamma_skips_sensor_and_says_why():
     tab = synthetic_table(5, 120.0, seed=2, gamma=False)
-    with pytest.warns(ModelWarning, match="sensor channel cannot run: column 'gamma'"):
+    with pytest.warns(
+        ModelWarning, match="sensor channel cannot run: the input has no handshake distance"
+    ):
         tl = detect(tab)
     assert set(tl["channel"].astype(str)) == {"motor"}
     with pytest.raises(ModelError, match="sensor channel cannot run"):
