@@ -10,6 +10,12 @@ What is written depends on the input (``aapd detect INPUT --annotate OUT.mcap``)
   the input's messages are not copied (they are not CDR, or there are none). Instead the
   telemetry as the model saw it (the ingested 6 Hz table and its events) is written as
   our standard ROS 2 topics (`aapd_tools.rosio.write.telemetry`), plus the detection topics.
+  Only the topics the input held are written (`held_topics`): odometry always; a
+  robot's battery_state, handshake, ground_truth and controller_state only when its
+  columns have values; its cmd_vel only when its ``moving`` came from a command or a
+  controller state (ingest's ``aapd.moving_from``; a table without that key, such as a
+  simulated one, had commands), never invented from odometry; ``/swarm/events`` only
+  with events (docs/decisions.md, "Annotate writes what the input held").
   Stamps are the recording's clock (``start_ns + t_ns``, header stamps too); the
   ``aapd`` Metadata record carries the input's ``aapd.*`` keys with
   ``aapd.bag_epoch_ns`` = the recording start, so ``aapd ingest`` of the output
@@ -28,6 +34,7 @@ The output is written atomically and refused when it exists unless ``force``.
 
 from __future__ import annotations
 
+import json
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NamedTuple
@@ -43,6 +50,8 @@ from aapd_tools.annotate.messages import (
 )
 from aapd_tools.atomic import atomic_file, check_writable
 from aapd_tools.errors import IngestError, OutputError
+from aapd_tools.ingest.columns import MOVING_FROM_ODOMETRY, MOVING_FROM_STATE
+from aapd_tools.ingest.core import MOVING_FROM_KEY, moving_meta
 from aapd_tools.model.timeline import validate_timeline
 from aapd_tools.rosio.read import open_input
 from aapd_tools.rosio.serde import compile_layout
@@ -50,8 +59,10 @@ from aapd_tools.rosio.signatures import MCAP_MAGIC
 from aapd_tools.rosio.well_known import (
     BAG_EPOCH_NS,
     DETECTION_SUFFIX,
+    EVENTS_TOPIC,
     METADATA_RECORD,
     TYPE_DETECTION,
+    robot_topic,
 )
 from aapd_tools.rosio.write import (
     Additions,
@@ -63,11 +74,19 @@ from aapd_tools.rosio.write import (
     plan_topics,
     qos_yaml,
 )
+from aapd_tools.warnlog import LEGACY_KEYS, META_KEY
 
 if TYPE_CHECKING:
     from aapd_tools.ingest import TopicMap
 
-__all__ = ["ANNOTATE_RECORD", "AnnotateResult", "annotate", "annotate_detections", "mcap_sources"]
+__all__ = [
+    "ANNOTATE_RECORD",
+    "AnnotateResult",
+    "annotate",
+    "annotate_detections",
+    "held_topics",
+    "mcap_sources",
+]
 
 #: Name of the Metadata record describing the detections in an annotated file.
 ANNOTATE_RECORD = "aapd_annotate"
@@ -218,6 +237,38 @@ def _channels(blocks: list[DetectionBlock], schema: bytes) -> list[NewChannel]:
     return out
 
 
+def _has(df: pd.DataFrame, columns: Sequence[str]) -> bool:
+    return any(df[c].notna().any() for c in columns)
+
+
+def held_topics(telemetry: pd.DataFrame, events: pd.DataFrame, meta: Mapping[str, str]) -> set[str]:
+    """The standard topics of `plan_topics` that carry what the input held (module docstring)."""
+    try:
+        moving_from = json.loads(meta.get(MOVING_FROM_KEY, "") or "{}")
+    except json.JSONDecodeError:
+        moving_from = {}
+    out: set[str] = set()
+    codes = telemetry["robot"].cat.codes.to_numpy()
+    for code, robot in enumerate(telemetry["robot"].cat.categories):
+        rows = telemetry[codes == code]
+        if len(rows) == 0:
+            continue
+        name = str(robot)
+        source = moving_from.get(name) if isinstance(moving_from, dict) else None
+        wanted = {
+            "odom": True,
+            "battery_state": _has(rows, ("battery", "power")),
+            "cmd_vel": source != MOVING_FROM_ODOMETRY,
+            "handshake": _has(rows, ("gamma",)),
+            "ground_truth": _has(rows, ("d_l", "d_r", "d_s")),
+            "controller_state": _has(rows, ("state",)) or source == MOVING_FROM_STATE,
+        }
+        out |= {robot_topic(name, suffix) for suffix, ok in wanted.items() if ok}
+    if len(events):
+        out.add(EVENTS_TOPIC)
+    return out
+
+
 def _telemetry(
     telemetry: pd.DataFrame,
     events: pd.DataFrame,
@@ -228,7 +279,8 @@ def _telemetry(
     timeline_meta: Mapping[str, str] | None,
     force: bool,
 ) -> AnnotateResult:
-    topics = plan_topics(telemetry, events)
+    keep = held_topics(telemetry, events, meta)
+    topics = [t for t in plan_topics(telemetry, events) if t.name in keep]
     types = {t.name: t.typename for t in topics}
     shift = np.int64(start_ns - BAG_EPOCH_NS)
     det = detection_blocks(timeline, start_ns)
@@ -240,6 +292,8 @@ def _telemetry(
         qos = {"offered_qos_profiles": qos_yaml()}
         ids = {t.name: writer.add_channel(t.name, t.typename, metadata=qos) for t in topics}
         for b in encode_tables(telemetry, events, "cdr"):
+            if b.topic not in keep:
+                continue
             t = b.log_time + shift
             data = b.data if shift == 0 else compile_layout(types[b.topic]).restamp(b.data, t)
             writer.add_messages(ids[b.topic], t, data)
@@ -309,9 +363,10 @@ def annotate(
         from aapd_tools.ingest import ingest
 
         result = ingest([source], topic_map=topic_map)
-        telemetry, events, meta = result.telemetry, result.events, result.meta
+        telemetry, events = result.telemetry, result.events
+        meta = {**result.meta, **moving_meta(result.report)}
         start = result.report.start_ns if start_ns is None else int(start_ns)
-    meta = {k: v for k, v in meta.items() if k != "aapd.ingest_warnings"}
+    meta = {k: v for k, v in meta.items() if k not in (META_KEY, *LEGACY_KEYS)}
     return _telemetry(telemetry, events, meta, start, rows, out, timeline_meta, force)
 
 
@@ -321,9 +376,11 @@ def annotate_detections(
     out: Path | str,
     *,
     meta: Mapping[str, str] | None = None,
+    topic_map: TopicMap | None = None,
     force: bool = False,
 ) -> AnnotateResult:
-    """``aapd detect INPUT --annotate OUT.mcap``: `annotate` the one input of a detect run.
+    """``aapd detect INPUT --annotate OUT.mcap``: `annotate` the one input of a detect run
+    (a bag read with the command's topic map).
 
     Raises:
         OutputError: not exactly one input (an annotated file holds one recording), or
@@ -332,4 +389,5 @@ def annotate_detections(
     if len(inputs) != 1:
         msg = f"--annotate takes exactly one input recording, got {len(inputs)}"
         raise OutputError(msg)
-    return annotate(inputs[0], timeline, out, timeline_meta=meta, force=force)
+    return annotate(inputs[0], timeline, out, timeline_meta=meta, topic_map=topic_map,
+                    force=force)  # fmt: skip
