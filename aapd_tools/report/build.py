@@ -16,8 +16,8 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 from aapd_tools import __version__
-from aapd_tools.atomic import atomic_dir, check_writable
-from aapd_tools.model.metrics import FIRST_COMPUTATION, MetricsConfig, jsonable
+from aapd_tools.atomic import atomic_dir, check_outputs
+from aapd_tools.model.metrics import FIRST_COMPUTATION, MIN_COMPUTATIONS, MetricsConfig, jsonable
 from aapd_tools.report import figures, tables
 from aapd_tools.report.collect import ReportData, collect, metrics_document
 from aapd_tools.report.inputs import DetectionsInput, load_detections
@@ -37,6 +37,7 @@ class ReportResult(NamedTuple):
         summary: ``metrics.json``'s ``summary`` (per channel, all inputs).
         groups: ``metrics.json``'s ``groups``.
         ground_truth: whether metrics could be computed.
+        warnings: every warning of the inputs and of the report (report.md lists them).
     """
 
     out: Path
@@ -44,6 +45,7 @@ class ReportResult(NamedTuple):
     summary: dict[str, Any]
     groups: list[dict[str, Any]]
     ground_truth: bool
+    warnings: list[str]
 
 
 def _slug(text: str) -> str:
@@ -51,8 +53,9 @@ def _slug(text: str) -> str:
 
 
 def _draw_all(data: ReportData, tmp: Path, max_timelines: int) -> tuple[list[str], str]:
-    """Draw every figure into ``tmp``; return (file names, a note on timelines left out)."""
+    """Draw every figure into ``tmp``; return (file names, notes on figures left out)."""
     names: list[str] = []
+    notes: list[str] = []
     for fn, name in (
         (figures.draw_orders, "orders.png"),
         (figures.draw_groups, "groups.png"),
@@ -60,6 +63,11 @@ def _draw_all(data: ReportData, tmp: Path, max_timelines: int) -> tuple[list[str
     ):
         if fn(data, tmp / name) is not None:
             names.append(name)
+    if data.ground_truth and (why := figures.orders_left_out(data)):
+        notes.append(f"No orders.png (Ψ and δ per model order, Fig. 6): {why}.")
+    why = figures.groups_left_out(data)
+    if why and data.ground_truth and len(data.onsets):
+        notes.append(f"No groups.png (δ and onset counts against N, Figs. 7-8): {why}.")
     runs = [(i, r) for i in data.inputs for r in i.runs]
     cut = runs[:max_timelines]
     for inp, run in cut:
@@ -67,13 +75,12 @@ def _draw_all(data: ReportData, tmp: Path, max_timelines: int) -> tuple[list[str
         name = f"timeline-{_slug(inp.name)}-{_slug(run)}.png"
         figures.draw_timeline(inp, run, rows, tmp / name, d0=data.config.d0)
         names.append(name)
-    note = ""
     if len(runs) > len(cut):
-        note = (
+        notes.append(
             f"Timelines drawn for the first {len(cut)} of {len(runs)} runs "
             f"(raise --max-timelines for more)."
         )
-    return names, note
+    return names, "\n\n".join(notes)
 
 
 def render_markdown(data: ReportData, figure_names: Sequence[str], timeline_note: str) -> str:
@@ -92,6 +99,12 @@ def render_markdown(data: ReportData, figure_names: Sequence[str], timeline_note
         + (f", matching reading: {', '.join(matching)}" if matching else "")
         + ".",
         "",
+    ]
+    if data.warnings:
+        lines += ["## Warnings", "", "What the inputs' stages reported (reading the bags, "
+                  "the model, too little to judge):", ""]  # fmt: skip
+        lines += [f"- {w}" for w in data.warnings] + [""]
+    lines += [
         "## What was read",
         "",
         tables.inputs_table(data),
@@ -141,6 +154,10 @@ def render_markdown(data: ReportData, figure_names: Sequence[str], timeline_note
             ]
     lines += [
         "## Per robot",
+        "",
+        f"computations: how often the model weighed the robot's window (Eq. (2), one per "
+        f"|W|); verdict 'not judged': fewer than {cfg.min_computations}, 'never ran': none "
+        "(too little recording to say anything, not a clean bill of health).",
         "",
         tables.robots_table(data),
         "",
@@ -198,6 +215,7 @@ def write_report(
     count_from: str | int = FIRST_COMPUTATION,
     force: bool = False,
     max_timelines: int = MAX_TIMELINES,
+    min_computations: int = MIN_COMPUTATIONS,
 ) -> ReportResult:
     """Read detections files and write ``out/`` with report.md, metrics.json and PNGs.
 
@@ -209,14 +227,16 @@ def write_report(
         count_from: ``"first-computation"`` or ``0``.
         force: replace an existing folder.
         max_timelines: at most this many per-run timeline figures.
+        min_computations: fewer computations per robot × channel: "not judged".
 
     Raises:
         ReportError, TelemetryError: an input is missing or not a detections file.
         OutputError: ``out`` exists (without ``force``) or cannot be written.
         ConfigError: bad d0 / beta / count_from.
     """
-    cfg = MetricsConfig(d0=d0, beta=beta, count_from=count_from)
-    out = check_writable(Path(out), force=force)
+    cfg = MetricsConfig(d0=d0, beta=beta, count_from=count_from, min_computations=min_computations)
+    out = Path(out)
+    check_outputs({"--out": out}, inputs=paths, force=force, folders=["--out"])
     data = collect([_shown(i, out) for i in load_detections(paths)], cfg)
     doc = metrics_document(data)
     with atomic_dir(out, force=force) as tmp:
@@ -226,7 +246,7 @@ def write_report(
         )
         (tmp / "report.md").write_text(render_markdown(data, names, note))
     files = sorted(["report.md", "metrics.json", *names])
-    return ReportResult(out, files, doc["summary"], doc["groups"], data.ground_truth)
+    return ReportResult(out, files, doc["summary"], doc["groups"], data.ground_truth, data.warnings)
 
 
 def summary_json(result: ReportResult) -> dict[str, Any]:
@@ -236,6 +256,7 @@ def summary_json(result: ReportResult) -> dict[str, Any]:
             "out": str(result.out),
             "files": result.files,
             "ground_truth": result.ground_truth,
+            "warnings": result.warnings,
             "summary": result.summary,
             "groups": [
                 {k: g[k] for k in ("scenario", "order", "order_name", "channel", "summary")}

@@ -4,18 +4,23 @@ The report's numbers come from here: `collect` runs `aapd_tools.model.metrics` o
 file, tags the rows and onsets with the file, scenario label and order, summarises each
 group and all inputs together, and counts robots and degrading robots per run (the
 grouping variable of the paper's Figs. 7-8). `metrics_document` is the ``metrics.json``
-of docs/design.md §9.
+of docs/design.md §9. The warnings every input carries (`aapd_tools.warnlog.META_KEY`:
+reading the bag, the model, what was not judged) are gathered with the report's own
+(robot × channel pairs too short to judge, `aapd_tools.model.judged`), so report.md and
+metrics.json show them.
 """
 
 from __future__ import annotations
 
+import json
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
+from aapd_tools.model.judged import judgement_lines
 from aapd_tools.model.metrics import (
     MetricsConfig,
     compute_metrics,
@@ -24,6 +29,8 @@ from aapd_tools.model.metrics import (
     summarise,
 )
 from aapd_tools.report.inputs import DetectionsInput, order_name
+from aapd_tools.units import NS_PER_S, SAMPLE_PERIOD_S
+from aapd_tools.warnlog import WarningLog, from_meta
 
 __all__ = ["Group", "ReportData", "collect", "metrics_document"]
 
@@ -59,6 +66,7 @@ class ReportData:
             ``robots`` (swarm size N) and ``degrading`` (robots whose d_true falls
             over the run on either channel, from the data: a choice, since scenario
             parameter names vary).
+        warnings: every input's warnings and the report's own (too little to judge).
     """
 
     inputs: list[DetectionsInput]
@@ -69,6 +77,7 @@ class ReportData:
     summary: dict[str, dict[str, Any]]
     ground_truth: bool
     runs: pd.DataFrame
+    warnings: list[str] = field(default_factory=list)
 
 
 def _run_info(inp: DetectionsInput) -> pd.DataFrame:
@@ -104,14 +113,40 @@ def _tag(df: pd.DataFrame, inp: DetectionsInput) -> pd.DataFrame:
     return df
 
 
+def _window_s(meta: dict[str, str]) -> float:
+    """The model's |W| in seconds from the detections' ``aapd.config`` (50 s if absent)."""
+    try:
+        n = json.loads(meta.get("aapd.config", "") or "{}").get("window_len", 300)
+        return float(n) * SAMPLE_PERIOD_S
+    except (ValueError, TypeError, AttributeError):
+        return 300 * SAMPLE_PERIOD_S
+
+
+def _warnings(inp: DetectionsInput, rows: pd.DataFrame, cfg: MetricsConfig, log: WarningLog,
+              prefix: str) -> None:  # fmt: skip
+    """The input's stored warnings, then its runs that were too short to judge."""
+    log.extend(from_meta(inp.meta), prefix=prefix)
+    if len(inp.timeline) == 0:
+        return
+    t = inp.timeline.groupby(inp.timeline["run"].astype(object))["t_ns"].agg(["min", "max"])
+    span = {str(k): (v["max"] - v["min"]) / NS_PER_S + SAMPLE_PERIOD_S for k, v in t.iterrows()}
+    lines = judgement_lines(rows.to_dict(orient="records"), span_s=span,
+                            min_computations=cfg.min_computations,
+                            window_s=_window_s(inp.meta))  # fmt: skip
+    log.extend(lines, prefix=prefix)
+
+
 def collect(inputs: Sequence[DetectionsInput], config: MetricsConfig) -> ReportData:
     """Compute metrics for each file and summarise every (label, order, channel) group."""
     rows, onsets, runs = [], [], []
     gt = False
+    log = WarningLog()
     for inp in inputs:
         m = compute_metrics(
-            inp.timeline, d0=config.d0, beta=config.beta, count_from=config.count_from
-        )
+            inp.timeline, d0=config.d0, beta=config.beta, count_from=config.count_from,
+            min_computations=config.min_computations,
+        )  # fmt: skip
+        _warnings(inp, m.rows, config, log, inp.name if len(inputs) > 1 else "")
         gt = gt or m.ground_truth
         rows.append(_tag(m.rows, inp))
         onsets.append(_tag(m.onsets, inp))
@@ -139,6 +174,7 @@ def collect(inputs: Sequence[DetectionsInput], config: MetricsConfig) -> ReportD
         summary=summarise(all_rows, all_onsets, config),
         ground_truth=gt,
         runs=pd.concat(runs, ignore_index=True),
+        warnings=log.lines,
     )
 
 
@@ -149,7 +185,8 @@ def metrics_document(data: ReportData) -> dict[str, Any]:
     ``tp_onsets``, ``fp_onsets``, IQRs, pooled values, F_β, diagnosis accuracy) is over
     every input together; ``groups`` repeats it per (scenario, order, channel), which is
     what to read when the inputs mix model orders or scenarios; ``robots`` lists the
-    per-file, per-run, per-robot, per-channel rows; ``inputs`` names what was read.
+    per-file, per-run, per-robot, per-channel rows (with ``computations`` and
+    ``judged``); ``inputs`` names what was read; ``warnings`` lists every warning.
     """
     cfg = data.config
     return jsonable(
@@ -157,7 +194,9 @@ def metrics_document(data: ReportData) -> dict[str, Any]:
             "d0": cfg.d0,
             "beta": cfg.beta,
             "count_from": cfg.count_from,
+            "min_computations": cfg.min_computations,
             "ground_truth": data.ground_truth,
+            "warnings": data.warnings,
             "inputs": [
                 {
                     "file": str(i.path),

@@ -27,6 +27,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
+from matplotlib.ticker import MaxNLocator
 
 from aapd_tools.model.timeline import CHANNELS
 from aapd_tools.report.collect import ReportData
@@ -62,9 +63,31 @@ def _save(fig: Figure, path: Path) -> Path:
     return path
 
 
+#: Fewer values than this are drawn as points (a box of 1-4 values is a flat line).
+MIN_BOX = 5
+
+
+def _as_points(values: np.ndarray) -> bool:
+    """Too few values for a box, or all equal (a box would be a flat line)."""
+    return 0 < len(values) and (len(values) < MIN_BOX or float(np.ptp(values)) == 0.0)
+
+
+def _points(ax, values: np.ndarray, x: float, color: str, width: float) -> None:
+    """Each value a dot, spread across the box's width (deterministic), the median a
+    short black tick."""
+    n = len(values)
+    xs = x + (np.linspace(-0.35, 0.35, n) * width if n > 1 else np.zeros(1))
+    ax.scatter(xs, values, s=16, color=color, alpha=0.85, zorder=3, edgecolors="none")
+    ax.hlines(np.median(values), x - width / 6, x + width / 6, color="black", lw=1.5, zorder=4)
+
+
 def _box(ax, data: list[np.ndarray], positions: list[float], color: str, width: float):
-    """Boxplot of the non-empty arrays; empty ones get an ``n=0`` tick mark."""
-    keep = [(d, p) for d, p in zip(data, positions, strict=True) if len(d)]
+    """Boxplot of the arrays with ≥ `MIN_BOX` values that differ; the others are drawn
+    as points (what one run can show); empty ones are left blank."""
+    for d, p in zip(data, positions, strict=True):
+        if _as_points(d):
+            _points(ax, d, p, color, width)
+    keep = [(d, p) for d, p in zip(data, positions, strict=True) if len(d) and not _as_points(d)]
     if keep:
         ax.boxplot(
             [d for d, _ in keep],
@@ -106,11 +129,27 @@ def _orders(data: ReportData) -> list[int]:
     return sorted(set(data.rows["order"].astype(int)))
 
 
+def orders_left_out(data: ReportData) -> str:
+    """Why `draw_orders` draws nothing for ``data`` ("" when it draws)."""
+    if not data.ground_truth:
+        return "no ground truth"
+    if len(_orders(data)) < 2 and len(data.runs) < 2:
+        return (
+            "one run at one model order: there are no orders or runs to compare (its "
+            "per-robot Ψ_T, Ψ_F and δ are in the Per robot table, and its timeline figure "
+            "shows when each robot was detected)"
+        )
+    return ""
+
+
+__all__ += ["orders_left_out"]
+
+
 def draw_orders(data: ReportData, path: Path) -> Path | None:
     """Fig. 6 style: row i Ψ_T (red) and Ψ_F (blue), row ii δ of TP (red) and all
     (grey) onsets, boxes per model order; one column per (channel, scenario)."""
     cols = _columns(data)
-    if not cols or not data.ground_truth:
+    if not cols or orders_left_out(data):
         return None
     titles = {i.label: i.title for i in data.inputs}
     orders = _orders(data)
@@ -172,10 +211,29 @@ def grouping_variable(data: ReportData) -> tuple[str, pd.Series]:
 __all__ += ["grouping_variable"]
 
 
+def groups_left_out(data: ReportData) -> str:
+    """Why `draw_groups` draws nothing for ``data`` ("" when it draws)."""
+    if not data.ground_truth:
+        return "no ground truth"
+    if len(data.onsets) == 0:
+        return "no detections"
+    name, xval = grouping_variable(data)
+    if len(set(xval.astype(int))) < 2:
+        return (
+            f"every run has the same {name} ({int(xval.iloc[0])}), so there is nothing to "
+            "plot it against (Figs. 7-8 compare runs that differ in swarm size or in the "
+            "number of degrading robots)"
+        )
+    return ""
+
+
+__all__ += ["groups_left_out"]
+
+
 def draw_groups(data: ReportData, path: Path) -> Path | None:
     """Figs. 7-8 style: per order (rows) and channel, δ at onsets (boxes) and the TP
     (red) / FP (blue) onset counts summed over runs, against the grouping variable."""
-    if not data.ground_truth or len(data.onsets) == 0:
+    if groups_left_out(data):
         return None
     name, xval = grouping_variable(data)
     o = data.onsets.join(xval.rename("xval"), on=["file", "run"])
@@ -203,6 +261,7 @@ def draw_groups(data: ReportData, path: Path) -> Path | None:
             ax_n.bar(pos - 0.2, tp, 0.4, color=RED, label="TP")
             ax_n.bar(pos + 0.2, fp, 0.4, color=BLUE, label="FP")
             ax_n.set_ylim(0, max([*tp, *fp, 1]) * 1.15)
+            ax_n.yaxis.set_major_locator(MaxNLocator(integer=True))  # counts: whole numbers
             for ax in (ax_d, ax_n):
                 ax.set_xticks(pos, [str(x) for x in xs], fontsize=7)
                 ax.set_xlim(-0.6, len(xs) - 0.4)

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from aapd_tools.model.judged import verdict
 from aapd_tools.model.timeline import CHANNELS
 from aapd_tools.report.collect import Group, ReportData
 from aapd_tools.report.format import MISSING, num
@@ -151,7 +152,7 @@ def _cut(df: pd.DataFrame, keep: pd.Series, what: str) -> tuple[pd.DataFrame, st
     if len(df) <= MAX_ROWS:
         return df, ""
     df = df[keep.to_numpy()]
-    note = f"\n\n_{what}: only rows with detections or faulty time shown"
+    note = f"\n\n_{what}: only rows with detections, faulty time or too few computations shown"
     if len(df) > MAX_ROWS:
         df = df.head(MAX_ROWS)
         note += f", first {MAX_ROWS}"
@@ -159,20 +160,24 @@ def _cut(df: pd.DataFrame, keep: pd.Series, what: str) -> tuple[pd.DataFrame, st
 
 
 def robots_table(data: ReportData) -> str:
-    """Per file, run, robot and channel: Ψ_T, Ψ_F, F_β, onsets, first onset, δ."""
+    """Per file, run, robot and channel: computations and verdict, Ψ_T, Ψ_F, F_β,
+    onsets, first onset, δ."""
     r = data.rows
-    keep = (r["onsets"] > 0) | (r["time_faulty_s"] > 0)
+    keep = (r["onsets"] > 0) | (r["time_faulty_s"] > 0) | ~r["judged"].astype(bool)
     r, note = _cut(r, keep, "Per-robot table")
     header = [
-        "file", "run", "robot", "channel", "faulty s", "Ψ_T", "Ψ_F", "F_β", "onsets",
-        "TP", "FP", "first onset s", "δ first", "min d_true",
+        "file", "run", "robot", "channel", "computations", "verdict", "faulty s", "Ψ_T",
+        "Ψ_F", "F_β", "onsets", "TP", "FP", "first onset s", "δ first", "min d_true",
     ]  # fmt: skip
+    n_min = data.config.min_computations
     rows = [
         [
             x.file,
             x.run,
             x.robot,
             x.channel,
+            int(x.computations),
+            verdict(int(x.computations), int(x.onsets), n_min).value,
             x.time_faulty_s,
             x.psi_t,
             x.psi_f,

@@ -19,9 +19,11 @@ T = 720  # 2 minutes at 6 Hz
 PNG = b"\x89PNG\r\n\x1a\n"
 
 
-def _detections(seed: int, order: int, healthy: float, *, gt: bool = True, diag: bool = False):
+def _detections(
+    seed: int, order: int, healthy: float, *, gt: bool = True, diag: bool = False, n_rob: int = 4
+):
     rng = np.random.default_rng(seed)
-    n_run, n_rob = 2, 4
+    n_run = 2
     d = rng.uniform(healthy, 1.0, (n_run, n_rob, 1)).repeat(T, axis=2)
     d[:, 0] = np.linspace(1.0, 0.3, T)  # robot 0 degrades
     det = d < 0.6 + 0.05 * order
@@ -84,7 +86,9 @@ def report(files, tmp_path_factory) -> Path:
 
 def test_report_writes_markdown_json_and_figures(report, files):
     names = sorted(p.name for p in report.iterdir())
-    assert {"report.md", "metrics.json", "orders.png", "groups.png", "diagnosis.png"} <= set(names)
+    assert {"report.md", "metrics.json", "orders.png", "diagnosis.png"} <= set(names)
+    # every run has N = 4: a figure against N would be one column, so it is left out
+    assert "groups.png" not in names
     timelines = [n for n in names if n.startswith("timeline-")]
     assert len(timelines) == 1  # --max-timelines 1 of 6 runs
     for n in names:
@@ -95,6 +99,18 @@ def test_report_writes_markdown_json_and_figures(report, files):
     assert "Table 2" in md and "single-degrading 0.75 < d < 1 · Y_1" in md
     assert "first 1 of 6 runs" in md
     assert "## Diagnosis" in md
+    assert "No groups.png" in md and "same swarm size N (4)" in md
+
+
+def test_groups_figure_drawn_when_swarm_size_varies(tmp_path):
+    paths = []
+    for n_rob in (4, 6):
+        tl, meta = _detections(5, 0, 0.75, n_rob=n_rob)
+        paths.append(write_timeline(tl, tmp_path / f"n{n_rob}.parquet", meta=meta))
+    r = _run(*paths, "--out", tmp_path / "rep", "--max-timelines", "0")
+    assert r.exit_code == 0, r.output
+    assert (tmp_path / "rep" / "groups.png").read_bytes().startswith(PNG)
+    assert "No groups.png" not in (tmp_path / "rep" / "report.md").read_text()
 
 
 def test_metrics_json_matches_compute_metrics(report, files):
@@ -171,7 +187,7 @@ def test_existing_folder_refused_unless_force(files, tmp_path):
         ("text", [], "not a readable Parquet"),
         ("missing", [], "no such file"),
         ("h75-o0", ["--d0", "2"], "d0"),
-        ("h75-o0", ["--count-from", "later"], "count_from"),
+        ("h75-o0", ["--beta", "0"], "beta"),
     ],
 )
 def test_bad_input_is_one_error_line(files, tmp_path, key, extra, word):
@@ -189,3 +205,21 @@ def test_cli_default_timelines_is_the_librarys():
     from aapd_tools.report import MAX_TIMELINES
 
     assert cli_report.MAX_TIMELINES == MAX_TIMELINES
+
+
+def test_count_from_is_a_choice(files, tmp_path, capsys):
+    from aapd_tools.cli.main import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(["report", str(files["h75-o0"]), "--out", str(tmp_path / "o"), "--count-from", "x"])
+    err = capsys.readouterr().err
+    assert exc.value.code == 2 and err.count("\n") == 1 and err.startswith("error: ")
+    assert "'x' is not one of 'first-computation', '0'" in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_cli_min_computations_is_the_librarys():
+    from aapd_tools.cli import report as cli_report
+    from aapd_tools.model.metrics import MIN_COMPUTATIONS
+
+    assert cli_report.MIN_COMPUTATIONS == MIN_COMPUTATIONS
