@@ -80,6 +80,9 @@ class Cache:
         self.root = Path(root) if root is not None else None
         self.hits = 0
         self.misses = 0
+        #: hits on results this process stored (a task several experiments share)
+        self.shared = 0
+        self._stored: set[tuple[str, str]] = set()
 
     def path(self, experiment: str, key: str, suffix: str = ".json") -> Path | None:
         """Where a key's file lives (None without a root)."""
@@ -99,6 +102,8 @@ class Cache:
             self.misses += 1
             return None
         self.hits += 1
+        if (experiment, key) in self._stored:
+            self.shared += 1
         return out
 
     def put(self, experiment: str, key: str, value: dict[str, Any]) -> None:
@@ -107,6 +112,7 @@ class Cache:
         if p is None:
             return
         p.parent.mkdir(parents=True, exist_ok=True)
+        self._stored.add((experiment, key))
         text = json.dumps(to_json(value), sort_keys=True)
         with atomic_file(p, force=True) as tmp:
             tmp.write_text(text, encoding="utf-8")

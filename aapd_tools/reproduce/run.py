@@ -12,7 +12,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-from aapd_tools.atomic import atomic_file
+from aapd_tools.atomic import atomic_file, check_writable, os_error_text
 from aapd_tools.errors import ConfigError, OutputError
 from aapd_tools.model.config import ModelConfig
 from aapd_tools.reproduce.cache import Cache, to_json
@@ -36,6 +36,9 @@ class ReproduceResult:
     elapsed_s: float
     tasks: int
     cache_hits: int
+    cache_shared: int = 0  # hits on results this run stored (tasks experiments share)
+    cache_dir: Path | None = None
+    quick: bool = False
 
 
 def resolve_targets(names: Sequence[str]) -> list[str]:
@@ -127,11 +130,28 @@ def reproduce(
         "elapsed_s": elapsed,
         "tasks": count["total"],
         "cache_hits": cache.hits,
+        "cache_shared": cache.shared,
+        "cache_dir": str(cache.root),
         "matching": ctx.config.matching,
         "note": None if duration_s is None else f"Runs shortened to {duration_s:g} s.",
     }
     _write(report, out / "reproduction.json", sections, header)
-    return ReproduceResult(report, sections, elapsed, count["total"], cache.hits)
+    return ReproduceResult(report, sections, elapsed, count["total"], cache.hits,
+                           cache.shared, cache.root, quick)  # fmt: skip
+
+
+def cache_line(result: ReproduceResult) -> str:
+    """How many tasks ran and where the reused ones came from, in words."""
+    earlier = result.cache_hits - result.cache_shared
+    ran = result.tasks - result.cache_hits
+    return (
+        f"{result.tasks} replicate tasks: {ran} computed, {result.cache_shared} shared "
+        f"between experiments of this run, {earlier} reused from an earlier run "
+        f"(cache: {result.cache_dir})"
+    )
+
+
+__all__ += ["cache_line"]
 
 
 def _replicates(quick: bool, replicates: int | None, duration_s: float | None) -> int:
@@ -155,7 +175,14 @@ def _out_dir(out: Path, force: bool) -> tuple[Path, Path]:
     if report.exists() and not force:
         msg = f"{report} exists already, not overwriting (use --force)"
         raise OutputError(msg)
-    out.mkdir(parents=True, exist_ok=True)
+    if not out.exists():
+        check_writable(out, folder=True)  # its parent exists and takes files
+    try:
+        out.mkdir(exist_ok=True)
+    except OSError as err:
+        msg = f"{out} not made: {os_error_text(err)}"
+        raise OutputError(msg) from None
+    check_writable(report, force=True)
     return out, report
 
 
@@ -202,6 +229,10 @@ def summary(result: ReproduceResult) -> dict[str, Any]:
             "elapsed_s": result.elapsed_s,
             "tasks": result.tasks,
             "cache_hits": result.cache_hits,
+            "cache_shared": result.cache_shared,
+            "cache_dir": str(result.cache_dir),
+            "quick": result.quick,
+            "warnings": [],
             "sections": [s.name for s in result.sections],
             "checks": {f"{s.name}: {b}": ok for s in result.sections for b, ok in s.checks},
         }

@@ -38,6 +38,18 @@ def test_report_has_the_sections_and_paper_numbers(smoke):
     assert set(doc["sections"]) == set(EXPERIMENTS)
 
 
+def test_quick_mode_says_it_is_a_smoke_test(smoke):
+    out, res = smoke
+    text = (out / "REPRODUCTION.md").read_text(encoding="utf-8")
+    assert "Quick mode: a smoke test, not the fidelity result" in text
+    assert f"cache: `{out / 'cache'}`" in text and "shared between experiments" in text
+    # the quick grids run N ∈ {3, 10} and K ∈ {1, 5}: no note about N = 2, N = 5 or K ≥ 6
+    notes = "\n".join(line for line in text.splitlines() if line.startswith("- "))
+    for note in ("FPs at N = 2", "At N = 2, Ψ_F = 1", "from N = 5 they vanish", "K ≥ 6"):
+        assert note not in notes, note
+    assert res.cache_shared <= res.cache_hits
+
+
 def test_loose_floors_on_complete_failures(smoke):
     _, res = smoke
     data = {s.name: s.data for s in res.sections}
@@ -72,18 +84,22 @@ def test_existing_report_needs_force(smoke):
     ("args", "needle"),
     [
         (["reproduce", "nope", "--out", "OUT"], "unknown experiment 'nope'"),
-        (["reproduce", "all"], "--out DIR is required"),
+        (["reproduce", "all"], "Missing option '--out'"),
         (["reproduce", "all", "--workers", "0", "--out", "OUT"], "--workers must be"),
         (["reproduce", "all", "--replicates", "0", "--out", "OUT"], "replicates must be"),
     ],
 )
-def test_bad_input_is_one_error_line(tmp_path, args, needle):
+def test_bad_input_is_one_error_line(tmp_path, capsys, args, needle):
+    from aapd_tools.cli.main import main
+
     args = [str(tmp_path / "o") if a == "OUT" else a for a in args]
-    r = runner.invoke(app, args)
-    assert r.exit_code == 2
-    assert r.stderr.startswith("error: ") and needle in r.stderr
-    assert len(r.stderr.strip().splitlines()) == 1
-    assert r.stdout == ""
+    with pytest.raises(SystemExit) as exc:
+        main(args)  # the console script: usage errors are one line too
+    out, err = capsys.readouterr()
+    assert exc.value.code == 2
+    assert err.startswith("error: ") and needle in err
+    assert len(err.strip().splitlines()) == 1
+    assert out == ""
 
 
 def test_cli_json_is_one_object_on_stdout(tmp_path):

@@ -78,8 +78,9 @@ def med(values: Sequence[float]) -> float:
 
 
 def notes(*lines: str) -> str:
-    """Markdown bullet points, one per line."""
-    return "\n".join(f"- {x}" for x in lines)
+    """Markdown bullet points, one per non-empty line (a note about grid points a run
+    did not compute, e.g. N = 2 in quick mode, is passed as "" and left out)."""
+    return "\n".join(f"- {x}" for x in lines if x)
 
 
 def training(ctx: Context) -> dict[str, Repertoire]:

@@ -172,7 +172,9 @@ def exp_complete(ctx: Context) -> Section:
                 "in turn phase and noise and most pass. The paper's 11/14 suggest a stricter "
                 "test (see the max-offset variant in `calibration`).",
                 "At N = 2, Ψ_F = 1: the healthy robot's only reference is the failed one, so "
-                "both are outliers (the paper reports FPs at small N for the same reason).",
+                "both are outliers (the paper reports FPs at small N for the same reason)."
+                if 2 in cr["ns"]
+                else "",
                 "Where Ψ_T of H3 is below 1 at small N, the reason is the paper's own: R1 is "
                 "rarely within another robot's range, so γ = r_max most of the time "
                 f"({where}, Fig. 10C).",

@@ -33,7 +33,9 @@ def exp_multi(ctx: Context) -> Section:
                 "Where we see no FPs at K ≥ 6 for orders 1-2, the reason we believe is that "
                 "our healthy robots are static in (0.75, 1) and few training ŷ come from "
                 "healthy behaviour (our training R1 alone degrades), so no ŷ stimulates "
-                "them.",
+                "them."
+                if max(ks) >= 6
+                else "",
             ),
         ]
     )

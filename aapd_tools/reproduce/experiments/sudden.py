@@ -64,8 +64,13 @@ def exp_sudden(ctx: Context) -> Section:
             "(median) for every K.",
             notes(
                 "Motor: the paper's pattern (Ψ_F = 0, Ψ_T falling with K, orders 1-2 above "
-                "order 0) is what to compare; with a majority dropped (K ≥ 6) the others "
-                "suppress every dropped robot, the tolerance the paper describes.",
+                "order 0) is what to compare"
+                + (
+                    "; with a majority dropped (K ≥ 6) the others suppress every dropped "
+                    "robot, the tolerance the paper describes."
+                    if max(ks) >= 6
+                    else "."
+                ),
                 "Sensor: where our small-K Ψ_T is well above the paper's 0, the reason we "
                 "believe is the simulator: our γ reacts to a 2/3 range drop as soon as the "
                 "robot meets others, while the paper's Gazebo set-up tolerated it; the "

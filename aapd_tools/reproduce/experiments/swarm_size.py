@@ -111,9 +111,13 @@ def exp_swarm_size(ctx: Context) -> Section:
             "above that; order 2 on X_S keeps a high FP rate for all N. Compare the "
             "FP/replicate column across N.",
             notes(
-                "With N = 2 each robot is the other's only reference, so a degrading robot "
-                "makes its healthy partner an outlier too: FPs at N = 2 are the model's, as "
-                "in the paper; from N = 5 they vanish.",
+                (
+                    "With N = 2 each robot is the other's only reference, so a degrading "
+                    "robot makes its healthy partner an outlier too: FPs at N = 2 are the "
+                    "model's, as in the paper" + ("; from N = 5 they vanish." if 5 in ns else ".")
+                )
+                if 2 in ns
+                else "",
                 "Where our order-2 sensor model shows no high FP rate, the reason we believe "
                 "is our Y_S.2: built offline from training runs (Y_S.1 detections with the "
                 "training Y), not from online runs of this experiment, so it holds fewer "
