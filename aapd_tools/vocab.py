@@ -129,6 +129,56 @@ class Algorithm(StrEnum):
     LPF = "LPF"
 
 
+# -- command-line choices (cheap to import: ``--help`` needs them) --------------------------
+__all__ += ["ExperimentName", "OutputFormat", "ScenarioName"]
+
+
+class ScenarioName(StrEnum):
+    """The simulator's named scenarios, one per experiment of the paper (``--scenario``).
+
+    `aapd_tools.sim.scenario.SCENARIOS` has one factory per member (a test holds them equal).
+    """
+
+    d0_sweep = "d0-sweep"
+    training = "training"
+    single_degrading = "single-degrading"
+    swarm_size = "swarm-size"
+    multi_degrading = "multi-degrading"
+    diagnosis = "diagnosis"
+    complete_failure = "complete-failure"
+    sudden = "sudden"
+    foraging = "foraging"
+
+
+class OutputFormat(StrEnum):
+    """Formats ``aapd simulate --format`` writes."""
+
+    parquet = "parquet"
+    mcap = "mcap"
+    rosbag2 = "rosbag2"
+    rosbag1 = "rosbag1"
+
+
+class ExperimentName(StrEnum):
+    """``aapd reproduce``'s experiments in report order, and ``all``.
+
+    `aapd_tools.reproduce.experiments.ORDER` lists the same names (a test holds them equal).
+    """
+
+    all = "all"
+    repertoires = "repertoires"
+    d0_sweep = "d0-sweep"
+    single_degrading = "single-degrading"
+    swarm_size = "swarm-size"
+    multi_degrading = "multi-degrading"
+    diagnosis = "diagnosis"
+    complete_failure = "complete-failure"
+    sudden = "sudden"
+    foraging = "foraging"
+    comparison = "comparison"
+    calibration = "calibration"
+
+
 __all__ += ["MOTOR_LABELS"]
 
 E = TypeVar("E", bound=StrEnum)

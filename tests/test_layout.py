@@ -20,7 +20,7 @@ MAX_COMMAND_LINES = 120
 #: The simulator's compiled step kernel and the numpy reference step it mirrors.
 LONG_FUNCTIONS = {("sim/step_numba.py", "_kernel"), ("sim/step_numpy.py", "step")}
 #: cli modules that are not one command each.
-CLI_SHARED = {"__init__.py", "common.py", "main.py", "options.py", "tables.py"}
+CLI_SHARED = {"__init__.py", "common.py", "main.py", "manpage.py", "options.py", "tables.py"}
 
 #: package -> packages it must not import (at module level or inside functions).
 FORBIDDEN = {

@@ -1,9 +1,13 @@
-"""What every command shares: error reporting, stderr console, progress, JSON output.
+"""What every command shares: error reporting, the two streams, progress, JSON output.
 
-User errors (`AapdError`) print one line ``error: ...`` on stderr and exit 2; warnings
-print as ``warning: ...`` lines on stderr; progress bars go to stderr and vanish when
-stderr is not a terminal; ``--json`` prints one JSON object on stdout and nothing else
-there. Only cheap modules are imported here: ``aapd --help`` loads this file.
+One stream rule for every command: results on stdout (the tables, what was written, or
+with ``--json`` the one JSON object and nothing else), progress and warnings on stderr.
+User errors (`AapdError`) print one line ``error: ...`` on stderr and exit 2, and
+nothing else; the warnings a command collects (`new_log`) print as ``warning: ...`` lines
+on stderr when it succeeds and are the ``warnings`` list of every ``--json`` object;
+progress bars vanish when stderr is not a terminal (docs/decisions.md, "Streams and
+output folders"). Only cheap modules are imported here (rich only when a console is
+first used): ``aapd --help`` loads this file.
 """
 
 from __future__ import annotations
@@ -12,29 +16,27 @@ import functools
 import json
 import sys
 from collections.abc import Callable, Iterable, Iterator
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import typer
-from rich.console import Console
-from rich.progress import (
-    BarColumn,
-    MofNCompleteColumn,
-    Progress,
-    TextColumn,
-    TimeElapsedColumn,
-    TimeRemainingColumn,
-)
 
 from aapd_tools.errors import AapdError
+
+if TYPE_CHECKING:
+    from rich.console import Console
+
+    from aapd_tools.warnlog import WarningLog
 
 __all__ = [
     "bar",
     "err_console",
     "fail",
     "handle_errors",
+    "new_log",
     "out_console",
     "print_json",
     "print_warning",
+    "print_warnings",
     "progress",
 ]
 
@@ -43,8 +45,31 @@ F = TypeVar("F", bound=Callable[..., Any])
 #: Width of tables when the stream is not a terminal (rich would use 80 and truncate).
 PIPE_WIDTH = 160
 
-err_console = Console(stderr=True, width=None if sys.stderr.isatty() else PIPE_WIDTH)
-out_console = Console(width=None if sys.stdout.isatty() else PIPE_WIDTH)
+
+class _LazyConsole:
+    """A rich `Console` made on first use (rich stays unloaded for ``--help``)."""
+
+    def __init__(self, stderr: bool) -> None:
+        self._stderr = stderr
+        self._console: Console | None = None
+
+    def _get(self) -> Console:
+        if self._console is None:
+            from rich.console import Console
+
+            stream = sys.stderr if self._stderr else sys.stdout
+            width = None if stream.isatty() else PIPE_WIDTH
+            self._console = Console(stderr=self._stderr, width=width)
+        return self._console
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._get(), name)
+
+
+#: Progress and warnings (stderr).
+err_console: Any = _LazyConsole(stderr=True)
+#: Results (stdout).
+out_console: Any = _LazyConsole(stderr=False)
 
 
 def fail(message: str, code: int = 2) -> typer.Exit:
@@ -56,7 +81,8 @@ def fail(message: str, code: int = 2) -> typer.Exit:
 
 
 def handle_errors(func: F) -> F:
-    """Decorate a command: turn `AapdError` (and a missing input file) into one line."""
+    """Decorate a command: turn `AapdError` (and running out of memory, e.g. ``aapd
+    simulate --duration 1e12``) into one ``error:`` line, exit 2."""
 
     @functools.wraps(func)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
@@ -64,6 +90,8 @@ def handle_errors(func: F) -> F:
             return func(*args, **kwargs)
         except AapdError as err:
             raise fail(str(err)) from None
+        except MemoryError as err:  # an input too big for this machine, not a bug
+            raise fail(f"not enough memory: {err or 'allocation failed'}") from None
         except KeyboardInterrupt:
             raise fail("interrupted", code=130) from None
 
@@ -72,7 +100,22 @@ def handle_errors(func: F) -> F:
 
 def print_warning(text: str) -> None:
     """Print ``warning: text`` on stderr (a library's warning, for the user)."""
-    err_console.print(f"warning: {text}", markup=False, highlight=False)
+    sys.stderr.write(f"warning: {' '.join(str(text).split())}\n")
+    sys.stderr.flush()
+
+
+def new_log() -> WarningLog:
+    """The command's warning log (printed by `print_warnings` once the command succeeds:
+    a refused command prints its one ``error:`` line and nothing else)."""
+    from aapd_tools.warnlog import WarningLog
+
+    return WarningLog()
+
+
+def print_warnings(lines: Iterable[str]) -> None:
+    """Print each warning as a ``warning: ...`` line on stderr."""
+    for line in lines:
+        print_warning(line)
 
 
 def print_json(obj: Any) -> None:
@@ -96,9 +139,18 @@ T = TypeVar("T")
 
 def progress(items: Iterable[T], *, total: int | None = None, label: str = "") -> Iterator[T]:
     """Iterate ``items`` with a rich progress bar on stderr (hidden when not a terminal)."""
-    if not err_console.is_terminal:
+    if not sys.stderr.isatty():
         yield from items
         return
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
+
     with Progress(
         TextColumn("[progress.description]{task.description}"),
         BarColumn(),

@@ -3,44 +3,70 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Annotated
 
 import typer
 
-from aapd_tools.cli.common import err_console, handle_errors, out_console, print_json
-from aapd_tools.cli.options import Force, Json, OutDir
+from aapd_tools.cli.common import (
+    err_console,
+    handle_errors,
+    new_log,
+    out_console,
+    print_json,
+    print_warnings,
+)
+from aapd_tools.cli.manpage import AapdCommand
+from aapd_tools.cli.options import Force, Json
 
 __all__ = ["demo", "register"]
 
 
 @handle_errors
 def demo(
-    out: OutDir = Path("aapd-demo"),
+    out: Annotated[
+        Path,
+        typer.Option(
+            "--out",
+            metavar="DIR",
+            help="The output folder (refused if it exists, unless --force); the default "
+            "out/demo is made under out/, which git ignores.",
+        ),
+    ] = Path("out/demo"),
     force: Force = False,
     json_out: Json = False,
 ) -> None:
-    """Simulate 10 robots (tb3_0 wears out), write the MCAP, ingest it, train Y_1, detect
-    with orders 0 and 1, print the table and write the report into OUT."""
+    """Run the main job on an embedded default and write everything into DIR.
+
+    Simulates 10 robots for 900 s (tb3_0's motors wear out), writes the MCAP, ingests
+    it, trains Y_1 on 4 training runs, detects with orders 0 and 1, prints the table and
+    writes the report.
+    """
     from aapd_tools.cli.tables import demo_robots_table, demo_summary_table
     from aapd_tools.workflows.demo import DEMO_STEPS, run_demo
 
     def on_step(name: str, i: int) -> None:
-        err_console.print(f"[{i + 1}/{len(DEMO_STEPS)}] {name}", highlight=False)
+        err_console.print(f"[{i + 1}/{len(DEMO_STEPS)}] {name}", highlight=False, markup=False)
 
-    result = run_demo(out, force=force, on_step=on_step)
+    result = run_demo(out, force=force, on_step=on_step, log=new_log())
+    print_warnings(result.warnings)
     if json_out:
         print_json(result.to_json())
         return
-    out_console.print(demo_robots_table(result.robots.to_dict(orient="records")))
-    out_console.print(demo_summary_table(result.summary))
+    say = out_console.print
+    say(demo_robots_table(result.robots.to_dict(orient="records")))
+    say(demo_summary_table(result.summary))
     sizes = ", ".join(f"{k} {v}" for k, v in result.repertoire_sizes.items())
-    out_console.print(f"Y_1: {sizes} paratopes", highlight=False)
-    out_console.print(
-        f"Report: {result.out / 'report.md'} ({len(result.files)} files in {result.out})",
+    say(f"Y_1: {sizes} paratopes", highlight=False, markup=False)
+    say(
+        f"wrote {result.out}: report {result.out / 'report.md'} and {len(result.files)} files",
         highlight=False,
+        markup=False,
     )
-    out_console.print(f"Done in {result.timings_s['total']:.1f} s", highlight=False)
+    say(f"Done in {result.timings_s['total']:.1f} s", highlight=False, markup=False)
 
 
 def register(app: typer.Typer) -> None:
     """Add ``demo`` to the application."""
-    app.command("demo")(demo)
+    app.command(
+        "demo", cls=AapdCommand, short_help="Simulate, ingest, train, detect and report in one go."
+    )(demo)

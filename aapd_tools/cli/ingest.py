@@ -1,64 +1,65 @@
 """``aapd ingest BAG... --out TELEMETRY.parquet``: bags -> a telemetry table.
 
 Several BAG arguments are parts of one recording (e.g. split files), merged in time
-order. Prints what was mapped (a table on stderr; ``--json``: one JSON object on
-stdout), and every oddity of the input as a ``warning: ...`` line on stderr.
+order; their clocks must overlap (`aapd_tools.ingest.core.check_clocks`). Prints what was
+mapped (a table on stdout; ``--json``: one JSON object), and every oddity of the input
+as a ``warning: ...`` line on stderr (`aapd_tools.workflows.ingest`).
 """
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-from typing import Annotated
-
 import typer
 
-from aapd_tools.cli.common import err_console, handle_errors, print_json
-from aapd_tools.cli.options import Force, Json, OutFile
+from aapd_tools.cli.common import (
+    handle_errors,
+    new_log,
+    out_console,
+    print_json,
+    print_warnings,
+)
+from aapd_tools.cli.manpage import AapdCommand
+from aapd_tools.cli.options import Bags, Force, Json, OutFile, TopicMapOption
 
 __all__ = ["ingest_command", "register"]
 
 
 @handle_errors
 def ingest_command(
-    bags: Annotated[
-        list[Path],
-        typer.Argument(help="MCAP files, rosbag2 folders, .db3 files or ROS 1 .bag files."),
-    ],
+    bags: Bags,
     out: OutFile,
-    topic_map: Annotated[
-        Path | None,
-        typer.Option("--topic-map", help="TOML map of topics/fields/robot ids (overrides)."),
-    ] = None,
+    topic_map: TopicMapOption = None,
     force: Force = False,
     json_out: Json = False,
 ) -> None:
-    """Read robot bags into a 6 Hz telemetry table (topics found by message type)."""
-    from aapd_tools.atomic import check_writable
-    from aapd_tools.cli.tables import ingest_table
-    from aapd_tools.ingest import ingest, load_topic_map
-    from aapd_tools.telemetry import write_table
+    """Read the bags of one recording into a 6 Hz telemetry table (Parquet).
 
-    check_writable(out, force=force)
-    tmap = load_topic_map(topic_map) if topic_map is not None else None
-    result = ingest(bags, topic_map=tmap)
-    for line in result.report.warnings:
-        sys.stderr.write(f"warning: {' '.join(line.split())}\n")
-    meta = dict(result.meta)
-    meta.setdefault("aapd.source", ", ".join(str(b) for b in bags))
-    write_table(result.telemetry, out, meta=meta, force=force)
+    Topics are found by message type (nav_msgs/msg/Odometry, Twist, BatteryState, the
+    aapd_msgs types) and robots by namespace; a topic map names other topics and fields.
+    """
+    from aapd_tools.cli.tables import ingest_table
+    from aapd_tools.workflows.ingest import ingest_files
+
+    log = new_log()
+    result, meta = ingest_files(bags, out, topic_map=topic_map, force=force, log=log)
     report = result.report
+    print_warnings(log)
     if json_out:
         print_json({"out": str(out), "rows": len(result.telemetry), "events": len(result.events),
-                    "meta": meta, **report.to_dict()})  # fmt: skip
+                    "meta": meta, **report.to_dict(), "warnings": log.lines})  # fmt: skip
         return
-    err_console.print(ingest_table(out, len(result.telemetry), report.robots))
-    err_console.print(
-        f"{report.messages} messages read, {len(result.events)} events, "
-        f"{len(report.warnings)} warnings"
+    out_console.print(ingest_table(out, len(result.telemetry), report.robots))
+    out_console.print(
+        f"wrote {out}: {report.messages} messages read, {len(result.events)} events, "
+        f"{len(log)} warnings",
+        markup=False,
+        highlight=False,
     )
 
 
 def register(app: typer.Typer) -> None:
     """Add ``aapd ingest`` to the application."""
-    app.command("ingest")(ingest_command)
+    app.command(
+        "ingest",
+        cls=AapdCommand,
+        short_help="Read the bags of one recording into a telemetry table.",
+    )(ingest_command)

@@ -2,14 +2,17 @@
 
 Each command module exposes a function ``register(app)`` that adds its commands; a
 command checks its arguments, calls one library function (imported inside the command,
-so ``aapd --help`` loads only the command line) and catches only
-`aapd_tools.errors.AapdError` (through `aapd_tools.cli.common.handle_errors`). Every
-command module is imported here by name: one that cannot be imported is an error.
+so ``aapd --help`` loads only the command line: typer and the words of
+`aapd_tools.vocab`) and catches only `aapd_tools.errors.AapdError` (through
+`aapd_tools.cli.common.handle_errors`). Help is plain text, a man page
+(`aapd_tools.cli.manpage`; docs/decisions.md, "Start-up and help"). Every command
+module is imported here by name: one that cannot be imported is an error.
 """
 
 from __future__ import annotations
 
 import sys
+from typing import Any
 
 import typer
 
@@ -21,9 +24,12 @@ __all__ = ["app", "main"]
 app = typer.Typer(
     name="aapd",
     help="Find degrading robots in swarm logs with the AAPD model.",
+    epilog="Results go to stdout, progress and warnings to stderr; every command takes "
+    "--json (one JSON object on stdout). 'aapd COMMAND --help' for a command's options.",
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    rich_markup_mode=None,
 )
 
 #: Command modules, in the order they appear in --help.
@@ -49,6 +55,28 @@ for _module in COMMAND_MODULES:
     _module.register(app)
 
 
+def _help_page(command: Any, args: list[str]) -> str | None:
+    """The help page of ``aapd --help`` / ``aapd CMD ... --help``, made without parsing.
+
+    typer coerces every parameter it parses through pydantic, whose import alone takes
+    most of the 0.3 s start-up bar (benchmarks/bench_cli_startup.py); a help page needs
+    none of that, so it is formatted straight from the command. Anything else (or an
+    unknown command) goes through typer as usual.
+    """
+    from typer._click import Context
+
+    if "--help" not in args or "--" in args[: args.index("--help")]:
+        return None
+    before = args[: args.index("--help")]
+    root = Context(command, info_name="aapd")
+    if not before:
+        return str(command.get_help(root))
+    sub = command.commands.get(before[0]) if hasattr(command, "commands") else None
+    if sub is None:
+        return None
+    return str(sub.get_help(Context(sub, info_name=before[0], parent=root)))
+
+
 def main(argv: list[str] | None = None) -> None:
     """Console-script entry point.
 
@@ -59,6 +87,11 @@ def main(argv: list[str] | None = None) -> None:
     from typer.exceptions import TyperException
 
     command = typer.main.get_command(app)
+    args = sys.argv[1:] if argv is None else list(argv)
+    page = _help_page(command, args)
+    if page is not None:
+        sys.stdout.write(page + "\n")
+        raise SystemExit(0)
     try:
         code = command.main(args=argv, prog_name="aapd", standalone_mode=False)
     except TyperException as err:

@@ -1,6 +1,9 @@
 """Options several commands share, as `Annotated` aliases: one spelling, one help text.
 
 A command declares ``force: Force = False`` instead of repeating the `typer.Option`.
+Every command that reads bags takes the same input options (`TopicMapOption`), passed
+to the one reader (`aapd_tools.ingest.load.load_input`). Each option names its value
+word (``FILE``, ``DIR``, ``MAP.toml``) for the man-page help (`aapd_tools.cli.manpage`).
 Only cheap modules are imported here (``aapd --help`` loads this file).
 """
 
@@ -13,34 +16,94 @@ import typer
 
 from aapd_tools.vocab import ChannelSelection
 
-__all__ = ["Channels", "Config", "Force", "Json", "OutDir", "OutFile", "Recordings"]
+__all__ = [
+    "Bags",
+    "Channels",
+    "Config",
+    "Force",
+    "Json",
+    "OutDir",
+    "OutFile",
+    "Recordings",
+    "TopicMapOption",
+]
 
 #: ``--force``: replace what ``--out`` names instead of refusing it.
-Force = Annotated[bool, typer.Option("--force", help="Replace an existing output.")]
+Force = Annotated[
+    bool, typer.Option("--force", help="Replace existing outputs instead of refusing them.")
+]
 
 #: ``--json``: the result as one JSON object on stdout.
 Json = Annotated[
-    bool, typer.Option("--json", help="Print one JSON object on stdout, nothing else.")
+    bool,
+    typer.Option(
+        "--json",
+        help="Print the result as one JSON object on stdout (with its 'warnings' list), "
+        "nothing else there.",
+    ),
 ]
 
 #: ``--config``: a model parameters TOML file (`aapd_tools.model.config`).
-Config = Annotated[Path | None, typer.Option("--config", help="Model parameters (TOML).")]
+Config = Annotated[
+    Path | None,
+    typer.Option(
+        "--config", metavar="AAPD.toml", help="Model parameters (TOML); default: the paper's."
+    ),
+]
 
 #: ``--channel``: motor, sensor or both.
-Channels = Annotated[ChannelSelection, typer.Option("--channel", help="Channels to run.")]
+Channels = Annotated[
+    ChannelSelection,
+    typer.Option(
+        "--channel",
+        metavar="motor|sensor|both",
+        help="Channels to run: the motors (X_M), the sensor (X_S) or both.",
+    ),
+]
+
+#: ``--topic-map``: how a bag's topics and fields map to the telemetry columns.
+TopicMapOption = Annotated[
+    Path | None,
+    typer.Option(
+        "--topic-map",
+        metavar="MAP.toml",
+        help="TOML map of topics, fields and robot ids, for bags whose topics are not "
+        "found by type (README: Topic maps).",
+    ),
+]
 
 #: ``--out`` of a command that writes one file.
 OutFile = Annotated[
-    Path, typer.Option("--out", help="The output file (refused if it exists, unless --force).")
+    Path,
+    typer.Option(
+        "--out", metavar="FILE", help="The output file (refused if it exists, unless --force)."
+    ),
 ]
 
 #: ``--out`` of a command that writes a folder.
 OutDir = Annotated[
-    Path, typer.Option("--out", help="The output folder (refused if it exists, unless --force).")
+    Path,
+    typer.Option(
+        "--out", metavar="DIR", help="The output folder (refused if it exists, unless --force)."
+    ),
 ]
 
 #: The recordings a model command reads.
 Recordings = Annotated[
     list[Path],
-    typer.Argument(help="Recordings: bags (MCAP, rosbag2, ROS 1) or telemetry Parquet files."),
+    typer.Argument(
+        metavar="INPUT",
+        help="Recordings: bags (MCAP, rosbag2 folder, .db3, ROS 1 .bag) or telemetry "
+        "Parquet files; each is its own run, named by its file stem.",
+    ),
+]
+
+#: The parts of one recording ``aapd ingest`` reads.
+Bags = Annotated[
+    list[Path],
+    typer.Argument(
+        metavar="BAG",
+        help="MCAP files, rosbag2 folders, .db3 files or ROS 1 .bag files: the parts of "
+        "one recording (their clocks must overlap).",
+    ),
 ]

@@ -7,8 +7,24 @@ from typing import Annotated
 
 import typer
 
-from aapd_tools.cli.common import bar, err_console, handle_errors, print_json, print_warning
-from aapd_tools.cli.options import Channels, Config, Force, Json, OutFile, Recordings
+from aapd_tools.cli.common import (
+    bar,
+    handle_errors,
+    new_log,
+    out_console,
+    print_json,
+    print_warnings,
+)
+from aapd_tools.cli.manpage import AapdCommand
+from aapd_tools.cli.options import (
+    Channels,
+    Config,
+    Force,
+    Json,
+    OutFile,
+    Recordings,
+    TopicMapOption,
+)
 from aapd_tools.vocab import ChannelSelection
 
 __all__ = ["register", "train_repertoire"]
@@ -20,33 +36,43 @@ def train_repertoire(
     out: OutFile,
     from_: Annotated[
         Path | None,
-        typer.Option("--from", help="Y_n to run the inputs at order n (default: order 0)."),
+        typer.Option(
+            "--from",
+            metavar="Y.parquet",
+            help="Y_n to run the inputs at order n. [default: none, order 0]",
+        ),
     ] = None,
     channel: Channels = ChannelSelection.both,
     config: Config = None,
+    topic_map: TopicMapOption = None,
     d0: Annotated[
-        float, typer.Option("--d0", help="Ground-truth threshold of the ŷ labels.")
+        float, typer.Option("--d0", metavar="X", help="Ground-truth threshold of the ŷ labels.")
     ] = 0.75,
     maintenance_log: Annotated[
         Path | None,
         typer.Option(
             "--maintenance-log",
+            metavar="LOG.csv",
             help="CSV robot,time_s,part[,run] labelling ŷ where there is no ground truth.",
         ),
     ] = None,
     force: Force = False,
     json_out: Json = False,
 ) -> None:
-    """Build Y_(n+1): run the inputs at order n (Y_n from --from, or none), keep the
-    paratopes whose population exceeded F (unless Y already holds a similar one).
+    """Build Y_(n+1) from recordings run at order n.
+
+    Runs the inputs at order n (Y_n from --from, or none) and keeps every paratope whose
+    population exceeded F, unless Y already holds a similar one.
     """
     from aapd_tools.workflows.train import train_files
 
+    log = new_log()
     res = train_files(
         inputs, out, start=from_, channel=channel, config=config, d0=d0,
-        maintenance_log=maintenance_log, force=force, on_warning=print_warning,
+        maintenance_log=maintenance_log, topic_map=topic_map, force=force, log=log,
         progress=bar("detect"),
     )  # fmt: skip
+    print_warnings(res.warnings)
     if json_out:
         print_json(
             {
@@ -56,15 +82,22 @@ def train_repertoire(
                 "labels": res.labels,
                 "candidates": res.candidates,
                 "runs": res.runs,
+                "warnings": res.warnings,
             }
         )
         return
     for c in res.channels:
         lab = ", ".join(f"{k} {v}" for k, v in sorted(res.labels[c].items())) or "none"
-        err_console.print(f"Y_{res.order} {c}: {res.sizes[c]} paratopes ({lab})", markup=False)
-    err_console.print(f"wrote {out} (from {res.candidates} candidates in {res.runs} runs)")
+        out_console.print(f"Y_{res.order} {c}: {res.sizes[c]} paratopes ({lab})", markup=False)
+    out_console.print(
+        f"wrote {out} (from {res.candidates} candidates in {res.runs} runs)", markup=False
+    )
 
 
 def register(app: typer.Typer) -> None:
     """Add ``train-repertoire`` to the application."""
-    app.command("train-repertoire")(train_repertoire)
+    app.command(
+        "train-repertoire",
+        cls=AapdCommand,
+        short_help="Learn a repertoire Y_(n+1) from order-n runs.",
+    )(train_repertoire)

@@ -7,7 +7,14 @@ from typing import Annotated
 
 import typer
 
-from aapd_tools.cli.common import err_console, handle_errors, print_json
+from aapd_tools.cli.common import (
+    handle_errors,
+    new_log,
+    out_console,
+    print_json,
+    print_warnings,
+)
+from aapd_tools.cli.manpage import AapdCommand
 from aapd_tools.cli.options import Force, Json, OutDir
 from aapd_tools.vocab import CountFrom
 
@@ -15,30 +22,44 @@ __all__ = ["register", "report"]
 
 #: Timeline figures drawn at most by default (`aapd_tools.report.MAX_TIMELINES`).
 MAX_TIMELINES = 12
+#: "Not judged" below this many computations (`aapd_tools.model.metrics.MIN_COMPUTATIONS`).
+MIN_COMPUTATIONS = 3
 
 
 @handle_errors
 def report(
     detections: Annotated[
-        list[Path], typer.Argument(help="Detections Parquet files written by `aapd detect`.")
+        list[Path],
+        typer.Argument(metavar="DETECTIONS", help="Detections Parquet files from aapd detect."),
     ],
     out: OutDir,
     force: Force = False,
     json_out: Json = False,
     d0: Annotated[
-        float, typer.Option("--d0", help="Faulty when the true coefficient d_true ≤ d0.")
+        float,
+        typer.Option("--d0", metavar="X", help="Faulty when the true coefficient d_true ≤ d0."),
     ] = 0.75,
-    beta: Annotated[float, typer.Option("--beta", help="β of the F_β score.")] = 1.0,
+    beta: Annotated[float, typer.Option("--beta", metavar="X", help="β of the F_β score.")] = 1.0,
     count_from: Annotated[
-        str,
+        CountFrom,
         typer.Option(
             "--count-from",
-            help="'first-computation' (each robot from its first computation) or '0'.",
+            metavar="first-computation|0",
+            help="Count each robot's time from its first computation, or from 0 (the run).",
         ),
-    ] = CountFrom.first_computation.value,
+    ] = CountFrom.first_computation,
     max_timelines: Annotated[
-        int, typer.Option("--max-timelines", help="Draw at most this many run timelines.")
+        int, typer.Option("--max-timelines", metavar="N", help="Draw at most N run timelines.")
     ] = MAX_TIMELINES,
+    min_computations: Annotated[
+        int,
+        typer.Option(
+            "--min-computations",
+            metavar="N",
+            min=1,
+            help="A robot × channel with fewer computations is reported as not judged.",
+        ),
+    ] = MIN_COMPUTATIONS,
 ) -> None:
     """Write DIR/report.md, DIR/metrics.json and DIR/*.png from detections files.
 
@@ -47,22 +68,32 @@ def report(
     from aapd_tools.report import summary_json, write_report
     from aapd_tools.report.format import num
 
-    result = write_report(detections, out, d0=d0, beta=beta, count_from=count_from,
-                          force=force, max_timelines=max_timelines)  # fmt: skip
+    log = new_log()
+    result = write_report(detections, out, d0=d0, beta=beta, count_from=count_from.value,
+                          force=force, max_timelines=max_timelines,
+                          min_computations=min_computations)  # fmt: skip
+    log.extend(result.warnings)
+    print_warnings(log)
     if json_out:
         print_json(summary_json(result))
         return
-    err_console.print(f"wrote {result.out} ({len(result.files)} files)")
+    say = out_console.print
+    say(f"wrote {result.out} ({len(result.files)} files)", markup=False, highlight=False)
     if not result.ground_truth:
-        err_console.print("no ground truth: metrics not computed, detections listed")
+        say("no ground truth: metrics not computed, detections listed", markup=False)
         return
     for ch, s in result.summary.items():
-        err_console.print(
+        say(
             f"{ch}: Ψ_T {num(s['psi_t'])} Ψ_F {num(s['psi_f'])} δ_TP {num(s['delta_tp'])} "
-            f"TP/FP onsets {s['tp_onsets']}/{s['fp_onsets']} (medians over all inputs)"
-        )
+            f"TP/FP onsets {s['tp_onsets']}/{s['fp_onsets']} (medians over all inputs)",
+            markup=False, highlight=False,
+        )  # fmt: skip
 
 
 def register(app: typer.Typer) -> None:
     """Add ``aapd report`` to the application."""
-    app.command("report")(report)
+    app.command(
+        "report",
+        cls=AapdCommand,
+        short_help="Write report.md, metrics.json and figures from detections.",
+    )(report)

@@ -3,15 +3,17 @@
 from __future__ import annotations
 
 import contextlib
+import sys
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-from aapd_tools.cli.common import err_console, fail, handle_errors, print_json
+from aapd_tools.cli.common import err_console, fail, handle_errors, out_console, print_json
+from aapd_tools.cli.manpage import AapdCommand
 from aapd_tools.cli.options import Force, Json
+from aapd_tools.vocab import ExperimentName, choices
 
 __all__ = ["register"]
 
@@ -19,17 +21,14 @@ __all__ = ["register"]
 @contextlib.contextmanager
 def _bar() -> Iterator[Callable[[int, int], None] | None]:
     """One rich bar on stderr (none when stderr is not a terminal)."""
-    if not err_console.is_terminal:
+    if not sys.stderr.isatty():
         yield None
         return
-    with Progress(
-        TextColumn("reproduce"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-        console=err_console,
-        transient=True,
-    ) as bar:
+    from rich import progress as rp
+
+    columns = (rp.TextColumn("reproduce"), rp.BarColumn(), rp.MofNCompleteColumn(),
+               rp.TimeElapsedColumn())  # fmt: skip
+    with rp.Progress(*columns, console=err_console._get(), transient=True) as bar:
         task = bar.add_task("reproduce", total=None)
 
         def update(done: int, total: int) -> None:
@@ -42,56 +41,61 @@ def _bar() -> Iterator[Callable[[int, int], None] | None]:
 def reproduce_command(
     experiments: Annotated[
         list[str] | None,
-        typer.Argument(help="Experiments to run (default: all); see the list below."),
+        typer.Argument(
+            metavar="EXPERIMENT",
+            help=f"Experiments to run: {', '.join(choices(ExperimentName))}. [default: all]",
+        ),
     ] = None,
     out: Annotated[
-        Path | None, typer.Option("--out", help="Output folder (REPRODUCTION.md, figures, cache).")
-    ] = None,
+        Path,
+        typer.Option(
+            "--out", metavar="DIR", help="Output folder: REPRODUCTION.md, figures/, cache/."
+        ),
+    ] = ...,  # type: ignore[assignment]
     replicates: Annotated[
-        int | None, typer.Option(help="Replicates R (default 10; quick 2).")
+        int | None,
+        typer.Option(metavar="R", help="Replicates per cell. [default: 10; 2 with --quick]"),
     ] = None,
     quick: Annotated[
-        bool, typer.Option("--quick", help="Fewer replicates, 450 s runs, coarse grids.")
+        bool,
+        typer.Option(
+            "--quick",
+            help="A smoke test (2 replicates, 450 s runs, coarse grids), not the fidelity run.",
+        ),
     ] = False,
     workers: Annotated[
-        int | None, typer.Option(help="Worker processes (default: one per core).")
+        int | None,
+        typer.Option(metavar="N", help="Worker processes. [default: one per core]"),
     ] = None,
-    seed: Annotated[int, typer.Option(help="Base run seed.")] = 0,
+    seed: Annotated[int, typer.Option(metavar="S", help="Base run seed.")] = 0,
     force: Force = False,
     json_out: Json = False,
 ) -> None:
-    """Run the paper's experiments on the simulator and write OUT/REPRODUCTION.md.
+    """Run the paper's experiments on the simulator and write DIR/REPRODUCTION.md.
 
-    Experiments: repertoires, d0-sweep, single-degrading, swarm-size, multi-degrading,
-    diagnosis, complete-failure, sudden, foraging, comparison, calibration (or all).
-    Results are cached per replicate under OUT/cache, so a rerun resumes.
+    Results are cached per replicate under DIR/cache, so a rerun resumes.
     """
-    from aapd_tools.reproduce.run import reproduce, summary
+    from aapd_tools.reproduce.run import cache_line, reproduce, summary
 
-    if out is None:
-        raise fail("--out DIR is required")
     if workers is not None and workers < 1:
         raise fail(f"--workers must be ≥ 1, got {workers}")
     with _bar() as update:
-        result = reproduce(
-            experiments or ["all"],
-            out=out,
-            replicates=replicates,
-            quick=quick,
-            workers=workers,
-            seed=seed,
-            force=force,
-            progress=update,
-        )
+        result = reproduce(experiments or ["all"], out=out, replicates=replicates,
+                           quick=quick, workers=workers, seed=seed, force=force,
+                           progress=update)  # fmt: skip
     if json_out:
         print_json(summary(result))
-    else:
-        err_console.print(
-            f"wrote {result.report} ({result.elapsed_s:.0f} s, "
-            f"{result.tasks} tasks, {result.cache_hits} cached)"
-        )
+        return
+    say = out_console.print
+    say(f"wrote {result.report} ({result.elapsed_s:.0f} s)", markup=False, highlight=False)
+    say(cache_line(result), markup=False, highlight=False)
+    if quick:
+        say("quick mode: a smoke test of the pipeline (2 replicates, short runs, coarse "
+            "grids); its numbers are not the fidelity result", markup=False)  # fmt: skip
 
 
 def register(app: typer.Typer) -> None:
     """Add ``aapd reproduce`` to the application."""
-    app.command("reproduce")(reproduce_command)
+    app.command(
+        "reproduce", cls=AapdCommand, short_help="Run the paper's experiments beside its numbers."
+    )(reproduce_command)

@@ -16,6 +16,7 @@ __all__ = [
     "detections_table",
     "ingest_table",
     "metrics_lines",
+    "print_detect",
 ]
 
 
@@ -32,18 +33,67 @@ def ingest_table(out: Any, rows: int, robots: Mapping[str, Mapping[str, Any]]) -
     return table
 
 
-def detections_table(rows: Iterable[Mapping[str, Any]]) -> Table:
-    """``aapd detect``'s per run, robot and channel summary."""
-    table = Table(title="detections")
-    for col in ("run", "robot", "channel", "detections", "first onset (s)", "detected (s)",
-                "diagnosis"):  # fmt: skip
+#: The footer of ``aapd detect``'s table: what its words mean.
+DETECT_FOOTER = (
+    "computations: times the model weighed the robot's 50 s window (one per 50 s, the "
+    "first once 50 s are recorded); verdict 'not judged': fewer than {min} computations, "
+    "'never ran': none, so the robot was not watched, not found healthy. "
+    "detections: onsets (the robot became detected); detected (s): total time the robot "
+    "was flagged (held from one computation to the next); diagnosis: the sub-class of the "
+    "matching learned paratope (left, right, both motors), 'undiagnosed' when the "
+    f"repertoire has none that matches, '{MISSING}' without detections or at order 0."
+)
+
+
+def detections_table(rows: Iterable[Mapping[str, Any]], min_computations: int = 3) -> Table:
+    """``aapd detect``'s per run, robot and channel summary, with its footer."""
+    table = Table(title="detections", caption=DETECT_FOOTER.format(min=min_computations),
+                  caption_justify="left")  # fmt: skip
+    for col in ("run", "robot", "channel", "computations", "verdict", "detections",
+                "first onset (s)", "detected (s)", "diagnosis"):  # fmt: skip
         table.add_column(col)
     for r in rows:
         table.add_row(
-            r["run"], r["robot"], r["channel"], str(r["detections"]),
-            num(r["first_onset_s"], 1), num(r["time_detected_s"], 1), r["diagnosis"] or MISSING,
+            r["run"], r["robot"], r["channel"], str(r["computations"]), r["verdict"],
+            str(r["detections"]), num(r["first_onset_s"], 1), num(r["time_detected_s"], 1),
+            r["diagnosis"] or MISSING,
         )  # fmt: skip
     return table
+
+
+def print_detect(res: Any) -> None:
+    """``aapd detect``'s result on stdout: the table, the metrics, what was not judged,
+    what was written (the detections file and the ``--annotate`` MCAP)."""
+    from aapd_tools.cli.common import out_console
+    from aapd_tools.model.metrics import MIN_COMPUTATIONS
+
+    def say(text: str) -> None:
+        out_console.print(text, markup=False, highlight=False)
+
+    out_console.print(detections_table(res.robots, MIN_COMPUTATIONS))
+    for line in metrics_lines(res.metrics or {}):
+        say(line)
+    judged = [r for r in res.robots if r["judged"]]
+    if not judged:
+        say(
+            f"Nothing could be judged: no robot × channel got {MIN_COMPUTATIONS} computations "
+            "of the model "
+            "(the first needs a full 50 s window). This is not a clean bill of health; "
+            "give a longer recording."
+        )
+    elif len(judged) < len(res.robots):
+        say(f"{len(res.robots) - len(judged)} of {len(res.robots)} robot × channel pairs "
+            "were not judged (too few computations).")  # fmt: skip
+    say(f"wrote {res.out} ({len(res.timeline)} rows, order {res.order}, "
+        f"{res.matching} matching)")  # fmt: skip
+    if res.annotated is not None:
+        a = res.annotated
+        topics = len(a.to_dict()["detection_topics"])
+        say(f"wrote {a.out}: the input's {a.input_messages} messages plus "
+            f"{a.detection_messages} detection messages on {topics} topics (open it in "
+            "Foxglove)")  # fmt: skip
+    if res.warnings:
+        say(f"{len(res.warnings)} warnings (on stderr)")
 
 
 def metrics_lines(metrics: Mapping[str, Mapping[str, Any]]) -> list[str]:
@@ -60,7 +110,10 @@ def demo_robots_table(robots: Iterable[Mapping[str, Any]]) -> Table:
     """``aapd demo``'s per robot table, orders 0 and 1 side by side."""
     table = Table(
         title="Per robot: Ψ_T, Ψ_F and first onset (s) with Y_0 (order 0) and Y_1 (order 1)",
-        box=box.SIMPLE_HEAD, pad_edge=False,
+        box=box.SIMPLE_HEAD, pad_edge=False, caption_justify="left",
+        caption="min d: the lowest true coefficient (d_true) of the run; onset: time of the "
+        "first detection (s); diag Y1: the sub-class of the matching learned paratope at the "
+        "first order-1 detection, 'undiagnosed' when none matches.",
     )  # fmt: skip
     for name in ("robot", "ch", "min d", "ΨT Y0", "ΨF Y0", "onset Y0", "ΨT Y1", "ΨF Y1",
                  "onset Y1", "diag Y1"):  # fmt: skip

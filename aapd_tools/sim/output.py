@@ -9,13 +9,13 @@ here; the bag formats are the SimResult -> bag adapters (`BAG_WRITERS`) over
 from __future__ import annotations
 
 from collections.abc import Callable
-from enum import StrEnum
 from pathlib import Path
 
 from aapd_tools.errors import SimError
 from aapd_tools.rosio.write import write_bag
 from aapd_tools.sim.result import SimResult
 from aapd_tools.telemetry import write_events, write_table
+from aapd_tools.vocab import OutputFormat
 
 __all__ = [
     "BAG_WRITERS",
@@ -30,15 +30,6 @@ __all__ = [
 
 #: Writes one replicate to a path that does not exist yet and returns it.
 Writer = Callable[[SimResult, Path], Path]
-
-
-class OutputFormat(StrEnum):
-    """Formats ``aapd simulate --format`` writes."""
-
-    parquet = "parquet"
-    mcap = "mcap"
-    rosbag2 = "rosbag2"
-    rosbag1 = "rosbag1"
 
 
 #: File extension per format ("" for rosbag2: a directory).

@@ -28,7 +28,6 @@ from __future__ import annotations
 import json
 import shutil
 import time
-import warnings
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -36,16 +35,21 @@ from typing import Any, NamedTuple
 
 import pandas as pd
 
-from aapd_tools.atomic import atomic_dir, check_writable
+from aapd_tools.atomic import atomic_dir, check_outputs
 from aapd_tools.errors import ConfigError
-from aapd_tools.model.config import ModelConfig, ModelWarning
+from aapd_tools.model.config import ModelConfig
 from aapd_tools.model.detect import run_detection
 from aapd_tools.model.metrics import compute_metrics, jsonable
 from aapd_tools.model.repertoire import Repertoire
 from aapd_tools.model.timeline import write_timeline
 from aapd_tools.model.training import train_repertoire
+from aapd_tools.warnlog import LEGACY_KEYS, META_KEY, WarningLog
 
-__all__ = ["DEMO_STEPS", "DemoConfig", "DemoResult", "robot_table", "run_demo"]
+__all__ = ["DEFAULT_OUT", "DEMO_STEPS", "DemoConfig", "DemoResult", "robot_table", "run_demo"]
+
+#: Where ``aapd demo`` writes by default: under ``out/``, the folder the README's commands
+#: write to (ignored by git); made when missing.
+DEFAULT_OUT = Path("out") / "demo"
 
 #: The steps `run_demo` reports to its ``on_step`` callback, in order.
 DEMO_STEPS = (
@@ -122,6 +126,7 @@ class DemoResult(NamedTuple):
         repertoire_sizes: ŷ per channel of Y_1.
         timings_s: seconds per step (`DEMO_STEPS`) and ``total``.
         config: the `DemoConfig` as a dict.
+        warnings: what ingest and the model reported (none on the embedded default).
     """
 
     out: Path
@@ -131,6 +136,7 @@ class DemoResult(NamedTuple):
     repertoire_sizes: dict[str, int]
     timings_s: dict[str, float]
     config: dict[str, Any]
+    warnings: tuple[str, ...] = ()
 
     def to_json(self) -> dict[str, Any]:
         """The ``--json`` object: where, what, per-order summaries, the robot rows."""
@@ -143,6 +149,7 @@ class DemoResult(NamedTuple):
                 "robots": self.robots.to_dict(orient="records"),
                 "timings_s": self.timings_s,
                 "config": self.config,
+                "warnings": list(self.warnings),
             }
         )
 
@@ -215,7 +222,7 @@ def _train(cfg: DemoConfig, model: ModelConfig) -> Repertoire:
 def _detections_meta(
     meta: dict[str, str], model: ModelConfig, order: int, y: Repertoire | None
 ) -> dict[str, str]:
-    out = {k: v for k, v in meta.items() if k != "aapd.ingest_warnings"}
+    out = {k: v for k, v in meta.items() if k not in (META_KEY, *LEGACY_KEYS)}
     out["aapd.config"] = model.to_json()
     out["aapd.order"] = str(order)
     out["aapd.repertoire"] = json.dumps(y.provenance(), sort_keys=True) if y else ""
@@ -223,11 +230,12 @@ def _detections_meta(
 
 
 def run_demo(
-    out: Path | str = "aapd-demo",
+    out: Path | str = DEFAULT_OUT,
     *,
     config: DemoConfig | None = None,
     force: bool = False,
     on_step: Callable[[str, int], None] | None = None,
+    log: WarningLog | None = None,
 ) -> DemoResult:
     """Run the demo into ``out`` (module docstring).
 
@@ -236,6 +244,7 @@ def run_demo(
         config: demo parameters (default: the embedded default).
         force: replace an existing folder.
         on_step: called with (step name, index) as each of `DEMO_STEPS` starts.
+        log: collects the warnings of ingest and the model (a new one when None).
 
     Returns:
         The `DemoResult`.
@@ -250,7 +259,11 @@ def run_demo(
     from aapd_tools.sim import simulate
 
     cfg = config or DemoConfig()
-    out = check_writable(Path(out), force=force)
+    out = Path(out)
+    if out == DEFAULT_OUT:
+        out.parent.mkdir(exist_ok=True)
+    check_outputs({"--out": out}, force=force, folders=["--out"])
+    log = log if log is not None else WarningLog()
     model = ModelConfig()
     timings: dict[str, float] = {}
     t_all = time.perf_counter()
@@ -264,8 +277,7 @@ def run_demo(
         if on_step is not None:
             on_step(DEMO_STEPS[i], i)
 
-    with atomic_dir(out, force=force) as tmp, warnings.catch_warnings():
-        warnings.simplefilter("ignore", ModelWarning)
+    with atomic_dir(out, force=force) as tmp, log.capture():
         step(0)
         sim = simulate(
             cfg.scenario, seed=cfg.seed, robots=cfg.robots, duration_s=float(cfg.duration_s)
@@ -275,6 +287,7 @@ def run_demo(
                         meta=sim.parquet_meta())  # fmt: skip
         step(2)
         ingested = ingest([bag])
+        log.extend(ingested.report.warnings)
         from aapd_tools.telemetry import write_table
 
         write_table(ingested.telemetry, tmp / "telemetry.parquet", meta=ingested.meta)
@@ -302,5 +315,6 @@ def run_demo(
     summary = {k: _summary(tl, cfg.d0) for k, tl in timelines.items()}
     sizes = {ch: y1.size(ch) for ch in y1.channels}
     return DemoResult(
-        out, files, robot_table(timelines, cfg.d0), summary, sizes, timings, asdict(cfg)
-    )
+        out, files, robot_table(timelines, cfg.d0), summary, sizes, timings, asdict(cfg),
+        tuple(log.lines),
+    )  # fmt: skip

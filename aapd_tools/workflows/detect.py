@@ -1,31 +1,45 @@
 """``aapd detect``'s job: recordings -> a detections timeline file, summaries for the user.
 
-`detect_files` refuses an existing output before any work, loads the repertoire (its
-order is the model's), runs the model over every input (`aapd_tools.workflows.inputs`),
-writes the joined timeline with the merged metadata and, when asked, an annotated MCAP
-copy of the input. `summary_rows` and `metrics_summary` shape what the command prints.
+`detect_files` checks every output before any work (`aapd_tools.atomic.check_outputs`),
+loads the repertoire (its order is the model's), runs the model over every input
+(`aapd_tools.workflows.inputs`, with the command's topic map), writes, when asked, an
+annotated MCAP copy of the input, then the joined timeline with the merged metadata and
+every warning of the run (`aapd_tools.warnlog`). `summary_rows` (with each robot ×
+channel's computations and verdict, `aapd_tools.model.judged`) and `metrics_summary`
+shape what the command prints.
 """
 
 from __future__ import annotations
 
 import json
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import pandas as pd
 
-from aapd_tools.atomic import check_writable
-from aapd_tools.errors import ModelError
+from aapd_tools.atomic import check_outputs
+from aapd_tools.errors import ModelError, OutputError
+from aapd_tools.ingest import load_topic_map
 from aapd_tools.model.config import ModelConfig, ModelWarning
 from aapd_tools.model.detect import concat_timelines, run_detection
-from aapd_tools.model.metrics import compute_metrics, has_ground_truth, jsonable
+from aapd_tools.model.judged import judgement_lines, verdict
+from aapd_tools.model.metrics import (
+    MIN_COMPUTATIONS,
+    compute_metrics,
+    has_ground_truth,
+    jsonable,
+)
 from aapd_tools.model.repertoire import Repertoire
 from aapd_tools.model.timeline import write_timeline
-from aapd_tools.units import NS_PER_S, samples_to_s
+from aapd_tools.units import NS_PER_S, SAMPLE_PERIOD_S, samples_to_s
 from aapd_tools.vocab import ChannelSelection
-from aapd_tools.workflows.inputs import Progress, iter_runs, model_warnings
+from aapd_tools.warnlog import LEGACY_KEYS, META_KEY, WarningLog
+from aapd_tools.workflows.inputs import Progress, iter_runs
+
+if TYPE_CHECKING:
+    from aapd_tools.annotate import AnnotateResult
 
 __all__ = [
     "DetectResult",
@@ -37,7 +51,7 @@ __all__ = [
 ]
 
 #: Input metadata that describes the file, not the recording (not carried over).
-_FILE_KEYS = {"aapd.schema_version", "aapd.sample_rate_hz"}
+_FILE_KEYS = {"aapd.schema_version", "aapd.sample_rate_hz", META_KEY, *LEGACY_KEYS}
 
 
 class DetectResult(NamedTuple):
@@ -51,7 +65,9 @@ class DetectResult(NamedTuple):
         meta: its ``aapd.*`` metadata.
         robots: `summary_rows` of the timeline.
         metrics: `metrics_summary` of the timeline (None without ground truth).
-        warnings: the model's warnings, once each.
+        warnings: every warning of the run (reading, model, judgement, annotate), once each.
+        judged: every robot × channel had enough computations to judge.
+        annotated: what ``--annotate`` wrote (None without it).
     """
 
     out: Path
@@ -62,6 +78,8 @@ class DetectResult(NamedTuple):
     robots: list[dict[str, Any]]
     metrics: dict[str, Any] | None
     warnings: list[str]
+    judged: bool
+    annotated: AnnotateResult | None
 
 
 def open_repertoire(path: Path | None, order: int | None) -> tuple[Repertoire | None, int]:
@@ -133,9 +151,10 @@ def detect_files(
     order: int | None = None,
     channel: ChannelSelection = ChannelSelection.both,
     config: Path | None = None,
+    topic_map: Path | None = None,
     annotate: Path | None = None,
     force: bool = False,
-    on_warning: Callable[[str], None] | None = None,
+    log: WarningLog | None = None,
     progress: Progress | None = None,
 ) -> DetectResult:
     """Run the model over recordings and write the detections timeline (module docstring).
@@ -147,51 +166,81 @@ def detect_files(
         order: the order asked for (checked against the repertoire).
         channel: which channels to run.
         config: model parameters (TOML).
+        topic_map: the topic map (TOML) for bags with other topic names.
         annotate: also write this MCAP (the input's messages plus detection topics).
         force: replace existing outputs.
-        on_warning: called with each model warning once the inputs have run.
+        log: collects every warning (reading, model, judgement, annotate); a new one
+            when None.
         progress: wraps the iteration over the inputs.
 
     Raises:
-        AapdError: an output exists, an input or the repertoire cannot be used.
+        AapdError: an output is refused, an input or the repertoire cannot be used.
     """
-    check_writable(out, force=force)
+    check_outputs({"--out": out, "--annotate": annotate}, inputs=inputs, force=force)
+    if annotate is not None and len(inputs) != 1:
+        msg = f"--annotate takes exactly one input recording, got {len(inputs)}"
+        raise OutputError(msg)
+    tmap = load_topic_map(topic_map) if topic_map is not None else None
     rep, want = open_repertoire(repertoire, order)
-    said: list[str] = []
+    log = log if log is not None else WarningLog()
     timelines: list[pd.DataFrame] = []
     configs: list[ModelConfig] = []
     metas: list[dict[str, str]] = []
-    with model_warnings(on_warning, said):
-        for item in iter_runs(inputs, config, progress=progress):
-            configs.append(item.config)
+    spans: dict[str, float] = {}
+    many = len(inputs) > 1
+    for item in iter_runs(inputs, config, topic_map=tmap, progress=progress):
+        prefix = item.run if many else ""
+        log.extend(item.warnings, prefix=prefix)
+        with log.capture(prefix=prefix):
             chans = _channels(rep, channel)
-            timelines.append(run_detection(item.table, item.config, rep, chans, item.run).timeline)
-            metas.append(item.meta)
+            res = run_detection(item.table, item.config, rep, chans, item.run)
+        timelines.append(res.timeline)
+        configs.append(item.config)
+        metas.append(item.meta)
+        t = item.table["t_ns"].to_numpy()
+        spans[item.run] = float(t.max() - t.min()) / NS_PER_S + SAMPLE_PERIOD_S
     timeline = concat_timelines(timelines)
     cfg = configs[0]
+    rows = summary_rows(timeline)
+    log.extend(
+        judgement_lines(rows, min_computations=MIN_COMPUTATIONS, span_s=spans,
+                        window_s=cfg.window_len * SAMPLE_PERIOD_S)
+    )  # fmt: skip
     meta = detections_meta(metas, cfg, want, rep, inputs)
-    write_timeline(timeline, out, meta=meta, force=force)
+    annotated = None
     if annotate is not None:
         from aapd_tools.annotate import annotate_detections
 
-        annotate_detections(inputs, timeline, annotate, meta=meta, force=force)
-    rows, metrics = summary_rows(timeline), metrics_summary(timeline)
-    return DetectResult(out, want, cfg.matching, timeline, meta, rows, metrics, said)
+        annotated = annotate_detections(inputs, timeline, annotate, meta=meta,
+                                        topic_map=tmap, force=force)  # fmt: skip
+        log.extend(annotated.warnings)
+    write_timeline(timeline, out, meta=meta | log.meta(), force=force)
+    return DetectResult(
+        out, want, cfg.matching, timeline, meta, rows, metrics_summary(timeline), log.lines,
+        all(r["judged"] for r in rows) and bool(rows), annotated,
+    )  # fmt: skip
 
 
-def summary_rows(timeline: pd.DataFrame) -> list[dict[str, Any]]:
-    """Per run, robot and channel: onsets, first onset, time detected, diagnosis."""
+def summary_rows(
+    timeline: pd.DataFrame, min_computations: int = MIN_COMPUTATIONS
+) -> list[dict[str, Any]]:
+    """Per run, robot and channel: computations, verdict, onsets, first onset, time
+    detected, diagnosis (`aapd_tools.model.judged`)."""
     rows: list[dict[str, Any]] = []
     if len(timeline) == 0:
         return rows
     for (run, robot, ch), g in timeline.groupby(["run", "robot", "channel"], observed=True):
         on = g[g["onset"]]
         diag = on["diagnosis"].astype(object).dropna()
+        n = int(g["computed"].sum())
         rows.append(
             {
                 "run": str(run),
                 "robot": str(robot),
                 "channel": str(ch),
+                "computations": n,
+                "judged": n >= min_computations,
+                "verdict": verdict(n, len(on), min_computations).value,
                 "detections": len(on),
                 "first_onset_s": float(on["t_ns"].iloc[0]) / NS_PER_S if len(on) else None,
                 "time_detected_s": samples_to_s(g["detected"].sum()),

@@ -1,7 +1,9 @@
 """A command's recordings: read bags or telemetry Parquet, name the runs, pick the config.
 
 Every input is read through `aapd_tools.ingest.load.load_input` (a telemetry Parquet
-file, or a bag ingested on the fly). The file stem names the run, so the inputs of one
+file, or a bag ingested on the fly with the command's topic map: every command that
+reads recordings takes the same input options, `aapd_tools.cli.options`), and its
+warnings come with it (`InputRun.warnings`). The file stem names the run, so the inputs of one
 command must have different stems. The model config comes from ``--config`` (or the
 defaults); a recording whose ``aapd.scenario`` says ``"algorithm": "LPF"`` runs with the
 LPF moving-robots rule unless the config file sets ``lpf`` itself.
@@ -11,18 +13,20 @@ from __future__ import annotations
 
 import json
 import tomllib
-import warnings
 from collections.abc import Callable, Iterable, Iterator, Sequence
-from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import pandas as pd
 
 from aapd_tools.errors import ModelError
 from aapd_tools.ingest.load import load_input
-from aapd_tools.model.config import ModelConfig, ModelWarning
+from aapd_tools.model.config import ModelConfig
 from aapd_tools.vocab import Algorithm
+from aapd_tools.warnlog import from_meta
+
+if TYPE_CHECKING:
+    from aapd_tools.ingest import TopicMap
 
 __all__ = [
     "InputRun",
@@ -30,7 +34,6 @@ __all__ = [
     "is_lpf",
     "iter_runs",
     "load_config",
-    "model_warnings",
     "read_input",
     "run_names",
 ]
@@ -40,16 +43,20 @@ Progress = Callable[[Iterable[Any], int], Iterable[Any]]
 
 
 class InputRun(NamedTuple):
-    """One input, read: its run name, telemetry table, model config and metadata."""
+    """One input, read: its run name, telemetry table, model config, metadata, warnings."""
 
     run: str
     table: pd.DataFrame
     config: ModelConfig
     meta: dict[str, str]
+    warnings: list[str]
 
 
-def read_input(path: Path) -> tuple[pd.DataFrame, dict[str, str]]:
-    """A telemetry table from a bag (through ingest) or a telemetry Parquet file.
+def read_input(
+    path: Path, topic_map: TopicMap | None = None
+) -> tuple[pd.DataFrame, dict[str, str]]:
+    """A telemetry table from a bag (through ingest, with ``topic_map``) or a telemetry
+    Parquet file.
 
     Raises:
         ModelError: ``path`` does not exist.
@@ -58,7 +65,7 @@ def read_input(path: Path) -> tuple[pd.DataFrame, dict[str, str]]:
     if not path.exists():
         msg = f"{path}: no such file or folder"
         raise ModelError(msg)
-    return load_input(path)
+    return load_input(path, topic_map=topic_map)
 
 
 def load_config(path: Path | None, meta: dict[str, str] | None = None) -> ModelConfig:
@@ -97,7 +104,11 @@ def run_names(inputs: Sequence[Path]) -> list[str]:
 
 
 def iter_runs(
-    inputs: Sequence[Path], config_path: Path | None, *, progress: Progress | None = None
+    inputs: Sequence[Path],
+    config_path: Path | None,
+    *,
+    topic_map: TopicMap | None = None,
+    progress: Progress | None = None,
 ) -> Iterator[InputRun]:
     """Read the inputs one at a time, each just before the caller runs it.
 
@@ -107,31 +118,5 @@ def iter_runs(
     if progress is not None:
         pairs = progress(pairs, len(inputs))
     for path, run in pairs:
-        table, meta = read_input(path)
-        yield InputRun(run, table, load_config(config_path, meta), meta)
-
-
-@contextmanager
-def model_warnings(
-    on_warning: Callable[[str], None] | None, into: list[str]
-) -> Iterator[list[str]]:
-    """Collect the `ModelWarning`s of the block, once each, when it ends without error.
-
-    Each new message is appended to ``into`` and passed to ``on_warning``, in the order
-    they were raised; other warnings are shown as usual. A block that raises reports
-    none of them (the error is what the user reads).
-    """
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", ModelWarning)
-        yield into
-    seen: set[str] = set()
-    for w in caught:
-        if issubclass(w.category, ModelWarning):
-            text = str(w.message)
-            if text not in seen:
-                seen.add(text)
-                into.append(text)
-                if on_warning is not None:
-                    on_warning(text)
-        else:
-            warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+        table, meta = read_input(path, topic_map)
+        yield InputRun(run, table, load_config(config_path, meta), meta, from_meta(meta))

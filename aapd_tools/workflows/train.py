@@ -8,17 +8,19 @@ maintenance log where there is none (`aapd_tools.model.diagnosis`).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
-from aapd_tools.atomic import check_writable
+from aapd_tools.atomic import check_outputs
 from aapd_tools.errors import ModelError
+from aapd_tools.ingest import load_topic_map
 from aapd_tools.model.diagnosis import log_labeller, read_maintenance_log
 from aapd_tools.model.repertoire import Repertoire
 from aapd_tools.model.training import gather_candidates
 from aapd_tools.vocab import ChannelSelection
-from aapd_tools.workflows.inputs import Progress, iter_runs, model_warnings
+from aapd_tools.warnlog import WarningLog
+from aapd_tools.workflows.inputs import InputRun, Progress, iter_runs
 
 __all__ = ["TrainResult", "train_files"]
 
@@ -35,7 +37,7 @@ class TrainResult(NamedTuple):
         labels: per channel, how many ŷ carry each label.
         candidates: candidates offered to Y.
         runs: recordings read.
-        warnings: the model's warnings, once each.
+        warnings: every warning of the run (reading the inputs, the model), once each.
     """
 
     out: Path
@@ -58,8 +60,9 @@ def train_files(
     config: Path | None = None,
     d0: float = 0.75,
     maintenance_log: Path | None = None,
+    topic_map: Path | None = None,
     force: bool = False,
-    on_warning: Callable[[str], None] | None = None,
+    log: WarningLog | None = None,
     progress: Progress | None = None,
 ) -> TrainResult:
     """Build Y_(n+1) from recordings and write it (module docstring).
@@ -72,31 +75,40 @@ def train_files(
         config: model parameters (TOML).
         d0: ground-truth threshold of the labels.
         maintenance_log: CSV of repairs labelling ŷ where there is no ground truth.
+        topic_map: the topic map (TOML) for bags with other topic names.
         force: replace an existing output.
-        on_warning: called with each model warning once the inputs have run.
+        log: collects every warning; a new one when None.
         progress: wraps the iteration over the inputs.
 
     Raises:
         AapdError: the output exists, an input, ``start`` or the log cannot be used.
     """
-    check_writable(out, force=force)
+    check_outputs({"--out": out}, inputs=[*inputs, start, maintenance_log], force=force)
+    tmap = load_topic_map(topic_map) if topic_map is not None else None
     prev = Repertoire.load(start) if start is not None else None
-    log = read_maintenance_log(maintenance_log) if maintenance_log is not None else None
+    repairs = read_maintenance_log(maintenance_log) if maintenance_log is not None else None
     channels = tuple(c.value for c in channel.channels)
     if prev is not None:
         missing = [c for c in channels if c not in prev.channels]
         if missing:
             msg = f"--from repertoire holds no {missing[0]} channel; use --channel"
             raise ModelError(msg)
-    said: list[str] = []
-    with model_warnings(on_warning, said):
-        runs = ((r.run, r.table, r.config) for r in iter_runs(inputs, config, progress=progress))
-        found = gather_candidates(runs, repertoire=prev, channels=channels)
-    rep = found.build(d0=d0, labeller=log_labeller(log) if log is not None else None)
+    log = log if log is not None else WarningLog()
+    many = len(inputs) > 1
+
+    def runs(items: Iterator[InputRun]) -> Iterator[tuple[str, Any, Any]]:
+        for r in items:
+            log.extend(r.warnings, prefix=r.run if many else "")
+            yield r.run, r.table, r.config
+
+    with log.capture():
+        items = iter_runs(inputs, config, topic_map=tmap, progress=progress)
+        found = gather_candidates(runs(items), repertoire=prev, channels=channels)
+    rep = found.build(d0=d0, labeller=log_labeller(repairs) if repairs is not None else None)
     rep.save(out, force=force)
     sizes = {c: rep.size(c) for c in found.channels}
     labels = {c: rep.info[c]["label"].value_counts().to_dict() for c in found.channels}
     return TrainResult(
         out, found.order, rep, found.channels, sizes, labels, len(found.candidates),
-        len(inputs), said,
+        len(inputs), log.lines,
     )  # fmt: skip

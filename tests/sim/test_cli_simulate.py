@@ -27,7 +27,10 @@ def test_simulate_parquet_with_manifest(tmp_path: Path) -> None:
     )  # fmt: skip
     assert res.exit_code == 0, res.output
     manifest = json.loads(res.stdout)
-    assert manifest == json.loads((out / "manifest.json").read_text()) | {"out": str(out)}
+    assert manifest == json.loads((out / "manifest.json").read_text()) | {
+        "out": str(out),
+        "warnings": [],
+    }
     assert manifest["scenario"] == "single-degrading" and manifest["format"] == "parquet"
     assert manifest["params"]["channel"] == "sensor"
     assert manifest["params"]["healthy_range"] == [0.85, 1.0]

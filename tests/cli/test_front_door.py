@@ -1,0 +1,312 @@
+"""Issue 11's bars on bags of our own: every trap a new user fell into, closed.
+
+Each command runs through ``aapd_tools.cli.main.main`` (the console script), so a usage
+error and a library error take the path a user's shell takes. The bags are written in
+tmp_path with the project's own writers (simulator + `aapd_tools.rosio.write.write_bag`).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+
+from aapd_tools.cli.main import main
+from aapd_tools.model.timeline import read_timeline
+from aapd_tools.rosio.write import write_bag
+from aapd_tools.sim import simulate
+from aapd_tools.telemetry import read_meta, write_table
+
+
+def aapd(capsys, *argv: object) -> tuple[int, str, str]:
+    """Run ``aapd argv...``: (exit status, stdout, stderr); a traceback fails the test."""
+    with pytest.raises(SystemExit) as exc:
+        main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    assert "Traceback" not in out + err
+    code = exc.value.code or 0
+    assert code in (0, 2), (argv, out, err)
+    if code == 2:
+        lines = err.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("error: "), err
+    return int(code), out, err
+
+
+@pytest.fixture(scope="module")
+def bags(tmp_path_factory) -> dict[str, Path]:
+    """A 170 s recording (3 computations), a 20 s one (none), a cut-short copy, and a
+    telemetry Parquet without battery, power and handshake data."""
+    root = tmp_path_factory.mktemp("front")
+    out = {}
+    for name, seconds in (("long", 170.0), ("short", 20.0)):
+        run = simulate("single-degrading", seed=3, robots=4, duration_s=seconds)[0]
+        out[name] = write_bag(run.telemetry, run.events, root / f"{name}.mcap", fmt="mcap",
+                              meta=run.parquet_meta())  # fmt: skip
+        if name == "long":
+            bare = run.telemetry.copy()
+            bare[["battery", "power", "gamma"]] = np.nan
+            out["bare"] = write_table(bare, root / "bare.parquet")
+    whole = out["long"].read_bytes()
+    (root / "cut.mcap").write_bytes(whole[: int(len(whole) * 0.6)])
+    out["cut"] = root / "cut.mcap"
+    return out
+
+
+def _json(out: str) -> dict:
+    lines = out.strip().splitlines()
+    assert len(lines) == 1, out  # one JSON object, nothing else on stdout
+    return json.loads(lines[0])
+
+
+def test_cut_short_mcap_warns_everywhere(capsys, bags, tmp_path):
+    det = tmp_path / "det.parquet"
+    code, out, err = aapd(capsys, "detect", bags["cut"], "--out", det, "--json")
+    assert code == 0
+    doc = _json(out)
+    cut = [w for w in doc["warnings"] if "cut.mcap" in w and "truncated" in w]
+    assert cut, doc["warnings"]
+    assert f"warning: {cut[0]}" in err  # on stderr too
+    _, meta = read_timeline(det)
+    assert cut[0] in json.loads(meta["aapd.warnings"])  # in the detections file
+    rep = tmp_path / "rep"
+    code, out, _ = aapd(capsys, "report", det, "--out", rep, "--json", "--max-timelines", "0")
+    assert code == 0 and cut[0] in _json(out)["warnings"]
+    assert cut[0] in json.loads((rep / "metrics.json").read_text())["warnings"]
+    assert (
+        "## Warnings" in (rep / "report.md").read_text()
+        and cut[0] in (rep / "report.md").read_text()
+    )
+
+
+def test_warnings_survive_ingest_then_detect(capsys, bags, tmp_path):
+    tele = tmp_path / "t.parquet"
+    code, out, err = aapd(capsys, "ingest", bags["cut"], "--out", tele)
+    assert code == 0 and "wrote" in out and "truncated" in err
+    assert "truncated" in read_meta(tele)["aapd.warnings"]
+    code, out, _ = aapd(capsys, "detect", tele, "--out", tmp_path / "d.parquet", "--json")
+    assert any("truncated" in w for w in _json(out)["warnings"])
+
+
+def test_too_short_to_judge_is_never_a_clean_result(capsys, bags, tmp_path):
+    det = tmp_path / "short-det.parquet"
+    code, out, _ = aapd(capsys, "detect", bags["short"], "--out", det, "--json")
+    doc = _json(out)
+    assert code == 0 and doc["judged"] is False and doc["warnings"]
+    assert {r["verdict"] for r in doc["robots"]} == {"never ran"}
+    assert all(r["computations"] == 0 and not r["judged"] for r in doc["robots"])
+    assert any("never ran" in w and "spans 20.0 s" in w for w in doc["warnings"])
+    code, out, _ = aapd(capsys, "detect", bags["short"], "--out", det, "--force")
+    assert "Nothing could be judged" in out and "never ran" in out
+    rep = tmp_path / "rep"
+    aapd(capsys, "report", det, "--out", rep, "--max-timelines", "0")
+    metrics = json.loads((rep / "metrics.json").read_text())
+    assert metrics["min_computations"] == 3 and metrics["warnings"]
+    assert {r["judged"] for r in metrics["robots"]} == {False}
+    assert "never ran" in (rep / "report.md").read_text()
+
+
+def test_long_enough_is_judged_and_min_computations_is_a_choice(capsys, bags, tmp_path):
+    det = tmp_path / "d.parquet"
+    _, out, _ = aapd(capsys, "detect", bags["long"], "--out", det, "--json")
+    doc = _json(out)
+    assert doc["judged"] is True and {r["computations"] for r in doc["robots"]} == {3}
+    assert not any("judge" in w for w in doc["warnings"])
+    aapd(capsys, "report", det, "--out", tmp_path / "r", "--min-computations", "4",
+         "--max-timelines", "0")  # fmt: skip
+    metrics = json.loads((tmp_path / "r" / "metrics.json").read_text())
+    assert {r["judged"] for r in metrics["robots"]} == {False}
+    assert metrics["summary"]["motor"]["not_judged"] == 4
+
+
+def test_every_output_is_checked_before_any_work(capsys, bags, tmp_path):
+    exists = tmp_path / "exists.mcap"
+    exists.write_bytes(b"mine")
+    before = sorted(tmp_path.iterdir())
+    for args in (
+        ["--out", tmp_path / "a.parquet", "--annotate", exists],
+        ["--out", tmp_path / "same.mcap", "--annotate", tmp_path / "same.mcap"],
+        ["--out", bags["long"]],  # the input itself, even with --force
+        ["--out", tmp_path, "--force"],  # a folder is never replaced by a file
+    ):
+        force = ["--force"] if bags["long"] in args else []
+        code, _, err = aapd(capsys, "detect", bags["long"], *args, *force)
+        assert code == 2, args
+        assert sorted(tmp_path.iterdir()) == before, err
+    assert exists.read_bytes() == b"mine" and bags["long"].stat().st_size > 0
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["ingest", "BAG", "--out", "/proc/x.parquet"],
+        ["detect", "BAG", "--out", "/proc/x.parquet"],
+        ["train-repertoire", "BAG", "--out", "/proc/y.parquet"],
+        ["report", "DET", "--out", "/proc/rep"],
+        ["simulate", "--scenario", "training", "--duration", "5", "--out", "/proc/sim"],
+        ["demo", "--out", "/proc/demo"],
+        ["reproduce", "comparison", "--quick", "--out", "/proc/repro/x"],
+    ],
+)
+def test_no_temp_file_where_no_file_can_be_made(capsys, bags, tmp_path, argv):
+    det = tmp_path / "det.parquet"
+    det_args = ["detect", bags["long"], "--out", det]
+    if "DET" in argv:
+        aapd(capsys, *det_args)
+    argv = [{"BAG": bags["long"], "DET": det}.get(a, a) for a in argv]
+    code, _, err = aapd(capsys, *argv)
+    assert code == 2 and "/proc" in err
+
+
+def test_no_input_allocates_without_bound(capsys, tmp_path):
+    code, _, err = aapd(capsys, "simulate", "--scenario", "training", "--duration", "1e12",
+                        "--out", tmp_path / "sim")  # fmt: skip
+    assert code == 2 and "not enough memory" in err and list(tmp_path.iterdir()) == []
+
+
+def test_an_os_error_while_writing_is_one_line_and_leaves_nothing(capsys, bags, tmp_path):
+    import pyarrow.parquet as pq
+
+    def full(*args, **kwargs):
+        raise OSError(28, "No space left on device")
+
+    mp = pytest.MonkeyPatch()
+    mp.setattr(pq, "write_table", full)
+    try:
+        code, _, err = aapd(capsys, "detect", bags["long"], "--out", tmp_path / "d.parquet")
+    finally:
+        mp.undo()
+    assert code == 2 and "No space left on device" in err
+    assert list(tmp_path.iterdir()) == []  # no temporary file left
+
+
+def test_annotate_from_parquet_writes_only_what_the_input_held(capsys, bags, tmp_path):
+    out = tmp_path / "a.mcap"
+    code, text, _ = aapd(capsys, "detect", bags["bare"], "--out", tmp_path / "d.parquet",
+                         "--annotate", out)  # fmt: skip
+    assert code == 0 and f"wrote {out}" in text
+    with out.open("rb") as f:
+        topics = {c.topic for c in make_reader(f).get_summary().channels.values()}
+    robots = [f"tb3_{i}" for i in range(4)]
+    assert {f"/{r}/odom" for r in robots} <= topics
+    assert {f"/{r}/aapd/detection" for r in robots} <= topics
+    for suffix in ("battery_state", "handshake"):  # no battery, no handshake in the input
+        assert not any(t.endswith(suffix) for t in topics), topics
+    assert "/swarm/events" not in topics  # a Parquet input holds no events
+
+
+def _pose_twist_bag(path: Path, seconds: float = 60.0) -> Path:
+    """Two robots on PoseStamped ``/rN/location`` + TwistStamped ``/rN/velocity`` (no
+    Odometry, as the TurtleBot3 sample of ros_amr_interop), written with mcap's writer."""
+    import mcap.writer
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.LATEST)
+    t = store.types
+    w_rng = np.random.default_rng(0)
+    with path.open("wb") as f:
+        w = mcap.writer.Writer(f)
+        w.start(profile="ros2", library="test")
+        chans = {}
+        for typ in ("geometry_msgs/msg/PoseStamped", "geometry_msgs/msg/TwistStamped"):
+            text = store.generate_msgdef(typ, ros_version=2)[0]
+            sid = w.register_schema(typ, "ros2msg", text.encode())
+            for r in ("r1", "r2"):
+                topic = f"/{r}/location" if "Pose" in typ else f"/{r}/velocity"
+                chans[(r, typ)] = w.register_channel(topic, "cdr", sid)
+        for k in range(int(seconds * 6)):
+            ns = 1_600_000_000_000_000_000 + k * 10**9 // 6
+            stamp = t["builtin_interfaces/msg/Time"](ns // 10**9, ns % 10**9)
+            hdr = t["std_msgs/msg/Header"](stamp, "map")
+            for r in ("r1", "r2"):
+                p = t["geometry_msgs/msg/Pose"](
+                    t["geometry_msgs/msg/Point"](0.01 * k, 0.0, 0.0),
+                    t["geometry_msgs/msg/Quaternion"](0.0, 0.0, 0.0, 1.0),
+                )
+                vec = t["geometry_msgs/msg/Vector3"]
+                tw = t["geometry_msgs/msg/Twist"](
+                    vec(0.2 + 0.01 * w_rng.standard_normal(), 0.0, 0.0), vec(0.0, 0.0, 0.1)
+                )
+                for typ, msg in (
+                    ("geometry_msgs/msg/PoseStamped", t["geometry_msgs/msg/PoseStamped"](hdr, p)),
+                    (
+                        "geometry_msgs/msg/TwistStamped",
+                        t["geometry_msgs/msg/TwistStamped"](hdr, tw),
+                    ),
+                ):
+                    data = bytes(store.serialize_cdr(msg, typ))
+                    w.add_message(chans[(r, typ)], log_time=ns, data=data, publish_time=ns)
+        w.finish()
+    return path
+
+
+def test_detect_takes_the_topic_map(capsys, tmp_path):
+    """A bag without Odometry: refused in one line that says what it saw and about
+    --topic-map; ``aapd detect BAG --topic-map MAP`` reads it."""
+    bag = _pose_twist_bag(tmp_path / "poses.mcap")
+    code, _, err = aapd(capsys, "detect", bag, "--out", tmp_path / "d.parquet")
+    assert code == 2 and "no odometry topic" in err and "--topic-map" in err
+    assert "/r1/location [geometry_msgs/msg/PoseStamped]" in err  # what it saw
+    tmap = tmp_path / "map.toml"
+    tmap.write_text(
+        '[robots.one]\npose = "/r1/location"\ntwist = "/r1/velocity"\n'
+        '[robots.two]\npose = "/r2/location"\ntwist = "/r2/velocity"\n'
+    )
+    code, out, _ = aapd(capsys, "detect", bag, "--topic-map", tmap, "--out",
+                        tmp_path / "d.parquet", "--json")  # fmt: skip
+    doc = _json(out)
+    assert code == 0 and {r["robot"] for r in doc["robots"]} == {"one", "two"}
+    assert {r["computations"] for r in doc["robots"]} == {1}  # 60 s: one computation
+    code, out, _ = aapd(capsys, "train-repertoire", bag, "--topic-map", tmap, "--out",
+                        tmp_path / "y.parquet", "--json")  # fmt: skip
+    assert code == 0 and _json(out)["runs"] == 1
+
+
+def test_every_json_has_warnings(capsys, bags, tmp_path):
+    for argv in (
+        ["simulate", "--scenario", "training", "--duration", "5", "--robots", "2",
+         "--out", tmp_path / "s"],
+        ["ingest", bags["long"], "--out", tmp_path / "t.parquet"],
+        ["detect", bags["long"], "--out", tmp_path / "d.parquet"],
+        ["train-repertoire", bags["long"], "--out", tmp_path / "y.parquet"],
+        ["report", tmp_path / "d.parquet", "--out", tmp_path / "r", "--max-timelines", "0"],
+    ):  # fmt: skip
+        code, out, _ = aapd(capsys, *argv, "--json")
+        assert code == 0 and isinstance(_json(out)["warnings"], list), argv
+
+
+def test_results_on_stdout_progress_and_warnings_on_stderr(capsys, bags, tmp_path):
+    code, out, err = aapd(capsys, "simulate", "--scenario", "training", "--duration", "5",
+                          "--robots", "2", "--out", tmp_path / "s")  # fmt: skip
+    assert code == 0 and out.startswith(f"wrote {tmp_path / 's'}") and err == ""
+    code, out, err = aapd(capsys, "ingest", bags["long"], "--out", tmp_path / "t.parquet")
+    assert "tb3_0" in out and "wrote" in out
+    assert all(line.startswith("warning: ") for line in err.splitlines())
+    code, out, _ = aapd(capsys, "detect", bags["long"], "--out", tmp_path / "d.parquet")
+    assert "detected (s): total time the robot was flagged" in out  # the table's footer
+    assert "'undiagnosed'" in out
+
+
+HELP_COMMANDS = ("", "simulate", "ingest", "detect", "train-repertoire", "report", "demo",
+                 "reproduce")  # fmt: skip
+
+
+@pytest.mark.parametrize("cmd", HELP_COMMANDS)
+def test_help_reads_like_a_man_page(capsys, cmd):
+    code, out, err = aapd(capsys, *([cmd] if cmd else []), "--help")
+    assert code == 0 and err == ""
+    for bad in ("<bool>", "<list[", "{", "``", "<path>", "<int>", "see the list below"):
+        assert bad not in out, (cmd, bad)
+    assert out.startswith("Usage: aapd")
+
+
+def test_help_shows_defaults_and_choices(capsys):
+    _, out, _ = aapd(capsys, "simulate", "--help")
+    assert "--robots N" in out and "[default: 10]" in out and "[default: 900]" in out
+    _, out, _ = aapd(capsys, "report", "--help")
+    assert "--count-from first-computation|0" in out
+    _, out, _ = aapd(capsys, "detect", "--help")
+    assert out.splitlines()[0] == "Usage: aapd detect INPUT... --out FILE [OPTIONS]"
+    assert "--order 0|1|2" in out and "--topic-map MAP.toml" in out
