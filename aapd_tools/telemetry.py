@@ -212,7 +212,8 @@ def validate(df: pd.DataFrame) -> None:
     """Check a telemetry table against the contract; raise naming the first bad column.
 
     Checks presence, dtype and nullability of every column in `COLUMNS` order, no extra
-    columns, sorting by (robot, t_ns) with strictly increasing ``t_ns`` per robot, and
+    columns, no negative ``t_ns`` (before the recording start), sorting by (robot, t_ns)
+    with strictly increasing ``t_ns`` per robot, and
     ``d_*`` within [0, 1] where present.
 
     Raises:
@@ -224,6 +225,13 @@ def validate(df: pd.DataFrame) -> None:
     codes = df["robot"].cat.codes.to_numpy()
     names = np.asarray(df["robot"].cat.categories, dtype=object)[codes]
     t = df["t_ns"].to_numpy()
+    if (t < 0).any():  # t_ns counts from the recording start
+        robot = names[int(np.argmax(t < 0))]
+        msg = (
+            f"telemetry: {int((t < 0).sum())} samples (robot {robot} first) lie before the "
+            "recording start (negative t_ns); re-ingest the bag or shift the table"
+        )
+        raise TelemetryError(msg)
     same = names[1:] == names[:-1]
     if np.any(same & (t[1:] <= t[:-1])):
         msg = "telemetry: column 't_ns' must increase strictly within each robot"

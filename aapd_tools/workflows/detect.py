@@ -176,7 +176,8 @@ def detect_files(
     Raises:
         AapdError: an output is refused, an input or the repertoire cannot be used.
     """
-    check_outputs({"--out": out, "--annotate": annotate}, inputs=inputs, force=force)
+    given = [*inputs, repertoire, config, topic_map]
+    check_outputs({"--out": out, "--annotate": annotate}, inputs=given, force=force)
     if annotate is not None and len(inputs) != 1:
         msg = f"--annotate takes exactly one input recording, got {len(inputs)}"
         raise OutputError(msg)

@@ -83,7 +83,8 @@ def train_files(
     Raises:
         AapdError: the output exists, an input, ``start`` or the log cannot be used.
     """
-    check_outputs({"--out": out}, inputs=[*inputs, start, maintenance_log], force=force)
+    given = [*inputs, start, maintenance_log, config, topic_map]
+    check_outputs({"--out": out}, inputs=given, force=force)
     tmap = load_topic_map(topic_map) if topic_map is not None else None
     prev = Repertoire.load(start) if start is not None else None
     repairs = read_maintenance_log(maintenance_log) if maintenance_log is not None else None

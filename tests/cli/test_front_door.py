@@ -166,6 +166,20 @@ def test_no_input_allocates_without_bound(capsys, tmp_path):
     assert code == 2 and "not enough memory" in err and list(tmp_path.iterdir()) == []
 
 
+def test_samples_before_the_start_are_refused_not_dropped(capsys, bags, tmp_path):
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from aapd_tools.telemetry import read_table
+
+    table, _ = read_table(bags["bare"])
+    table["t_ns"] -= 10**9  # the first second now lies before the recording start
+    bad = tmp_path / "early.parquet"
+    pq.write_table(pa.Table.from_pandas(table, preserve_index=False), bad)
+    code, _, err = aapd(capsys, "detect", bad, "--out", tmp_path / "d.parquet")
+    assert code == 2 and "before the recording start" in err and "tb3_0" in err
+
+
 def test_an_os_error_while_writing_is_one_line_and_leaves_nothing(capsys, bags, tmp_path):
     import pyarrow.parquet as pq
 
