@@ -35,8 +35,8 @@ from typing import Any, NamedTuple
 
 import pandas as pd
 
-from aapd_tools.atomic import atomic_dir, check_outputs
-from aapd_tools.errors import ConfigError
+from aapd_tools.atomic import atomic_dir, check_outputs, os_error_text
+from aapd_tools.errors import ConfigError, OutputError
 from aapd_tools.model.config import ModelConfig
 from aapd_tools.model.detect import run_detection
 from aapd_tools.model.metrics import compute_metrics, jsonable
@@ -260,8 +260,13 @@ def run_demo(
 
     cfg = config or DemoConfig()
     out = Path(out)
-    if out == DEFAULT_OUT:
-        out.parent.mkdir(exist_ok=True)
+    if out == DEFAULT_OUT and not out.parent.is_dir():
+        check_outputs({"--out": out.parent}, folders=["--out"])
+        try:
+            out.parent.mkdir()
+        except OSError as err:
+            msg = f"{out.parent} not made: {os_error_text(err)}"
+            raise OutputError(msg) from None
     check_outputs({"--out": out}, force=force, folders=["--out"])
     log = log if log is not None else WarningLog()
     model = ModelConfig()
