@@ -83,9 +83,12 @@ def report(
         say("no ground truth: metrics not computed, detections listed", markup=False)
         return
     for ch, s in result.summary.items():
+        unjudged = s.get("not_judged", 0)
         say(
             f"{ch}: Ψ_T {num(s['psi_t'])} Ψ_F {num(s['psi_f'])} δ_TP {num(s['delta_tp'])} "
-            f"TP/FP onsets {s['tp_onsets']}/{s['fp_onsets']} (medians over all inputs)",
+            f"TP/FP onsets {s['tp_onsets']}/{s['fp_onsets']} (medians over all inputs)"
+            + (f"; {unjudged} of {s['robots']} robot rows not judged (too few computations)"
+               if unjudged else ""),
             markup=False, highlight=False,
         )  # fmt: skip
 

@@ -39,8 +39,9 @@ DETECT_FOOTER = (
     "first once 50 s are recorded); verdict 'not judged': fewer than {min} computations, "
     "'never ran': none, so the robot was not watched, not found healthy. "
     "detections: onsets (the robot became detected); detected (s): total time the robot "
-    "was flagged (held from one computation to the next); diagnosis: the sub-class of the "
-    "matching learned paratope (left, right, both motors), 'undiagnosed' when the "
+    "was flagged (held from one computation to the next; '–' where the model never "
+    "ran); diagnosis: the sub-class of the matching learned paratope (left, right, both "
+    "motors), 'undiagnosed' when the "
     f"repertoire has none that matches, '{MISSING}' without detections or at order 0."
 )
 
@@ -55,7 +56,8 @@ def detections_table(rows: Iterable[Mapping[str, Any]], min_computations: int = 
     for r in rows:
         table.add_row(
             r["run"], r["robot"], r["channel"], str(r["computations"]), r["verdict"],
-            str(r["detections"]), num(r["first_onset_s"], 1), num(r["time_detected_s"], 1),
+            str(r["detections"]), num(r["first_onset_s"], 1),
+            num(r["time_detected_s"] if r["computations"] else None, 1),  # never ran: –
             r["diagnosis"] or MISSING,
         )  # fmt: skip
     return table
@@ -75,12 +77,9 @@ def print_detect(res: Any) -> None:
         say(line)
     judged = [r for r in res.robots if r["judged"]]
     if not judged:
-        say(
-            f"Nothing could be judged: no robot × channel got {MIN_COMPUTATIONS} computations "
-            "of the model "
-            "(the first needs a full 50 s window). This is not a clean bill of health; "
-            "give a longer recording."
-        )
+        say(f"Nothing could be judged: no robot × channel got {MIN_COMPUTATIONS} computations "
+            "of the model (the first needs a full 50 s window).")  # fmt: skip
+        say("This is not a clean bill of health; give a longer recording.")
     elif len(judged) < len(res.robots):
         say(f"{len(res.robots) - len(judged)} of {len(res.robots)} robot × channel pairs "
             "were not judged (too few computations).")  # fmt: skip

@@ -64,6 +64,13 @@ def _iqr(s: dict[str, Any], name: str) -> str:
     return f"{fmt(s[name])} [{fmt(q[0])}, {fmt(q[1])}]"
 
 
+def _not_judged(s: dict[str, Any]) -> str:
+    """ "k of n" robot rows with too few computations to judge (their Ψ still enter the
+    medians: docs/decisions.md, "Too little to judge"), so a median over rows that were
+    never judged does not read as a clean result."""
+    return f"{s.get('not_judged', 0)} of {s['robots']}"
+
+
 def table2(data: ReportData) -> str:
     """Medians in the layout of the paper's Table 2: one table per channel, columns by
     scenario then model order, rows Ψ_T, Ψ_F, δ (TP onsets) and δ (all onsets), plus
@@ -88,6 +95,7 @@ def table2(data: ReportData) -> str:
             ["δ (TP onsets)", *(g.summary["delta_tp"] for g in cells)],
             ["δ (all onsets)", *(g.summary["delta_all"] for g in cells)],
             ["rows in Ψ_T median", *(g.summary["n"]["psi_t"] for g in cells)],
+            ["robot rows not judged", *(_not_judged(g.summary) for g in cells)],
             [
                 "TP / FP onsets",
                 *(f"{g.summary['tp_onsets']} / {g.summary['fp_onsets']}" for g in cells),
@@ -100,7 +108,7 @@ def table2(data: ReportData) -> str:
 def groups_table(groups: Sequence[Group]) -> str:
     """Every (scenario, order, channel) group: medians [IQR], pooled values, F_β."""
     header = [
-        "scenario", "order", "channel", "robot rows", "runs", "Ψ_T median [IQR]",
+        "scenario", "order", "channel", "robot rows", "not judged", "runs", "Ψ_T median [IQR]",
         "Ψ_F median [IQR]", "δ TP median [IQR]", "δ all median [IQR]", "TP onsets",
         "FP onsets", "pooled Ψ_T", "pooled Ψ_F", "F_β (pooled)",
     ]  # fmt: skip
@@ -110,6 +118,7 @@ def groups_table(groups: Sequence[Group]) -> str:
             order_name(g.order),
             g.channel,
             g.summary["robots"],
+            g.summary.get("not_judged", 0),
             g.summary["runs"],
             _iqr(g.summary, "psi_t"),
             _iqr(g.summary, "psi_f"),

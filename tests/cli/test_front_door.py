@@ -100,6 +100,7 @@ def test_too_short_to_judge_is_never_a_clean_result(capsys, bags, tmp_path):
     assert any("never ran" in w and "spans 20.0 s" in w for w in doc["warnings"])
     code, out, _ = aapd(capsys, "detect", bags["short"], "--out", det, "--force")
     assert "Nothing could be judged" in out and "never ran" in out
+    assert "0.0" not in out  # never ran: no "detected (s) 0.0", which reads as healthy
     rep = tmp_path / "rep"
     aapd(capsys, "report", det, "--out", rep, "--max-timelines", "0")
     metrics = json.loads((rep / "metrics.json").read_text())
@@ -114,11 +115,16 @@ def test_long_enough_is_judged_and_min_computations_is_a_choice(capsys, bags, tm
     doc = _json(out)
     assert doc["judged"] is True and {r["computations"] for r in doc["robots"]} == {3}
     assert not any("judge" in w for w in doc["warnings"])
-    aapd(capsys, "report", det, "--out", tmp_path / "r", "--min-computations", "4",
-         "--max-timelines", "0")  # fmt: skip
+    _, out, _ = aapd(capsys, "report", det, "--out", tmp_path / "r", "--min-computations",
+                     "4", "--max-timelines", "0")  # fmt: skip
     metrics = json.loads((tmp_path / "r" / "metrics.json").read_text())
     assert {r["judged"] for r in metrics["robots"]} == {False}
     assert metrics["summary"]["motor"]["not_judged"] == 4
+    # the medians say they rest on rows that were not judged: stdout and both tables
+    assert out.count("4 of 4 robot rows not judged") == 2  # motor and sensor lines
+    md = (tmp_path / "r" / "report.md").read_text()
+    assert "| robot rows not judged | 4 of 4 |" in md
+    assert "| robot rows | not judged | runs |" in md  # the groups table's column
 
 
 def test_every_output_is_checked_before_any_work(capsys, bags, tmp_path):
