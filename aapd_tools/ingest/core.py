@@ -174,7 +174,7 @@ def _read(
     for path in paths:
         sources, expected, warns = open_input(path)
         warnings.extend(warns)
-        before = collector.messages
+        before, first = collector.messages, len(warnings)
         counted = 0
         lo: int | None = None
         hi: int | None = None
@@ -200,6 +200,13 @@ def _read(
                 f"{path}: read {got} messages, its metadata announces {expected}"
                 " (truncated or damaged storage)"
             )
+        if spans and spans[-1].path == path:  # how much of a cut-short file the results cover
+            read_s = (spans[-1].last_ns - spans[-1].start_ns) / NS_PER_S
+            warnings[first:] = [
+                f"{w}; what was read spans {read_s:.1f} s, the results cover only that"
+                if "truncated" in w else w
+                for w in warnings[first:]
+            ]  # fmt: skip
         if expected is None or expected_total is None:
             expected_total = None
         else:

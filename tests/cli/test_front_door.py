@@ -68,6 +68,10 @@ def test_cut_short_mcap_warns_everywhere(capsys, bags, tmp_path):
     doc = _json(out)
     cut = [w for w in doc["warnings"] if "cut.mcap" in w and "truncated" in w]
     assert cut, doc["warnings"]
+    # how much of the 170 s the results cover: the span of the messages read
+    read_s = float(cut[0].split("what was read spans ")[1].split(" s")[0])
+    assert 0 < read_s < 170 and "the results cover only that" in cut[0]
+    assert abs(read_s - (read_timeline(det)[0]["t_ns"].max() / 1e9)) < 1.0
     assert f"warning: {cut[0]}" in err  # on stderr too
     _, meta = read_timeline(det)
     assert cut[0] in json.loads(meta["aapd.warnings"])  # in the detections file
