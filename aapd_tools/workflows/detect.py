@@ -194,7 +194,10 @@ def detect_files(
         log.extend(item.warnings, prefix=prefix)
         with log.capture(prefix=prefix):
             chans = _channels(rep, channel)
-            res = run_detection(item.table, item.config, rep, chans, item.run)
+            try:
+                res = run_detection(item.table, item.config, rep, chans, item.run)
+            except ModelError as err:  # say which input (e.g. a one-robot bag among several)
+                raise ModelError(f"{item.run}: {err}") from None
         timelines.append(res.timeline)
         configs.append(item.config)
         metas.append(item.meta)

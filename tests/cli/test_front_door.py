@@ -18,7 +18,7 @@ from aapd_tools.cli.main import main
 from aapd_tools.model.timeline import read_timeline
 from aapd_tools.rosio.write import write_bag
 from aapd_tools.sim import simulate
-from aapd_tools.telemetry import read_meta, write_table
+from aapd_tools.telemetry import read_meta, read_table, write_table
 
 
 def aapd(capsys, *argv: object) -> tuple[int, str, str]:
@@ -334,3 +334,14 @@ def test_help_shows_defaults_and_choices(capsys):
     _, out, _ = aapd(capsys, "detect", "--help")
     assert out.splitlines()[0] == "Usage: aapd detect INPUT... --out FILE [OPTIONS]"
     assert "--order 0|1|2" in out and "--topic-map MAP.toml" in out
+
+
+def test_a_refused_input_among_several_is_named(capsys, bags, tmp_path):
+    """A one-robot recording given with a swarm one: the error names the input it is about."""
+    table, _ = read_table(bags["bare"])
+    lone = write_table(table[table["robot"] == "tb3_0"].reset_index(drop=True),
+                       tmp_path / "lone.parquet")  # fmt: skip
+    out = tmp_path / "d.parquet"
+    code, _, err = aapd(capsys, "detect", bags["bare"], lone, "--out", out)
+    assert code == 2 and err.startswith("error: lone: ") and "at least 2 robots" in err
+    assert not out.exists()
