@@ -146,7 +146,7 @@ def cache_line(result: ReproduceResult) -> str:
     ran = result.tasks - result.cache_hits
     return (
         f"{result.tasks} replicate tasks: {ran} computed, {result.cache_shared} shared "
-        f"between experiments of this run, {earlier} reused from an earlier run "
+        f"between the figures and experiments of this run, {earlier} reused from an earlier run "
         f"(cache: {result.cache_dir})"
     )
 

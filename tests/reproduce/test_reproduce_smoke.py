@@ -42,7 +42,8 @@ def test_quick_mode_says_it_is_a_smoke_test(smoke):
     out, res = smoke
     text = (out / "REPRODUCTION.md").read_text(encoding="utf-8")
     assert "Quick mode: a smoke test, not the fidelity result" in text
-    assert f"cache: `{out / 'cache'}`" in text and "shared between experiments" in text
+    assert f"cache: `{out / 'cache'}`" in text
+    assert "shared between the figures and experiments" in text
     # the quick grids run N ∈ {3, 10} and K ∈ {1, 5}: no note about N = 2, N = 5 or K ≥ 6
     notes = "\n".join(line for line in text.splitlines() if line.startswith("- "))
     for note in ("FPs at N = 2", "At N = 2, Ψ_F = 1", "from N = 5 they vanish", "K ≥ 6"):
