@@ -58,14 +58,25 @@ SCHEMA_VERSION = "1"
 
 
 def grid_ns(k: np.ndarray | int) -> np.ndarray:
-    """Time of sample index ``k`` on the 6 Hz grid: ``k * 10**9 // 6`` ns (exact, no drift)."""
-    return (np.asarray(k, dtype=np.int64) * NS_PER_S) // SAMPLE_RATE_HZ
+    """Time of sample index ``k`` on the 6 Hz grid: ``k * 10**9 // 6`` ns (exact, no drift).
+
+    Computed as ``(k // 6)·10⁹ + (k % 6)·10⁹ // 6``, the same integers without the
+    int64 overflow of ``k·10⁹`` (times since the Unix epoch are ~1.7·10¹⁸ ns).
+    """
+    k = np.asarray(k, dtype=np.int64)
+    q, r = np.divmod(k, SAMPLE_RATE_HZ)
+    return q * NS_PER_S + (r * NS_PER_S) // SAMPLE_RATE_HZ
 
 
 def grid_index(t_ns: np.ndarray | int) -> np.ndarray:
-    """Nearest 6 Hz grid index of times ``t_ns`` (inverse of `grid_ns` on grid points)."""
+    """Nearest 6 Hz grid index of times ``t_ns`` (inverse of `grid_ns` on grid points).
+
+    ``round(t·6 / 10⁹)`` (halves up), computed per whole second so that no product
+    overflows int64 whatever the clock (a naive ``t·6`` wraps past 1.5·10¹⁸ ns).
+    """
     t = np.asarray(t_ns, dtype=np.int64)
-    return (t * SAMPLE_RATE_HZ + NS_PER_S // 2) // NS_PER_S
+    sec, sub = np.divmod(t, NS_PER_S)
+    return sec * SAMPLE_RATE_HZ + (sub * SAMPLE_RATE_HZ + NS_PER_S // 2) // NS_PER_S
 
 
 #: Parquet key-value metadata keys (values are strings; ``aapd.scenario`` is JSON).
@@ -201,7 +212,8 @@ def validate(df: pd.DataFrame) -> None:
     """Check a telemetry table against the contract; raise naming the first bad column.
 
     Checks presence, dtype and nullability of every column in `COLUMNS` order, no extra
-    columns, sorting by (robot, t_ns) with strictly increasing ``t_ns`` per robot, and
+    columns, no negative ``t_ns`` (before the recording start), sorting by (robot, t_ns)
+    with strictly increasing ``t_ns`` per robot, and
     ``d_*`` within [0, 1] where present.
 
     Raises:
@@ -213,6 +225,13 @@ def validate(df: pd.DataFrame) -> None:
     codes = df["robot"].cat.codes.to_numpy()
     names = np.asarray(df["robot"].cat.categories, dtype=object)[codes]
     t = df["t_ns"].to_numpy()
+    if (t < 0).any():  # t_ns counts from the recording start
+        robot = names[int(np.argmax(t < 0))]
+        msg = (
+            f"telemetry: {int((t < 0).sum())} samples (robot {robot} first) lie before the "
+            "recording start (negative t_ns); re-ingest the bag or shift the table"
+        )
+        raise TelemetryError(msg)
     same = names[1:] == names[:-1]
     if np.any(same & (t[1:] <= t[:-1])):
         msg = "telemetry: column 't_ns' must increase strictly within each robot"
