@@ -47,11 +47,14 @@ def detections_table(rows: Iterable[Mapping[str, Any]]) -> Table:
 
 
 def metrics_lines(metrics: Mapping[str, Mapping[str, Any]]) -> list[str]:
-    """``aapd detect``'s pooled Ψ and median δ, one line per channel."""
+    """``aapd detect``'s pooled Ψ and median δ, one line per channel, and the earliness
+    limit (the ideal detector's median Ψ_T at the median δ_TP beside the median Ψ_T)."""
     return [
         f"{ch}: Ψ_T {num(m['psi_t'])}  Ψ_F {num(m['psi_f'])}  "
         f"δ (TP onsets) {num(m['delta_tp'])}  δ (all) {num(m['delta_all'])}"
-        "  (Ψ pooled over robots and runs, δ medians)"
+        "  (Ψ pooled over robots and runs, δ medians); earliness limit at δ_TP: "
+        f"Ψ_T {num(m.get('psi_t_limit'))} possible, {num(m.get('psi_t_median'))} reached "
+        "(medians)"
         for ch, m in metrics.items()
     ]
 

@@ -40,6 +40,9 @@ over the rows where Ψ_T is defined too, for a like-for-like look at Table 2. δ
 are over onsets (every onset one value, pooled over robots and runs). Pooled Ψ_T, Ψ_F and
 F_β are time-pooled (sums of times over all rows, then the ratio); the quality floors use
 those.
+
+The earliness limit (``psi_t_limit``, ``psi_t_limit_curve``; `earliness_limit` for any
+detector's table) is `aapd_tools.model.earliness`'s, over the rows of the Ψ_T median.
 """
 
 from __future__ import annotations
@@ -54,6 +57,7 @@ import pandas as pd
 
 from aapd_tools.errors import ConfigError
 from aapd_tools.model.diagnosis import true_category
+from aapd_tools.model.earliness import add_limit, earliness_limit, empty_profile, limit_profile
 from aapd_tools.model.timeline import CHANNELS, validate_timeline
 from aapd_tools.units import NS_PER_S, SAMPLE_RATE_HZ
 from aapd_tools.vocab import Channel, CountFrom, Diagnosis
@@ -66,6 +70,7 @@ __all__ = [
     "Metrics",
     "MetricsConfig",
     "compute_metrics",
+    "earliness_limit",
     "has_ground_truth",
     "jsonable",
     "summarise",
@@ -168,6 +173,7 @@ class Metrics:
         config: the parameters used.
         ground_truth: whether any sample had ground truth (d_true not null).
         summary: per channel present in the timeline, the `summarise` dict.
+        limit: the earliness-limit profile (`aapd_tools.model.earliness.PROFILE_COLUMNS`).
     """
 
     rows: pd.DataFrame
@@ -175,6 +181,7 @@ class Metrics:
     config: MetricsConfig
     ground_truth: bool
     summary: dict[str, dict[str, Any]] = field(default_factory=dict)
+    limit: pd.DataFrame = field(default_factory=empty_profile)
 
     def to_json(self) -> dict[str, Any]:
         """The metrics as a JSON-able dict (``metrics.json``, docs/design.md §9).
@@ -282,7 +289,15 @@ def compute_metrics(
     onsets = onsets.drop(columns=["_block"])
     onsets = onsets.sort_values(["run", "robot", "channel", "t_ns"], ignore_index=True)
     gt = bool(np.isfinite(sev).any())
-    return Metrics(rows, onsets, cfg, gt, summarise(rows, onsets, cfg))
+    limit = _limit(b, counted, faulty, sev)
+    return Metrics(rows, onsets, cfg, gt, summarise(rows, onsets, cfg, limit), limit)
+
+
+def _limit(b: _Blocks, counted: np.ndarray, faulty: np.ndarray, sev: np.ndarray) -> pd.DataFrame:
+    """The earliness-limit profile of the blocks (`aapd_tools.model.earliness`)."""
+    s = b.starts
+    names = (b.run_names[b.run_c[s]], b.rob_names[b.rob_c[s]], b.ch_names[b.ch_c[s]])
+    return limit_profile(names, b.g, s, b.col("computed", "bool"), counted, faulty, sev)
 
 
 class _Blocks(NamedTuple):
@@ -470,7 +485,10 @@ def _accuracy(correct: int, diagnosed: int) -> float:
 
 
 def summarise(
-    rows: pd.DataFrame, onsets: pd.DataFrame, config: MetricsConfig | None = None
+    rows: pd.DataFrame,
+    onsets: pd.DataFrame,
+    config: MetricsConfig | None = None,
+    limit: pd.DataFrame | None = None,
 ) -> dict[str, dict[str, Any]]:
     """Medians, IQRs, pooled values, counts and diagnosis accuracy per channel.
 
@@ -482,6 +500,8 @@ def summarise(
         rows: rows with `ROW_COLUMNS`.
         onsets: onsets with `ONSET_COLUMNS`.
         config: for β (pooled F_β) and to echo d0; defaults to `MetricsConfig()`.
+        limit: the earliness-limit profile of the same rows (`Metrics.limit`, tagged
+            like ``rows``); None leaves ``psi_t_limit`` and its curve undefined.
 
     Returns:
         ``{channel: {...}}`` for each channel present in ``rows``, keys: ``psi_t``,
@@ -490,7 +510,8 @@ def summarise(
         ``fp_onsets``, ``onsets``, ``robots``/``runs`` (row and run counts),
         ``pooled`` (``psi_t``, ``psi_f``, ``fbeta``, ``precision``, ``recall`` and
         the times in s), ``fbeta`` (pooled) and ``fbeta_median`` (over rows),
-        ``diagnosis`` (counts, ``accuracy``, ``accuracy_without_fp``, ``categories``).
+        ``diagnosis`` (counts, ``accuracy``, ``accuracy_without_fp``, ``categories``),
+        ``psi_t_limit`` and ``psi_t_limit_curve`` (`aapd_tools.model.earliness`).
     """
     cfg = config or MetricsConfig()
     out: dict[str, dict[str, Any]] = {}
@@ -545,6 +566,7 @@ def summarise(
                 "beta": cfg.beta,
             }
         )
+        add_limit(summary, r, None if limit is None else limit[limit["channel"] == ch])
         out[ch] = summary
     return out
 

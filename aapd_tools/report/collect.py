@@ -10,12 +10,13 @@ of docs/design.md §9.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
+from aapd_tools.model.earliness import empty_profile
 from aapd_tools.model.metrics import (
     MetricsConfig,
     compute_metrics,
@@ -59,6 +60,8 @@ class ReportData:
             ``robots`` (swarm size N) and ``degrading`` (robots whose d_true falls
             over the run on either channel, from the data: a choice, since scenario
             parameter names vary).
+        limit: the earliness-limit profile (`aapd_tools.model.earliness`) with the same
+            three tags as ``rows``.
     """
 
     inputs: list[DetectionsInput]
@@ -69,6 +72,7 @@ class ReportData:
     summary: dict[str, dict[str, Any]]
     ground_truth: bool
     runs: pd.DataFrame
+    limit: pd.DataFrame = field(default_factory=empty_profile)
 
 
 def _run_info(inp: DetectionsInput) -> pd.DataFrame:
@@ -106,7 +110,7 @@ def _tag(df: pd.DataFrame, inp: DetectionsInput) -> pd.DataFrame:
 
 def collect(inputs: Sequence[DetectionsInput], config: MetricsConfig) -> ReportData:
     """Compute metrics for each file and summarise every (label, order, channel) group."""
-    rows, onsets, runs = [], [], []
+    rows, onsets, runs, limits = [], [], [], []
     gt = False
     for inp in inputs:
         m = compute_metrics(
@@ -115,19 +119,22 @@ def collect(inputs: Sequence[DetectionsInput], config: MetricsConfig) -> ReportD
         gt = gt or m.ground_truth
         rows.append(_tag(m.rows, inp))
         onsets.append(_tag(m.onsets, inp))
+        limits.append(_tag(m.limit, inp))
         info = _run_info(inp)
         info.insert(1, "scenario", inp.label)
         info.insert(2, "order", inp.order if inp.order is not None else -1)
         runs.append(info)
     all_rows = pd.concat(rows, ignore_index=True)
     all_onsets = pd.concat(onsets, ignore_index=True)
+    all_limit = pd.concat(limits, ignore_index=True)
     groups: list[Group] = []
     labels = [(i.label, i.order) for i in inputs]
     for label, order in dict.fromkeys(labels):
         o = -1 if order is None else order
         r = all_rows[(all_rows["scenario"] == label) & (all_rows["order"] == o)]
         on = all_onsets[(all_onsets["scenario"] == label) & (all_onsets["order"] == o)]
-        for ch, s in summarise(r, on, config).items():
+        lim = all_limit[(all_limit["scenario"] == label) & (all_limit["order"] == o)]
+        for ch, s in summarise(r, on, config, lim).items():
             groups.append(Group(label, order, ch, s))
     groups.sort(key=Group.key)
     return ReportData(
@@ -136,9 +143,10 @@ def collect(inputs: Sequence[DetectionsInput], config: MetricsConfig) -> ReportD
         rows=all_rows,
         onsets=all_onsets,
         groups=groups,
-        summary=summarise(all_rows, all_onsets, config),
+        summary=summarise(all_rows, all_onsets, config, all_limit),
         ground_truth=gt,
         runs=pd.concat(runs, ignore_index=True),
+        limit=all_limit,
     )
 
 
@@ -146,7 +154,8 @@ def metrics_document(data: ReportData) -> dict[str, Any]:
     """The ``metrics.json`` document (docs/design.md §9).
 
     ``summary.<channel>`` (``psi_t``, ``psi_f``, ``delta_tp``, ``delta_all`` medians,
-    ``tp_onsets``, ``fp_onsets``, IQRs, pooled values, F_β, diagnosis accuracy) is over
+    ``tp_onsets``, ``fp_onsets``, IQRs, pooled values, F_β, diagnosis accuracy, the
+    earliness limit ``psi_t_limit`` and ``psi_t_limit_curve``) is over
     every input together; ``groups`` repeats it per (scenario, order, channel), which is
     what to read when the inputs mix model orders or scenarios; ``robots`` lists the
     per-file, per-run, per-robot, per-channel rows; ``inputs`` names what was read.

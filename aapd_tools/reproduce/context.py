@@ -20,6 +20,7 @@ import numpy as np
 import pandas as pd
 
 from aapd_tools.model.config import ModelConfig
+from aapd_tools.model.earliness import PROFILE_COLUMNS
 from aapd_tools.model.metrics import MetricsConfig, summarise
 from aapd_tools.model.paratopes import CHANNEL_COLUMNS
 from aapd_tools.model.repertoire import Candidate, Repertoire, build_repertoire
@@ -68,9 +69,11 @@ def summary_of(results: Sequence[dict[str, Any]], channel: str, **filters: Any) 
     """
     rows = [r for res in results for r in res.get("rows", [])]
     ons = [o for res in results for o in res.get("onsets", [])]
+    lim = [p for res in results for p in res.get("limit", [])]
     for k, v in filters.items():
         rows = [r for r in rows if r.get(k) == v]
         ons = [o for o in ons if o.get(k) == v]
+        lim = [p for p in lim if p.get(k) == v]
     if not rows:
         return {}
     rdf = pd.DataFrame(rows)
@@ -80,7 +83,9 @@ def summary_of(results: Sequence[dict[str, Any]], channel: str, **filters: Any) 
     odf["delta"] = pd.to_numeric(odf["delta"], errors="coerce").astype(float)
     for c in ("tp", "fp", "diagnosed", "correct"):
         odf[c] = odf[c].fillna(False).astype(bool)
-    return summarise(rdf, odf, MetricsConfig()).get(channel, {})
+    ldf = pd.DataFrame(lim, columns=list(PROFILE_COLUMNS))
+    ldf = ldf.astype({"d_true": float, "psi_t": float})
+    return summarise(rdf, odf, MetricsConfig(), ldf).get(channel, {})
 
 
 @dataclass

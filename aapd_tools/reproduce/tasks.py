@@ -3,8 +3,9 @@
 `Task` is a picklable description; `run_task` runs it in a worker and returns a small
 JSON-able dict (`aapd_tools.reproduce.cache` stores it):
 
-- ``rows``/``onsets``: `aapd_tools.model.metrics` rows and onsets of an offline
-  detection pass (order given by the task's repertoire), when ``order`` is set;
+- ``rows``/``onsets``/``limit``: `aapd_tools.model.metrics` rows, onsets and
+  earliness-limit profile of an offline detection pass (order given by the task's
+  repertoire), when ``order`` is set;
 - ``candidates``: the pass's candidates for the next order's Y (paratopes as lists);
 - ``recalls``: the closed-loop monitor's recalls (time, robot, channel, diagnosis,
   ground truth at the recall), when ``closed_loop`` is set;
@@ -234,6 +235,7 @@ def run_task(task: Task) -> dict[str, Any]:
         out["rows"] = rows_json(m.rows)
         ons = m.onsets[[c for c in ONSET_KEEP if c in m.onsets.columns]]
         out["onsets"] = rows_json(ons)
+        out["limit"] = rows_json(m.limit)
         out["candidates"] = [
             {
                 "run": c.run,

@@ -202,7 +202,8 @@ def summary_rows(timeline: pd.DataFrame) -> list[dict[str, Any]]:
 
 
 def metrics_summary(timeline: pd.DataFrame) -> dict[str, Any] | None:
-    """Pooled Ψ_T, Ψ_F and median δ per channel (JSON-able), when there is ground truth."""
+    """Pooled Ψ_T, Ψ_F, median δ and the earliness limit per channel (JSON-able), when
+    there is ground truth."""
     if not has_ground_truth(timeline):
         return None
     out = {}
@@ -217,5 +218,7 @@ def metrics_summary(timeline: pd.DataFrame) -> dict[str, Any] | None:
             "delta_all": s.get("delta_all"),
             "tp_onsets": s.get("tp_onsets"),
             "fp_onsets": s.get("fp_onsets"),
+            "psi_t_limit": s.get("psi_t_limit"),
+            "psi_t_limit_curve": s.get("psi_t_limit_curve"),
         }
     return jsonable(out)

@@ -184,7 +184,7 @@ def test_summarise_of_concatenated_rows_matches_whole():
     d = np.linspace(1, 0.2, T)[None, None, :].repeat(2, axis=1)
     tl = synthetic_timeline({"motor": d < 0.6}, d_l=d, d_r=d, first_computation=3, period=5)
     m = compute_metrics(tl)
-    again = summarise(m.rows, m.onsets, m.config)
+    again = summarise(m.rows, m.onsets, m.config, m.limit)
     assert json.dumps(again, sort_keys=True, default=str) == json.dumps(
         m.summary, sort_keys=True, default=str
     )
