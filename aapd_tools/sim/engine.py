@@ -128,8 +128,14 @@ def _builtin_policy(scenario: Scenario) -> MaintenancePolicy:
     return NoMaintenance()
 
 
+def drop_every(scenario: Scenario) -> int:
+    """Samples per tick of the degradation clock (6 = per second; ≥ 1)."""
+    return max(1, round(scenario.degradation_period_s / SAMPLE_PERIOD_S))
+
+
 def _initial_draws(scenario: Scenario, rng: np.random.Generator, n: int, seconds: int):
-    """One replicate's initial coefficients, per-robot range noise and degradation drops."""
+    """One replicate's initial coefficients, per-robot range noise and degradation drops
+    (``seconds``: ticks of the degradation clock drawn)."""
     u_h = rng.random((3, n))
     u_d = rng.random((3, n))
     u_p = rng.random((3, n))
@@ -255,8 +261,12 @@ class _Run:
     ) -> _Run:
         """Draw each replicate's initial values, place the swarm, allocate the records."""
         R, N, S = len(rngs), sc.robots, sc.steps
-        seconds = math.ceil(S * SAMPLE_PERIOD_S) + 1
-        inits = [_initial_draws(sc, g, N, seconds) for g in rngs]
+        every = drop_every(sc)
+        # (the per-second count is written as it always was, so its draws stay the same)
+        events = (
+            math.ceil(S * SAMPLE_PERIOD_S) + 1 if every == SAMPLE_RATE_HZ else -(-S // every) + 1
+        )
+        inits = [_initial_draws(sc, g, N, events) for g in rngs]
         d_init = np.stack([i[0] for i in inits])  # [rep, 3, robot]
         z_robot = np.stack([i[1] for i in inits])  # [rep, robot]
         drops = np.stack([i[2] for i in inits])  # [rep, second, 3, robot]
@@ -288,10 +298,12 @@ class _Run:
                     self.emit(k, mask, kind, _DETAIL[s.rep_bits] if detail is None else detail)
 
     def degrade(self, k: int) -> None:
-        """At each whole simulated second, drop the coefficients drawn to drop by 0.01."""
-        if (k + 1) % SAMPLE_RATE_HZ == 0:
+        """At each tick of the degradation clock (every whole simulated second by default,
+        `Scenario.degradation_period_s`), drop the coefficients drawn to drop by 0.01."""
+        every = drop_every(self.sc)
+        if (k + 1) % every == 0:
             d = self.s.d
-            d -= 0.01 * self.drops[:, (k + 1) // SAMPLE_RATE_HZ - 1]
+            d -= 0.01 * self.drops[:, (k + 1) // every - 1]
             np.maximum(d, 0.0, out=d)
 
     def apply_faults(self, k: int) -> None:

@@ -91,6 +91,10 @@ class Scenario:
         degradation_prob: (lo, hi) of each degrading robot's per-coefficient probability
             of a 0.01 drop per simulated second, drawn once per robot and coefficient
             (a single number p means exactly p).
+        degradation_period_s: the degradation clock: how often (s) each coefficient may
+            drop by 0.01 with its probability, rounded to whole samples. 1 (default): per
+            simulated second, as printed; 1/6: per 6 Hz sample, a labelled reading of
+            the paper's Table 2 pairs (docs/decisions.md, "Degradation clock").
         n_degrading: how many robots (the first ones) degrade; None = all.
         channel: which coefficients degrade: ``motor`` (d_l, d_r), ``sensor`` (d_S) or
             ``all``. The degrading robots' other coefficients are static, drawn from
@@ -179,6 +183,7 @@ class Scenario:
     healthy_range: tuple[float, float] = (0.75, 1.0)
     degrading_range: tuple[float, float] = (0.9, 1.0)
     degradation_prob: tuple[float, float] = (0.01, 0.15)
+    degradation_period_s: float = 1.0
     n_degrading: int | None = 1
     channel: str = "all"
     fault: str = "none"
@@ -262,6 +267,7 @@ class Scenario:
             "lpf_link_m",
             "explore_turn_max_s",
             "battery_ema_s",
+            "degradation_period_s",
         )
         for name in positive:
             value = getattr(self, name)

@@ -246,6 +246,7 @@ def test_replicate_does_not_depend_on_its_batch() -> None:
         {"avoid_mode": "basic"},
         {"avoid_mode": "escape", "algorithm": "LPF", "avoid_exit_cone_deg": "100"},
         {"battery_rule": "range", "p_max": "1"},
+        {"degradation_period_s": "0.1666667", "maintenance": "oracle-instant"},
     ],
 )
 def test_numba_step_equals_numpy_reference(over: dict[str, str]) -> None:
