@@ -52,9 +52,8 @@ def metrics_lines(metrics: Mapping[str, Mapping[str, Any]]) -> list[str]:
     return [
         f"{ch}: Ψ_T {num(m['psi_t'])}  Ψ_F {num(m['psi_f'])}  "
         f"δ (TP onsets) {num(m['delta_tp'])}  δ (all) {num(m['delta_all'])}"
-        "  (Ψ pooled over robots and runs, δ medians); earliness limit at δ_TP: "
-        f"Ψ_T {num(m.get('psi_t_limit'))} possible, {num(m.get('psi_t_median'))} reached "
-        "(medians)"
+        "  (Ψ pooled over robots and runs, δ medians); earliness limit at δ_TP "
+        f"{num(m.get('psi_t_limit'))} (median Ψ_T {num(m.get('psi_t_median'))})"
         for ch, m in metrics.items()
     ]
 

@@ -18,7 +18,7 @@ from typing import Any, NamedTuple
 from aapd_tools import __version__
 from aapd_tools.atomic import atomic_dir, check_writable
 from aapd_tools.model.metrics import FIRST_COMPUTATION, MetricsConfig, jsonable
-from aapd_tools.report import figures, tables
+from aapd_tools.report import figures, frontier, tables
 from aapd_tools.report.collect import ReportData, collect, metrics_document
 from aapd_tools.report.inputs import DetectionsInput, load_detections
 
@@ -57,6 +57,7 @@ def _draw_all(data: ReportData, tmp: Path, max_timelines: int) -> tuple[list[str
         (figures.draw_orders, "orders.png"),
         (figures.draw_groups, "groups.png"),
         (figures.draw_diagnosis, "diagnosis.png"),
+        (frontier.draw_frontier, "frontier.png"),
     ):
         if fn(data, tmp / name) is not None:
             names.append(name)
@@ -126,6 +127,18 @@ def render_markdown(data: ReportData, figure_names: Sequence[str], timeline_note
             "",
             tables.groups_table(data.groups),
             "",
+            "## How early was possible (the earliness limit)",
+            "",
+            "An ideal detector that fires at the first computation where the true "
+            "coefficient is ≤ δ and stays on, counted like Ψ_T over the same rows: "
+            "'Ψ_T possible at δ_TP' is its median Ψ_T at the group's median δ_TP, the gap "
+            "is that minus the detector's median Ψ_T (frontier.png draws each group's "
+            "curve with its detector as a point).",
+            "",
+            *(f"- {line}" for line in frontier.frontier_lines(data)),
+            "",
+            frontier.frontier_table(data),
+            "",
         ]
         diag = tables.diagnosis_table(data.groups)
         if diag:
@@ -155,6 +168,8 @@ def render_markdown(data: ReportData, figure_names: Sequence[str], timeline_note
         "orders.png": "Ψ_T/Ψ_F (row i) and δ (row ii) per model order (paper Fig. 6).",
         "groups.png": "δ and TP/FP onset counts against the grouping variable (Figs. 7-8).",
         "diagnosis.png": "True categories and diagnoses of motor detections (Fig. 9).",
+        "frontier.png": "The earliness limit: median Ψ_T of the ideal detector against δ "
+        "(lines) and each group's detector at (δ_TP, Ψ_T) (points).",
     }
     for name in figure_names:
         cap = captions.get(name, f"Run timeline: {name[len('timeline-') : -4]}.")
