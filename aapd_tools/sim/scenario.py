@@ -362,6 +362,8 @@ def _parse(key: str, current: Any, value: Any) -> Any:
     if not isinstance(value, str):
         if isinstance(value, list):
             value = tuple(value)
+        if isinstance(current, tuple) and isinstance(value, int | float):  # as for "0.08"
+            value = _range(value, 1.0 if key in _UPPER_ONE else value)
         return value
     text = value.strip()
     try:

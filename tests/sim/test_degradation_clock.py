@@ -52,3 +52,10 @@ def test_period_rounds_to_whole_samples(value, samples):
 def test_bad_period_is_refused(value):
     with pytest.raises(ScenarioError, match="degradation_period_s"):
         get_scenario("single-degrading", {"degradation_period_s": value})
+
+
+def test_a_typed_number_for_a_range_means_what_its_text_means():
+    typed = get_scenario("single-degrading", {"degradation_prob": 0.08, "healthy_range": 0.85})
+    text = get_scenario("single-degrading", {"degradation_prob": "0.08", "healthy_range": "0.85"})
+    assert typed == text
+    assert typed.degradation_prob == (0.08, 0.08) and typed.healthy_range == (0.85, 1.0)
