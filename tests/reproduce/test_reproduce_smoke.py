@@ -7,6 +7,7 @@ by benchmarks/bench_reproduce.py.
 
 from __future__ import annotations
 
+import itertools
 import json
 
 import pytest
@@ -36,6 +37,21 @@ def test_report_has_the_sections_and_paper_numbers(smoke):
     from aapd_tools.reproduce.experiments import EXPERIMENTS
 
     assert set(doc["sections"]) == set(EXPERIMENTS)
+
+
+def test_earliness_section_has_the_frontier_and_the_candidates(smoke):
+    out, res = smoke
+    text = (out / "REPRODUCTION.md").read_text(encoding="utf-8")
+    assert "## How early was possible: Table 2 and the earliness limit" in text
+    assert "| reading | channel | runs (R1) | frontier at δ 0.55 | paper pairs feasible |" in text
+    assert "![earliness_frontier.png](figures/earliness_frontier.png)" in text
+    assert (out / "figures" / "earliness_frontier.png").stat().st_size > 1000
+    data = {s.name: s.data for s in res.sections}["earliness"]
+    for ch in ("motor", "sensor"):
+        printed, per_sample = data["frontier"][ch].values()
+        assert all(a >= b - 1e-9 for a, b in itertools.pairwise(printed))
+        # a clock six times faster leaves more of the faulty time below any δ
+        assert per_sample[4] >= printed[4]
 
 
 def test_loose_floors_on_complete_failures(smoke):

@@ -4,7 +4,8 @@ Each experiment takes the `Context` and returns a `Section` of REPRODUCTION.md w
 paper's numbers (`aapd_tools.reproduce.paper`) beside ours:
 
 - `repertoires`: the training Ys; `d0_sweep`: Figs. 5 and 12; `single`: Table 2 /
-  Fig. 6; `swarm_size`: Fig. 7; `multi`: Fig. 8; `diagnosis`: Fig. 9; `complete`:
+  Fig. 6; `earliness`: Table 2 beside the earliness limit and the readings of its pairs
+  (`readings`); `swarm_size`: Fig. 7; `multi`: Fig. 8; `diagnosis`: Fig. 9; `complete`:
   Fig. 10; `sudden`: Fig. 11; `foraging`: Table 3, Figs. 13-14; `comparison`: the F_β
   of §Comparisons; `calibration`: readings and simulator choices one at a time;
 - `common`: tables, medians, notes, the foraging scenarios and the training Ys that
@@ -29,6 +30,7 @@ from aapd_tools.reproduce.experiments.comparison import exp_comparison
 from aapd_tools.reproduce.experiments.complete import exp_complete
 from aapd_tools.reproduce.experiments.d0_sweep import exp_d0_sweep
 from aapd_tools.reproduce.experiments.diagnosis import exp_diagnosis
+from aapd_tools.reproduce.experiments.earliness import exp_earliness
 from aapd_tools.reproduce.experiments.foraging import exp_foraging
 from aapd_tools.reproduce.experiments.multi import exp_multi
 from aapd_tools.reproduce.experiments.repertoires import exp_repertoires
@@ -43,6 +45,7 @@ EXPERIMENTS: dict[str, Experiment] = {
     "repertoires": exp_repertoires,
     "d0-sweep": exp_d0_sweep,
     "single-degrading": exp_single,
+    "earliness": exp_earliness,
     "swarm-size": exp_swarm_size,
     "multi-degrading": exp_multi,
     "diagnosis": exp_diagnosis,
