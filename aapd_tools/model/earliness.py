@@ -20,7 +20,8 @@ computation of every block where Ψ_T is defined, so the limit can be read at an
 any subset of rows (a report group, a reproduction cell) without the detections table.
 A computation whose d_true is null never fires (no ground truth there).
 
-Summary keys (`limit_summary`, merged into `aapd_tools.model.metrics.summarise`):
+Summary keys (`limit_summary`, merged into `aapd_tools.model.metrics.summarise`; for any
+detector's detections table `aapd_tools.model.metrics.earliness_limit`):
 ``psi_t_limit`` is the median, over the rows where Ψ_T is defined (the rows of the
 ``psi_t`` median), of the ideal detector's Ψ_T at δ = the group's observed median δ_TP
 (undefined when the group has no true-positive onset); ``psi_t_limit_curve`` maps
@@ -31,13 +32,10 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 import pandas as pd
-
-if TYPE_CHECKING:  # metrics imports this module; the config type only for annotations
-    from aapd_tools.model.metrics import MetricsConfig
 
 __all__ = [
     "KEY_COLUMNS",
@@ -46,7 +44,6 @@ __all__ = [
     "PROFILE_COLUMNS",
     "add_limit",
     "curve_key",
-    "earliness_limit",
     "empty_profile",
     "ideal_psi_t",
     "limit_profile",
@@ -233,29 +230,3 @@ def add_limit(summary: dict[str, Any], rows: pd.DataFrame, profile: pd.DataFrame
     summary["iqr"]["psi_t_limit"] = lim.pop("psi_t_limit_iqr")
     summary["n"]["psi_t_limit"] = lim.pop("psi_t_limit_n")
     summary.update(lim)
-
-
-def earliness_limit(
-    detections: pd.DataFrame, config: MetricsConfig | None = None
-) -> dict[str, dict[str, Any]]:
-    """The earliness limit of any detector's detections table, per channel.
-
-    Args:
-        detections: a detections table (`aapd_tools.model.timeline.DETECTION_COLUMNS`),
-            from AAPD or any detector that writes the same table.
-        config: d0, β and the counting window (default `MetricsConfig()`).
-
-    Returns:
-        ``{channel: {"psi_t", "delta_tp", "psi_t_limit", "psi_t_limit_curve"}}`` for each
-        channel present: the detector's median Ψ_T and δ_TP, the ideal detector's median
-        Ψ_T at that δ_TP, and its curve over `LIMIT_DELTAS` (NaN where undefined).
-
-    Raises:
-        TelemetryError: not a detections table.
-    """
-    from aapd_tools.model.metrics import MetricsConfig, compute_metrics
-
-    cfg = config or MetricsConfig()
-    m = compute_metrics(detections, d0=cfg.d0, beta=cfg.beta, count_from=cfg.count_from)
-    keys = ("psi_t", "delta_tp", *LIMIT_KEYS)
-    return {ch: {k: s[k] for k in keys} for ch, s in m.summary.items()}

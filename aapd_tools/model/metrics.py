@@ -57,7 +57,7 @@ import pandas as pd
 
 from aapd_tools.errors import ConfigError
 from aapd_tools.model.diagnosis import true_category
-from aapd_tools.model.earliness import add_limit, earliness_limit, empty_profile, limit_profile
+from aapd_tools.model.earliness import LIMIT_KEYS, add_limit, empty_profile, limit_profile
 from aapd_tools.model.timeline import CHANNELS, validate_timeline
 from aapd_tools.units import NS_PER_S, SAMPLE_RATE_HZ
 from aapd_tools.vocab import Channel, CountFrom, Diagnosis
@@ -588,3 +588,13 @@ def _diagnosis_summary(o: pd.DataFrame) -> dict[str, Any]:
         "undiagnosed": int(len(o) - n_diag),
         "categories": {c: int((truth == c).sum()) for c in DIAGNOSIS_CATEGORIES},
     }
+
+
+def earliness_limit(detections: pd.DataFrame, config: MetricsConfig | None = None) -> dict:
+    """Per channel of any detector's detections table: its median Ψ_T and δ_TP, the ideal
+    detector's median Ψ_T at that δ_TP (``psi_t_limit``) and ``psi_t_limit_curve``
+    (`aapd_tools.model.earliness`; NaN where undefined). Raises TelemetryError."""
+    c = config or MetricsConfig()
+    m = compute_metrics(detections, d0=c.d0, beta=c.beta, count_from=c.count_from)
+    keys = ("psi_t", "delta_tp", *LIMIT_KEYS)
+    return {ch: {k: s[k] for k in keys} for ch, s in m.summary.items()}

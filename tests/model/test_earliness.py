@@ -13,8 +13,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from aapd_tools.model.earliness import LIMIT_DELTAS, curve_key, earliness_limit, ideal_psi_t
-from aapd_tools.model.metrics import MetricsConfig, compute_metrics, summarise
+from aapd_tools.model.earliness import LIMIT_DELTAS, curve_key, ideal_psi_t
+from aapd_tools.model.metrics import MetricsConfig, compute_metrics, earliness_limit, summarise
 from aapd_tools.report.synthetic import synthetic_timeline
 
 # -- an independent, plain implementation (loops over groups, no shared code) ----------
