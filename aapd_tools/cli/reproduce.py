@@ -62,8 +62,9 @@ def reproduce_command(
 ) -> None:
     """Run the paper's experiments on the simulator and write OUT/REPRODUCTION.md.
 
-    Experiments: repertoires, d0-sweep, single-degrading, swarm-size, multi-degrading,
-    diagnosis, complete-failure, sudden, foraging, comparison, calibration (or all).
+    Experiments: repertoires, d0-sweep, single-degrading, earliness, swarm-size,
+    multi-degrading, diagnosis, complete-failure, sudden, foraging, comparison,
+    calibration (or all).
     Results are cached per replicate under OUT/cache, so a rerun resumes.
     """
     from aapd_tools.reproduce.run import reproduce, summary
