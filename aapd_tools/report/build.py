@@ -169,7 +169,8 @@ def render_markdown(data: ReportData, figure_names: Sequence[str], timeline_note
         "groups.png": "δ and TP/FP onset counts against the grouping variable (Figs. 7-8).",
         "diagnosis.png": "True categories and diagnoses of motor detections (Fig. 9).",
         "frontier.png": "The earliness limit: median Ψ_T of the ideal detector against δ "
-        "(lines) and each group's detector at (δ_TP, Ψ_T) (points).",
+        "(lines), each group's detector at (δ_TP, Ψ_T) (points) and the limit at its δ_TP "
+        "(dashes).",
     }
     for name in figure_names:
         cap = captions.get(name, f"Run timeline: {name[len('timeline-') : -4]}.")

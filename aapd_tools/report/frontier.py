@@ -8,7 +8,8 @@ rows, and the group's detector as a point (δ_TP, Ψ_T) beside it (docs/design.m
 A negative gap is possible: δ_TP is a median over every true-positive onset, so a
 detector that drops out and fires again has onsets below its first one.
 
-- `draw_frontier`: one panel per channel, each group's curve and point in one colour;
+- `draw_frontier`: one panel per channel, each group's curve and point in one colour (a
+  dash marks ``psi_t_limit`` at the point's δ: the line joins the curve's 0.05 steps);
 - `frontier_table`: the numbers (Markdown);
 - `frontier_lines`: one sentence per group, the line a reader takes away.
 """
@@ -122,6 +123,9 @@ def draw_frontier(data: ReportData, path: Path) -> Path | None:
             d, p = _f(g.summary["delta_tp"]), _f(g.summary["psi_t"])
             if math.isfinite(d) and math.isfinite(p):
                 ax.plot([d], [p], "o", color=c, ms=7, mec="black", label=f"{_name(g)}: detector")
+                lim = _f(g.summary.get("psi_t_limit"))  # the curve is sampled every 0.05
+                if math.isfinite(lim):
+                    ax.plot([d], [lim], "_", color=c, ms=12, mew=2)
         ax.axvline(data.config.d0, color="black", lw=0.8, ls="--")
         ax.set_xlim(max(LIMIT_DELTAS) + 0.03, min(LIMIT_DELTAS) - 0.03)  # earlier = left
         ax.set_ylim(-0.03, 1.03)
