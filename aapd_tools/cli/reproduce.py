@@ -73,6 +73,9 @@ def reproduce_command(
 ) -> None:
     """Run the paper's experiments on the simulator and write DIR/REPRODUCTION.md.
 
+    Experiments: repertoires, d0-sweep, single-degrading, earliness, swarm-size,
+    multi-degrading, diagnosis, complete-failure, sudden, foraging, comparison,
+    calibration (or all).
     Results are cached per replicate under DIR/cache, so a rerun resumes.
     """
     from aapd_tools.reproduce.run import cache_line, reproduce, summary

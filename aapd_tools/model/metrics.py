@@ -47,12 +47,14 @@ over the rows where Ψ_T is defined too, for a like-for-like look at Table 2. δ
 are over onsets (every onset one value, pooled over robots and runs). Pooled Ψ_T, Ψ_F and
 F_β are time-pooled (sums of times over all rows, then the ratio); the quality floors use
 those.
+
+The earliness limit (``psi_t_limit``, ``psi_t_limit_curve``; `earliness_limit` for any
+detector's table) is `aapd_tools.model.earliness`'s, over the rows of the Ψ_T median.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
@@ -60,10 +62,16 @@ import numpy as np
 import pandas as pd
 
 from aapd_tools.errors import ConfigError
+from aapd_tools.model._numbers import DIAGNOSIS_CATEGORIES, jsonable, rows_json
+from aapd_tools.model._numbers import diagnosis_summary as _diagnosis_summary
+from aapd_tools.model._numbers import fbeta as _fbeta
+from aapd_tools.model._numbers import ratio as _ratio
+from aapd_tools.model._numbers import stats as _stats
 from aapd_tools.model.diagnosis import true_category
+from aapd_tools.model.earliness import LIMIT_KEYS, add_limit, empty_profile, limit_profile
 from aapd_tools.model.timeline import CHANNELS, validate_timeline
 from aapd_tools.units import NS_PER_S, SAMPLE_RATE_HZ
-from aapd_tools.vocab import Channel, CountFrom, Diagnosis
+from aapd_tools.vocab import Channel, CountFrom
 
 __all__ = [
     "DIAGNOSIS_CATEGORIES",
@@ -74,16 +82,13 @@ __all__ = [
     "Metrics",
     "MetricsConfig",
     "compute_metrics",
+    "earliness_limit",
     "has_ground_truth",
     "jsonable",
+    "rows_json",
     "summarise",
     "true_category",
 ]
-
-#: Sub-class categories of a motor detection (§Diagnosis), as plain words.
-DIAGNOSIS_CATEGORIES: tuple[str, ...] = tuple(
-    d.value for d in (Diagnosis.both, Diagnosis.left, Diagnosis.right, Diagnosis.false_positive)
-)
 
 #: Fewer computations than this per robot × channel: "not judged" (`MetricsConfig`).
 MIN_COMPUTATIONS = 3
@@ -188,6 +193,7 @@ class Metrics:
         config: the parameters used.
         ground_truth: whether any sample had ground truth (d_true not null).
         summary: per channel present in the timeline, the `summarise` dict.
+        limit: the earliness-limit profile (`aapd_tools.model.earliness.PROFILE_COLUMNS`).
     """
 
     rows: pd.DataFrame
@@ -195,6 +201,7 @@ class Metrics:
     config: MetricsConfig
     ground_truth: bool
     summary: dict[str, dict[str, Any]] = field(default_factory=dict)
+    limit: pd.DataFrame = field(default_factory=empty_profile)
 
     def to_json(self) -> dict[str, Any]:
         """The metrics as a JSON-able dict (``metrics.json``, docs/design.md §9).
@@ -213,30 +220,6 @@ class Metrics:
         }
 
 
-def rows_json(rows: pd.DataFrame) -> list[dict[str, Any]]:
-    """`Metrics.rows`-like table as a list of JSON-able dicts (NaN -> None)."""
-    cols = {c: rows[c].to_numpy() for c in rows.columns}
-    return [jsonable({c: cols[c][i] for c in cols}) for i in range(len(rows))]
-
-
-__all__ += ["rows_json"]
-
-
-def jsonable(obj: Any) -> Any:
-    """Turn numpy scalars/arrays and NaN/inf into plain JSON values (NaN, ±inf -> None)."""
-    if isinstance(obj, Mapping):
-        return {str(k): jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple | np.ndarray):
-        return [jsonable(v) for v in obj]
-    if isinstance(obj, np.generic):
-        obj = obj.item()
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    if obj is pd.NA or obj is pd.NaT:
-        return None
-    return obj
-
-
 def has_ground_truth(timeline: pd.DataFrame) -> bool:
     """Whether any row of a detections timeline has a non-null ``d_true``."""
     return bool(timeline["d_true"].notna().any())
@@ -245,19 +228,6 @@ def has_ground_truth(timeline: pd.DataFrame) -> bool:
 def _codes(s: pd.Series) -> tuple[np.ndarray, np.ndarray]:
     cat = s.cat
     return cat.codes.to_numpy().astype(np.int64), np.asarray(cat.categories, dtype=object)
-
-
-def _ratio(num: np.ndarray, den: np.ndarray) -> np.ndarray:
-    out = np.full(num.shape, np.nan)
-    ok = den > 0
-    out[ok] = num[ok] / den[ok]
-    return out
-
-
-def _fbeta(tp: np.ndarray, fp: np.ndarray, fn: np.ndarray, beta: float) -> np.ndarray:
-    """F_β from TP/FP/FN times: (1 + β²)TP / ((1 + β²)TP + β²FN + FP); NaN when all are 0."""
-    b2 = beta * beta
-    return _ratio((1.0 + b2) * tp, (1.0 + b2) * tp + b2 * fn + fp)
 
 
 def compute_metrics(
@@ -305,7 +275,15 @@ def compute_metrics(
     onsets = onsets.drop(columns=["_block"])
     onsets = onsets.sort_values(["run", "robot", "channel", "t_ns"], ignore_index=True)
     gt = bool(np.isfinite(sev).any())
-    return Metrics(rows, onsets, cfg, gt, summarise(rows, onsets, cfg))
+    limit = _limit(b, counted, faulty, sev)
+    return Metrics(rows, onsets, cfg, gt, summarise(rows, onsets, cfg, limit), limit)
+
+
+def _limit(b: _Blocks, counted: np.ndarray, faulty: np.ndarray, sev: np.ndarray) -> pd.DataFrame:
+    """The earliness-limit profile of the blocks (`aapd_tools.model.earliness`)."""
+    s = b.starts
+    names = (b.run_names[b.run_c[s]], b.rob_names[b.rob_c[s]], b.ch_names[b.ch_c[s]])
+    return limit_profile(names, b.g, s, b.col("computed", "bool"), counted, faulty, sev)
 
 
 class _Blocks(NamedTuple):
@@ -482,22 +460,11 @@ def _labels(s: pd.Series, idx: np.ndarray, order: np.ndarray | None) -> np.ndarr
     return out
 
 
-def _stats(values: np.ndarray) -> tuple[float, list[float | None], int]:
-    """(median, [q25, q75], n) over the finite values; NaN/None when there are none."""
-    v = np.asarray(values, dtype=float)
-    v = v[np.isfinite(v)]
-    if len(v) == 0:
-        return math.nan, [None, None], 0
-    q25, q50, q75 = np.quantile(v, [0.25, 0.5, 0.75])
-    return float(q50), [float(q25), float(q75)], len(v)
-
-
-def _accuracy(correct: int, diagnosed: int) -> float:
-    return correct / diagnosed if diagnosed else math.nan
-
-
 def summarise(
-    rows: pd.DataFrame, onsets: pd.DataFrame, config: MetricsConfig | None = None
+    rows: pd.DataFrame,
+    onsets: pd.DataFrame,
+    config: MetricsConfig | None = None,
+    limit: pd.DataFrame | None = None,
 ) -> dict[str, dict[str, Any]]:
     """Medians, IQRs, pooled values, counts and diagnosis accuracy per channel.
 
@@ -509,6 +476,8 @@ def summarise(
         rows: rows with `ROW_COLUMNS`.
         onsets: onsets with `ONSET_COLUMNS`.
         config: for β (pooled F_β) and to echo d0; defaults to `MetricsConfig()`.
+        limit: the earliness-limit profile of the same rows (`Metrics.limit`, tagged
+            like ``rows``); None leaves ``psi_t_limit`` and its curve undefined.
 
     Returns:
         ``{channel: {...}}`` for each channel present in ``rows``, keys: ``psi_t``,
@@ -518,7 +487,8 @@ def summarise(
         ``not_judged`` (rows with too few computations to judge),
         ``pooled`` (``psi_t``, ``psi_f``, ``fbeta``, ``precision``, ``recall`` and
         the times in s), ``fbeta`` (pooled) and ``fbeta_median`` (over rows),
-        ``diagnosis`` (counts, ``accuracy``, ``accuracy_without_fp``, ``categories``).
+        ``diagnosis`` (counts, ``accuracy``, ``accuracy_without_fp``, ``categories``),
+        ``psi_t_limit`` and ``psi_t_limit_curve`` (`aapd_tools.model.earliness`).
     """
     cfg = config or MetricsConfig()
     out: dict[str, dict[str, Any]] = {}
@@ -574,24 +544,16 @@ def summarise(
                 "beta": cfg.beta,
             }
         )
+        add_limit(summary, r, None if limit is None else limit[limit["channel"] == ch])
         out[ch] = summary
     return out
 
 
-def _diagnosis_summary(o: pd.DataFrame) -> dict[str, Any]:
-    diagnosed = o["diagnosed"].to_numpy(dtype=bool)
-    correct = o["correct"].to_numpy(dtype=bool)
-    truth = o["true_category"].astype(object).to_numpy()
-    tp_diag = diagnosed & (truth != Diagnosis.false_positive.value)
-    n_diag, n_corr = int(diagnosed.sum()), int(correct.sum())
-    n_diag_tp, n_corr_tp = int(tp_diag.sum()), int((correct & tp_diag).sum())
-    return {
-        "diagnosed": n_diag,
-        "correct": n_corr,
-        "accuracy": _accuracy(n_corr, n_diag),
-        "diagnosed_without_fp": n_diag_tp,
-        "correct_without_fp": n_corr_tp,
-        "accuracy_without_fp": _accuracy(n_corr_tp, n_diag_tp),
-        "undiagnosed": int(len(o) - n_diag),
-        "categories": {c: int((truth == c).sum()) for c in DIAGNOSIS_CATEGORIES},
-    }
+def earliness_limit(detections: pd.DataFrame, config: MetricsConfig | None = None) -> dict:
+    """Per channel of any detector's detections table: its median Ψ_T and δ_TP, the ideal
+    detector's median Ψ_T at that δ_TP (``psi_t_limit``) and ``psi_t_limit_curve``
+    (`aapd_tools.model.earliness`; NaN where undefined). Raises TelemetryError."""
+    c = config or MetricsConfig()
+    m = compute_metrics(detections, d0=c.d0, beta=c.beta, count_from=c.count_from)
+    keys = ("psi_t", "delta_tp", *LIMIT_KEYS)
+    return {ch: {k: s[k] for k in keys} for ch, s in m.summary.items()}

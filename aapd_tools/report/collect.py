@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from aapd_tools.model.earliness import empty_profile
 from aapd_tools.model.judged import judgement_lines
 from aapd_tools.model.metrics import (
     MetricsConfig,
@@ -67,6 +68,8 @@ class ReportData:
             over the run on either channel, from the data: a choice, since scenario
             parameter names vary).
         warnings: every input's warnings and the report's own (too little to judge).
+        limit: the earliness-limit profile (`aapd_tools.model.earliness`) with the same
+            three tags as ``rows``.
     """
 
     inputs: list[DetectionsInput]
@@ -78,6 +81,7 @@ class ReportData:
     ground_truth: bool
     runs: pd.DataFrame
     warnings: list[str] = field(default_factory=list)
+    limit: pd.DataFrame = field(default_factory=empty_profile)
 
 
 def _run_info(inp: DetectionsInput) -> pd.DataFrame:
@@ -138,7 +142,7 @@ def _warnings(inp: DetectionsInput, rows: pd.DataFrame, cfg: MetricsConfig, log:
 
 def collect(inputs: Sequence[DetectionsInput], config: MetricsConfig) -> ReportData:
     """Compute metrics for each file and summarise every (label, order, channel) group."""
-    rows, onsets, runs = [], [], []
+    rows, onsets, runs, limits = [], [], [], []
     gt = False
     log = WarningLog()
     for inp in inputs:
@@ -150,19 +154,22 @@ def collect(inputs: Sequence[DetectionsInput], config: MetricsConfig) -> ReportD
         gt = gt or m.ground_truth
         rows.append(_tag(m.rows, inp))
         onsets.append(_tag(m.onsets, inp))
+        limits.append(_tag(m.limit, inp))
         info = _run_info(inp)
         info.insert(1, "scenario", inp.label)
         info.insert(2, "order", inp.order if inp.order is not None else -1)
         runs.append(info)
     all_rows = pd.concat(rows, ignore_index=True)
     all_onsets = pd.concat(onsets, ignore_index=True)
+    all_limit = pd.concat(limits, ignore_index=True)
     groups: list[Group] = []
     labels = [(i.label, i.order) for i in inputs]
     for label, order in dict.fromkeys(labels):
         o = -1 if order is None else order
         r = all_rows[(all_rows["scenario"] == label) & (all_rows["order"] == o)]
         on = all_onsets[(all_onsets["scenario"] == label) & (all_onsets["order"] == o)]
-        for ch, s in summarise(r, on, config).items():
+        lim = all_limit[(all_limit["scenario"] == label) & (all_limit["order"] == o)]
+        for ch, s in summarise(r, on, config, lim).items():
             groups.append(Group(label, order, ch, s))
     groups.sort(key=Group.key)
     return ReportData(
@@ -171,10 +178,11 @@ def collect(inputs: Sequence[DetectionsInput], config: MetricsConfig) -> ReportD
         rows=all_rows,
         onsets=all_onsets,
         groups=groups,
-        summary=summarise(all_rows, all_onsets, config),
+        summary=summarise(all_rows, all_onsets, config, all_limit),
         ground_truth=gt,
         runs=pd.concat(runs, ignore_index=True),
         warnings=log.lines,
+        limit=all_limit,
     )
 
 
@@ -182,7 +190,8 @@ def metrics_document(data: ReportData) -> dict[str, Any]:
     """The ``metrics.json`` document (docs/design.md §9).
 
     ``summary.<channel>`` (``psi_t``, ``psi_f``, ``delta_tp``, ``delta_all`` medians,
-    ``tp_onsets``, ``fp_onsets``, IQRs, pooled values, F_β, diagnosis accuracy) is over
+    ``tp_onsets``, ``fp_onsets``, IQRs, pooled values, F_β, diagnosis accuracy, the
+    earliness limit ``psi_t_limit`` and ``psi_t_limit_curve``) is over
     every input together; ``groups`` repeats it per (scenario, order, channel), which is
     what to read when the inputs mix model orders or scenarios; ``robots`` lists the
     per-file, per-run, per-robot, per-channel rows (with ``computations`` and
