@@ -10,6 +10,7 @@ from __future__ import annotations
 __all__ = [
     "AapdError",
     "ConfigError",
+    "ExecutorError",
     "IngestError",
     "ModelError",
     "OutputError",
@@ -49,3 +50,7 @@ class ModelError(AapdError):
 
 class ReportError(AapdError):
     """Metrics or a report cannot be computed from the given detections."""
+
+
+class ExecutorError(AapdError):
+    """Parallel work cannot run: no cluster at the address, or a task kept killing workers."""

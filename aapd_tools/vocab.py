@@ -19,6 +19,7 @@ __all__ = [
     "CountFrom",
     "Diagnosis",
     "Engine",
+    "ExecutorKind",
     "Fault",
     "Label",
     "Maintenance",
@@ -96,6 +97,13 @@ class Engine(StrEnum):
 
     numba = "numba"
     numpy = "numpy"
+
+
+class ExecutorKind(StrEnum):
+    """Where parallel tasks run (``--executor``; `aapd_tools.execute.make_executor`)."""
+
+    process = "process"  # a process pool on this machine (serial for one worker)
+    dask = "dask"  # Dask distributed: a LocalCluster, or the cluster of --scheduler
 
 
 class Fault(StrEnum):

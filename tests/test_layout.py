@@ -20,7 +20,7 @@ MAX_COMMAND_LINES = 120
 #: The simulator's compiled step kernel and the numpy reference step it mirrors.
 LONG_FUNCTIONS = {("sim/step_numba.py", "_kernel"), ("sim/step_numpy.py", "step")}
 #: cli modules that are not one command each.
-CLI_SHARED = {"__init__.py", "common.py", "main.py", "options.py", "tables.py"}
+CLI_SHARED = {"__init__.py", "batch.py", "common.py", "main.py", "options.py", "tables.py"}
 
 #: package -> packages it must not import (at module level or inside functions).
 FORBIDDEN = {
@@ -30,6 +30,8 @@ FORBIDDEN = {
     "sim": ("model", "ingest", "annotate", "report", "reproduce", "workflows", "cli"),
     "ingest": ("sim", "model", "annotate", "report", "reproduce", "workflows", "cli"),
     "report": ("sim", "ingest", "rosio", "reproduce", "workflows", "cli"),
+    # executors run tasks; they warm the model and simulator kernels, and know no job
+    "execute": ("ingest", "rosio", "annotate", "report", "reproduce", "workflows", "cli"),
 }
 OUTSIDE = re.compile(r"DESIGN\.md|aapd-paper\.tex|equ:[a-z_]|table:[A-Za-z0-9_]|fig:\d|alg_fo")
 

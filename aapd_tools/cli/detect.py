@@ -7,9 +7,11 @@ from typing import Annotated
 
 import typer
 
+from aapd_tools.cli import options as opt
 from aapd_tools.cli.common import (
     bar,
     err_console,
+    fail,
     handle_errors,
     out_console,
     print_json,
@@ -45,21 +47,43 @@ def detect(
             "topics (for Foxglove; one input only).",
         ),
     ] = None,
+    workers: opt.Workers = None,
+    executor: opt.ExecutorOpt = None,
+    scheduler: opt.Scheduler = None,
+    golden: opt.GoldenIn = None,
+    write_golden: opt.GoldenOut = None,
+    golden_tolerance: opt.GoldenTolerance = 1e-9,
 ) -> None:
     """Find degrading robots: write the detections timeline and print a per-robot summary.
 
     An order-n model uses a learned Y_n (``--repertoire``; Y_1 is built by
     train-repertoire from order-0 runs); order 0 uses none. With ground truth in the
-    input it also prints Ψ_T, Ψ_F and δ.
+    input it also prints Ψ_T, Ψ_F and δ. With --out DIR (a folder, not FILE.parquet) each
+    recording (files, folders of them, glob patterns) is its own run, in parallel, and
+    DIR a Parquet dataset partitioned by run; a bad input is skipped (exit status 1).
+    --golden exits 1 when a run's onsets or metrics moved from the golden file.
     """
+    from aapd_tools.cli import batch
     from aapd_tools.cli.tables import detections_table, metrics_lines
     from aapd_tools.workflows.detect import detect_files
 
+    par = batch.Parallel(workers, executor, scheduler)
+    gold = batch.GoldenOptions(golden, write_golden, golden_tolerance)
+    if batch.wants_dataset(out):
+        if annotate is not None:
+            raise fail("--annotate needs --out FILE.parquet (one input)")
+        return batch.detect_many_command(
+            inputs, out, par, gold, json_out=json_out, force=force, repertoire=repertoire,
+            order=order, channel=channel, config=config,
+        )  # fmt: skip
+    par.refuse("--out DIR (many runs); --out FILE.parquet runs its inputs here, in turn")
+    loaded = gold.prepare(force)
     res = detect_files(
         inputs, out, repertoire=repertoire, order=order, channel=channel, config=config,
         annotate=annotate, force=force, on_warning=print_warning, progress=bar("detect"),
     )  # fmt: skip
     if json_out:
+        gpart = batch.golden_of_file(res, gold, loaded, force=force, json_out=True)
         print_json(
             {
                 "out": str(out),
@@ -68,15 +92,18 @@ def detect(
                 "robots": res.robots,
                 "metrics": res.metrics,
                 "rows": len(res.timeline),
+                **gpart,
             }
         )
-        return
-    out_console.print(detections_table(res.robots))
-    for line in metrics_lines(res.metrics or {}):
-        out_console.print(line)
-    err_console.print(
-        f"wrote {out} ({len(res.timeline)} rows, order {res.order}, {res.matching} matching)"
-    )
+    else:
+        out_console.print(detections_table(res.robots))
+        for line in metrics_lines(res.metrics or {}):
+            out_console.print(line)
+        gpart = batch.golden_of_file(res, gold, loaded, force=force, json_out=False)
+        err_console.print(
+            f"wrote {out} ({len(res.timeline)} rows, order {res.order}, {res.matching} matching)"
+        )
+    batch.exit_on_drift(gpart)
 
 
 def register(app: typer.Typer) -> None:

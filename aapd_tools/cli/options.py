@@ -11,7 +11,7 @@ from typing import Annotated
 
 import typer
 
-from aapd_tools.vocab import ChannelSelection
+from aapd_tools.vocab import ChannelSelection, ExecutorKind
 
 __all__ = ["Channels", "Config", "Force", "Json", "OutDir", "OutFile", "Recordings"]
 
@@ -43,4 +43,49 @@ OutDir = Annotated[
 Recordings = Annotated[
     list[Path],
     typer.Argument(help="Recordings: bags (MCAP, rosbag2, ROS 1) or telemetry Parquet files."),
+]
+
+__all__ += ["ExecutorOpt", "GoldenIn", "GoldenOut", "GoldenTolerance", "Scheduler", "Workers"]
+
+#: ``--workers``: how many worker processes a parallel command uses.
+Workers = Annotated[
+    int | None, typer.Option("--workers", help="Worker processes (default: one per core).")
+]
+
+#: ``--executor``: where parallel tasks run (`aapd_tools.vocab.ExecutorKind`).
+ExecutorOpt = Annotated[
+    ExecutorKind | None,
+    typer.Option(
+        "--executor",
+        help="process: a process pool here (default); dask: a Dask LocalCluster of "
+        "--workers processes (or the cluster of --scheduler).",
+    ),
+]
+
+#: ``--scheduler``: join a running Dask cluster.
+Scheduler = Annotated[
+    str | None,
+    typer.Option("--scheduler", help="Address of a running Dask scheduler (tcp://HOST:8786)."),
+]
+
+#: ``--golden``: compare per-run results with a golden file (exit 1 on drift).
+GoldenIn = Annotated[
+    Path | None,
+    typer.Option("--golden", help="Compare with this golden file; exit 1 if anything moved."),
+]
+
+#: ``--write-golden``: record per-run results as a golden file.
+GoldenOut = Annotated[
+    Path | None,
+    typer.Option("--write-golden", help="Record per-run onsets and metrics in this file."),
+]
+
+#: ``--golden-tolerance``: relative tolerance of floats in a golden comparison.
+GoldenTolerance = Annotated[
+    float,
+    typer.Option(
+        "--golden-tolerance",
+        min=0.0,
+        help="Relative tolerance for floats (x, δ, Ψ); counts, times, labels are exact.",
+    ),
 ]

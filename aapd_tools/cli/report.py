@@ -20,7 +20,8 @@ MAX_TIMELINES = 12
 @handle_errors
 def report(
     detections: Annotated[
-        list[Path], typer.Argument(help="Detections Parquet files written by `aapd detect`.")
+        list[Path],
+        typer.Argument(help="Detections files or dataset folders written by `aapd detect`."),
     ],
     out: OutDir,
     force: Force = False,

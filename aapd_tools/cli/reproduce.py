@@ -11,7 +11,7 @@ import typer
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from aapd_tools.cli.common import err_console, fail, handle_errors, print_json
-from aapd_tools.cli.options import Force, Json
+from aapd_tools.cli.options import ExecutorOpt, Force, Json, Scheduler, Workers
 
 __all__ = ["register"]
 
@@ -53,9 +53,9 @@ def reproduce_command(
     quick: Annotated[
         bool, typer.Option("--quick", help="Fewer replicates, 450 s runs, coarse grids.")
     ] = False,
-    workers: Annotated[
-        int | None, typer.Option(help="Worker processes (default: one per core).")
-    ] = None,
+    workers: Workers = None,
+    executor: ExecutorOpt = None,
+    scheduler: Scheduler = None,
     seed: Annotated[int, typer.Option(help="Base run seed.")] = 0,
     force: Force = False,
     json_out: Json = False,
@@ -64,25 +64,24 @@ def reproduce_command(
 
     Experiments: repertoires, d0-sweep, single-degrading, swarm-size, multi-degrading,
     diagnosis, complete-failure, sudden, foraging, comparison, calibration (or all).
-    Results are cached per replicate under OUT/cache, so a rerun resumes.
+    Results are cached per replicate under OUT/cache, so a rerun resumes. The same
+    seeds give the same numbers on every executor.
     """
+    from aapd_tools.execute import make_executor
     from aapd_tools.reproduce.run import reproduce, summary
 
     if out is None:
         raise fail("--out DIR is required")
     if workers is not None and workers < 1:
         raise fail(f"--workers must be ≥ 1, got {workers}")
-    with _bar() as update:
-        result = reproduce(
-            experiments or ["all"],
-            out=out,
-            replicates=replicates,
-            quick=quick,
-            workers=workers,
-            seed=seed,
-            force=force,
-            progress=update,
-        )
+    ex = make_executor(workers, kind=executor, scheduler=scheduler)
+    try:
+        with _bar() as update:
+            result = reproduce(experiments or ["all"], out=out, replicates=replicates,
+                               quick=quick, executor=ex, seed=seed, force=force,
+                               progress=update)  # fmt: skip
+    finally:
+        ex.close()
     if json_out:
         print_json(summary(result))
     else:

@@ -14,8 +14,10 @@ __all__ = [
     "demo_robots_table",
     "demo_summary_table",
     "detections_table",
+    "drift_table",
     "ingest_table",
     "metrics_lines",
+    "runs_table",
 ]
 
 
@@ -90,3 +92,41 @@ def demo_summary_table(summary: Mapping[int, Mapping[str, Mapping[str, Any]]]) -
                 num(s["delta_all"]), str(s["tp_onsets"]), str(s["fp_onsets"]),
             )  # fmt: skip
     return table
+
+
+def runs_table(runs: Iterable[Mapping[str, Any]], robots: Iterable[Mapping[str, Any]]) -> Table:
+    """Many-input ``aapd detect``'s per run summary: status, robots detected, first onset."""
+    by_run: dict[str, list[Mapping[str, Any]]] = {}
+    for r in robots:
+        by_run.setdefault(r["run"], []).append(r)
+    table = Table(title="runs")
+    for col in ("run", "status", "robots detected", "detections", "first onset (s)", "note"):
+        table.add_column(col)
+    for run in runs:
+        rows = by_run.get(run["run"], [])
+        hit = sorted({f"{r['robot']} ({r['channel']})" for r in rows if r["detections"]})
+        firsts = [r["first_onset_s"] for r in rows if r["first_onset_s"] is not None]
+        table.add_row(
+            run["run"], run["status"], ", ".join(hit) or MISSING,
+            str(sum(r["detections"] for r in rows)), num(min(firsts), 1) if firsts else MISSING,
+            run.get("error") or "",
+        )  # fmt: skip
+    return table
+
+
+def drift_table(drift: Iterable[Any], limit: int = 60) -> Table:
+    """``--golden``: what moved, one row per difference (the first ``limit``)."""
+    rows = list(drift)
+    title = "golden drift" + (f" (first {limit} of {len(rows)})" if len(rows) > limit else "")
+    table = Table(title=title)
+    for col in ("run", "what", "golden", "now"):
+        table.add_column(col)
+    for d in rows[:limit]:
+        table.add_row(d.run, d.what, _cell(d.golden), _cell(d.now))
+    return table
+
+
+def _cell(v: Any) -> str:
+    if isinstance(v, float):
+        return repr(v)
+    return MISSING if v is None else str(v)

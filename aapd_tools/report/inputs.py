@@ -1,7 +1,9 @@
 """Read detections files for a report: the timeline, its metadata, order and scenario label.
 
 Each file is one model order over one or more runs (``aapd detect`` writes one file per
-invocation). What the report groups by comes from the file's Parquet metadata:
+invocation); a detections dataset folder (``aapd detect DIR_OR_GLOB... --out DET_DIR``,
+`aapd_tools.model.dataset`) counts as one such file: its runs joined, its metadata what
+every run's partition agrees on. What the report groups by comes from the file's Parquet metadata:
 ``aapd.order`` (the model order, ``Y_0``/``Y_1``/``Y_2``) and ``aapd.scenario`` (the
 simulator's scenario JSON). The scenario label is the scenario name plus the parameters
 whose values differ between the files read together (so ``healthy_range`` separates the
@@ -21,6 +23,7 @@ from typing import Any
 import pandas as pd
 
 from aapd_tools.errors import ReportError
+from aapd_tools.model.dataset import is_dataset, read_dataset
 from aapd_tools.model.timeline import read_timeline
 
 __all__ = ["DetectionsInput", "load_detections", "order_name", "scenario_info"]
@@ -157,6 +160,18 @@ def _labels(inputs: Sequence[DetectionsInput]) -> list[tuple[str, str]]:
     return labels
 
 
+def _read(path: Path) -> tuple[pd.DataFrame, dict[str, str]]:
+    """A detections file, or a dataset folder as one file (module docstring)."""
+    if not path.is_dir():
+        return read_timeline(path)
+    if not is_dataset(path):
+        msg = f"{path}: is a folder without run=<name> partitions, not detections"
+        raise ReportError(msg)
+    df, metas, _ = read_dataset(path)
+    first = metas[0]
+    return df, {k: v for k, v in first.items() if all(m.get(k) == v for m in metas)}
+
+
 def load_detections(paths: Iterable[Path | str]) -> list[DetectionsInput]:
     """Read detections files and label them by scenario.
 
@@ -174,10 +189,7 @@ def load_detections(paths: Iterable[Path | str]) -> list[DetectionsInput]:
         if not path.exists():
             msg = f"{path}: no such file"
             raise ReportError(msg)
-        if path.is_dir():
-            msg = f"{path}: is a folder, not a detections file"
-            raise ReportError(msg)
-        df, meta = read_timeline(path)
+        df, meta = _read(path)
         name = path.stem
         if name in seen:
             seen[name] += 1

@@ -6,16 +6,16 @@ pool by default), caches each replicate's result under ``OUT/cache``, and writes
 simulator's maintenance policy).
 """
 
-from aapd_tools.reproduce.cache import Cache
-from aapd_tools.reproduce.closed_loop import AapdPolicy, AapdPolicyFactory, RecallRecord
-from aapd_tools.reproduce.context import Context, Offline, Section
-from aapd_tools.reproduce.executor import (
+from aapd_tools.execute.cache import Cache
+from aapd_tools.execute.executor import (
     Executor,
     ProcessExecutor,
     SerialExecutor,
     make_executor,
     run_tasks,
 )
+from aapd_tools.reproduce.closed_loop import AapdPolicy, AapdPolicyFactory, RecallRecord
+from aapd_tools.reproduce.context import Context, Offline, Section
 from aapd_tools.reproduce.experiments import EXPERIMENTS
 from aapd_tools.reproduce.run import ReproduceResult, reproduce, resolve_targets
 from aapd_tools.reproduce.tasks import ClosedLoop, Task, run_task

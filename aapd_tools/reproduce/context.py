@@ -19,12 +19,12 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from aapd_tools.execute.cache import Cache
+from aapd_tools.execute.executor import Executor, run_tasks
 from aapd_tools.model.config import ModelConfig
 from aapd_tools.model.metrics import MetricsConfig, summarise
 from aapd_tools.model.paratopes import CHANNEL_COLUMNS
 from aapd_tools.model.repertoire import Candidate, Repertoire, build_repertoire
-from aapd_tools.reproduce.cache import Cache
-from aapd_tools.reproduce.executor import Executor, run_tasks
 from aapd_tools.reproduce.tasks import ONSET_KEEP, Task, candidates_from, run_task
 
 __all__ = ["Context", "Offline", "Section", "summary_of"]

@@ -14,10 +14,10 @@ from typing import Any
 
 from aapd_tools.atomic import atomic_file
 from aapd_tools.errors import ConfigError, OutputError
+from aapd_tools.execute.cache import Cache, to_json
+from aapd_tools.execute.executor import Executor, make_executor
 from aapd_tools.model.config import ModelConfig
-from aapd_tools.reproduce.cache import Cache, to_json
 from aapd_tools.reproduce.context import Context, Section
-from aapd_tools.reproduce.executor import Executor, make_executor
 from aapd_tools.reproduce.experiments import EXPERIMENTS, ORDER
 from aapd_tools.reproduce.writer import render
 
@@ -79,7 +79,8 @@ def reproduce(
         workers: processes (default: one per core; 1 runs in this process).
         seed: base run seed.
         config: model parameters (default: the paper's).
-        executor: an `Executor` to use instead of a local pool (not closed here).
+        executor: an `Executor` to use instead of a local pool (not closed here); every
+            executor gives the same numbers (`aapd_tools.execute`).
         force: replace an existing REPRODUCTION.md (the cache is always reused).
         progress: ``(done, total)`` callback per finished task.
         command: the command line written at the top of the report.
@@ -124,6 +125,7 @@ def reproduce(
         "replicates": reps,
         "quick": quick,
         "workers": ex.workers,
+        "executor": getattr(ex, "kind", type(ex).__name__),
         "elapsed_s": elapsed,
         "tasks": count["total"],
         "cache_hits": cache.hits,

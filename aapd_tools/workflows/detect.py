@@ -33,7 +33,9 @@ __all__ = [
     "detections_meta",
     "metrics_summary",
     "open_repertoire",
+    "shape_metrics",
     "summary_rows",
+    "usable_channels",
 ]
 
 #: Input metadata that describes the file, not the recording (not carried over).
@@ -82,7 +84,7 @@ def open_repertoire(path: Path | None, order: int | None) -> tuple[Repertoire | 
     return rep, want
 
 
-def _channels(rep: Repertoire | None, selection: ChannelSelection) -> tuple[str, ...]:
+def usable_channels(rep: Repertoire | None, selection: ChannelSelection) -> tuple[str, ...]:
     """The selected channels the repertoire can serve (a warning names those it cannot)."""
     channels = tuple(c.value for c in selection.channels)
     if rep is None:
@@ -164,7 +166,7 @@ def detect_files(
     with model_warnings(on_warning, said):
         for item in iter_runs(inputs, config, progress=progress):
             configs.append(item.config)
-            chans = _channels(rep, channel)
+            chans = usable_channels(rep, channel)
             timelines.append(run_detection(item.table, item.config, rep, chans, item.run).timeline)
             metas.append(item.meta)
     timeline = concat_timelines(timelines)
@@ -205,8 +207,13 @@ def metrics_summary(timeline: pd.DataFrame) -> dict[str, Any] | None:
     """Pooled Ψ_T, Ψ_F and median δ per channel (JSON-able), when there is ground truth."""
     if not has_ground_truth(timeline):
         return None
+    return shape_metrics(compute_metrics(timeline).summary)
+
+
+def shape_metrics(summary: dict[str, Any]) -> dict[str, Any]:
+    """`metrics_summary`'s shape of an `aapd_tools.model.metrics.summarise` result."""
     out = {}
-    for ch, s in compute_metrics(timeline).summary.items():
+    for ch, s in summary.items():
         pooled = s.get("pooled", {})
         out[ch] = {
             "psi_t": pooled.get("psi_t"),

@@ -9,8 +9,8 @@ import pytest
 
 from aapd_tools.errors import ConfigError
 from aapd_tools.reproduce import paper
-from aapd_tools.reproduce.cache import Cache, digest, to_json
-from aapd_tools.reproduce.executor import (
+from aapd_tools.execute.cache import Cache, digest, to_json
+from aapd_tools.execute.executor import (
     Executor,
     ProcessExecutor,
     SerialExecutor,
