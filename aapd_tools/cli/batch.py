@@ -21,8 +21,17 @@ __all__ = [
     "exit_on_drift",
     "finish_golden",
     "golden_of_file",
+    "ingest_many_command",
     "wants_dataset",
 ]
+
+
+def _skipped(run: dict[str, Any]) -> None:
+    """``warning: skipped INPUT: why`` (the input named once)."""
+    why = str(run["error"])
+    print_warning(
+        f"skipped {why}" if why.startswith(run["input"]) else f"skipped {run['input']}: {why}"
+    )
 
 
 def wants_dataset(out: Path) -> bool:
@@ -128,9 +137,7 @@ def detect_many_command(
         for w in res.warnings:
             print_warning(w)
         for r in res.failed:
-            why = r["error"]
-            print_warning(f"skipped {why}" if why.startswith(r["input"]) else
-                          f"skipped {r['input']}: {why}")  # fmt: skip
+            _skipped(r)
         out_console.print(runs_table(res.runs, res.robots))
         for line in metrics_lines(res.metrics or {}):
             out_console.print(line)
@@ -148,4 +155,34 @@ def detect_many_command(
 def exit_on_drift(gpart: dict[str, Any]) -> None:
     """Exit 1 when the golden comparison found drift."""
     if not gpart.get("golden", {}).get("passed", True):
+        raise typer.Exit(1)
+
+
+def ingest_many_command(
+    bags: list[Path], out: Path, par: Parallel, topic_map: Any, *, force: bool, json_out: bool
+) -> None:
+    """``aapd ingest DIR_OR_GLOB... --out DIR`` (`aapd_tools.workflows.batch_ingest`)."""
+    from aapd_tools.execute import make_executor
+    from aapd_tools.workflows.batch_ingest import ingest_many
+
+    ex = make_executor(par.workers, kind=par.executor, scheduler=par.scheduler, warm=())
+    try:
+        res = ingest_many(bags, out, topic_map=topic_map, force=force, executor=ex,
+                          progress=bar("ingest"))  # fmt: skip
+    finally:
+        ex.close()
+    if json_out:
+        print_json({"out": str(res.out), "runs": res.runs, "failed": len(res.failed)})
+    else:
+        for r in res.runs:
+            for w in r.get("warnings", []):
+                print_warning(f"{r['run']}: {w}")
+            if r["status"] != "ok":
+                _skipped(r)
+        ok = [r for r in res.runs if r["status"] == "ok"]
+        err_console.print(
+            f"wrote {len(ok)} tables to {res.out} ({sum(r['rows'] for r in ok)} rows, "
+            f"{len(res.failed)} of {len(res.runs)} bags failed)"
+        )
+    if res.failed:
         raise typer.Exit(1)

@@ -1,8 +1,11 @@
 """``aapd ingest BAG... --out TELEMETRY.parquet``: bags -> a telemetry table.
 
 Several BAG arguments are parts of one recording (e.g. split files), merged in time
-order. Prints what was mapped (a table on stderr; ``--json``: one JSON object on
-stdout), and every oddity of the input as a ``warning: ...`` line on stderr.
+order. With ``--out DIR`` (a folder, not FILE.parquet) each bag (files, folders of them,
+glob patterns) becomes its own ``DIR/<name>.parquet``, in parallel, a bad bag skipped
+(exit status 1; `aapd_tools.workflows.batch_ingest`). Prints what was mapped (a table
+on stderr; ``--json``: one JSON object on stdout), and every oddity of the input as a
+``warning: ...`` line on stderr.
 """
 
 from __future__ import annotations
@@ -13,6 +16,7 @@ from typing import Annotated
 
 import typer
 
+from aapd_tools.cli import options as opt
 from aapd_tools.cli.common import err_console, handle_errors, print_json
 from aapd_tools.cli.options import Force, Json, OutFile
 
@@ -32,15 +36,26 @@ def ingest_command(
     ] = None,
     force: Force = False,
     json_out: Json = False,
+    workers: opt.Workers = None,
+    executor: opt.ExecutorOpt = None,
+    scheduler: opt.Scheduler = None,
 ) -> None:
-    """Read robot bags into a 6 Hz telemetry table (topics found by message type)."""
+    """Read robot bags into a 6 Hz telemetry table (topics found by message type).
+
+    With --out DIR each bag is its own table DIR/<name>.parquet, made in parallel.
+    """
     from aapd_tools.atomic import check_writable
+    from aapd_tools.cli import batch
     from aapd_tools.cli.tables import ingest_table
     from aapd_tools.ingest import ingest, load_topic_map
     from aapd_tools.telemetry import write_table
 
-    check_writable(out, force=force)
     tmap = load_topic_map(topic_map) if topic_map is not None else None
+    par = batch.Parallel(workers, executor, scheduler)
+    if batch.wants_dataset(out):
+        return batch.ingest_many_command(bags, out, par, tmap, force=force, json_out=json_out)
+    par.refuse("--out DIR (one table per bag); --out FILE.parquet merges its bags")
+    check_writable(out, force=force)
     result = ingest(bags, topic_map=tmap)
     for line in result.report.warnings:
         sys.stderr.write(f"warning: {' '.join(line.split())}\n")

@@ -1,0 +1,109 @@
+"""Many bags, one telemetry table each, in parallel: ``aapd ingest DIR_OR_GLOB... --out DIR``.
+
+The many-input form of ``aapd ingest`` (with ``--out FILE.parquet`` several bags are
+parts of one recording, merged). Each bag named by the arguments
+(`aapd_tools.workflows.recordings`, bags only) is ingested by a worker into
+``DIR/<run>.parquet`` (atomically), ready for ``aapd detect DIR --out DET_DIR``. A bag
+that cannot be read is reported and skipped, the others stand; ``DIR/_summary.json``
+lists every input with its rows, robots, message count, warnings or error. With
+``force`` an existing folder is reused: same-named tables are replaced, nothing else
+is touched.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, NamedTuple
+
+from aapd_tools.atomic import atomic_file
+from aapd_tools.errors import AapdError
+from aapd_tools.execute import Executor, make_executor
+from aapd_tools.ingest import TopicMap, ingest
+from aapd_tools.telemetry import write_table
+from aapd_tools.workflows.batch import SUMMARY, prepare_out_dir
+from aapd_tools.workflows.inputs import Progress
+from aapd_tools.workflows.recordings import BAG_SUFFIXES, expand_recordings
+
+__all__ = ["IngestBatch", "IngestJob", "ingest_many", "ingest_one"]
+
+
+@dataclass(frozen=True)
+class IngestJob:
+    """One bag for `ingest_one` (picklable)."""
+
+    path: str
+    run: str
+    out: str
+    topic_map: TopicMap | None
+
+
+class IngestBatch(NamedTuple):
+    """What `ingest_many` wrote: the folder and one entry per input (in input order)."""
+
+    out: Path
+    runs: list[dict[str, Any]]
+
+    @property
+    def failed(self) -> list[dict[str, Any]]:
+        """The inputs that failed."""
+        return [r for r in self.runs if r["status"] != "ok"]
+
+
+def ingest_one(job: IngestJob) -> dict[str, Any]:
+    """One bag, in a worker: its table written; never raises for a bad bag."""
+    t0 = time.perf_counter()
+    out: dict[str, Any] = {"run": job.run, "input": job.path, "status": "ok"}
+    try:
+        res = ingest([Path(job.path)], topic_map=job.topic_map)
+        meta = dict(res.meta)
+        meta.setdefault("aapd.source", job.path)
+        write_table(res.telemetry, Path(job.out), meta=meta, force=True)
+        out.update(out_file=job.out, rows=len(res.telemetry), events=len(res.events),
+                   messages=int(res.report.messages), robots=sorted(res.report.robots),
+                   warnings=[" ".join(w.split()) for w in res.report.warnings])  # fmt: skip
+    except AapdError as err:
+        out.update(status="failed", error=" ".join(str(err).split()))
+    out["elapsed_s"] = time.perf_counter() - t0
+    return out
+
+
+def ingest_many(
+    inputs: Sequence[Path | str],
+    out: Path,
+    *,
+    topic_map: TopicMap | None = None,
+    force: bool = False,
+    executor: Executor | None = None,
+    workers: int | None = None,
+    progress: Progress | None = None,
+) -> IngestBatch:
+    """Ingest every bag into its own telemetry table (module docstring).
+
+    Raises:
+        AapdError: nothing to read, or the output folder exists (without ``force``).
+    """
+    recs = expand_recordings(inputs, suffixes=BAG_SUFFIXES)
+    root = prepare_out_dir(out, force=force)
+    jobs = [IngestJob(str(r.path), r.run, str(root / f"{r.run}.parquet"), topic_map)
+            for r in recs]  # fmt: skip
+    runs: list[dict[str, Any]] = [{} for _ in jobs]
+    own = executor is None
+    ex = executor or make_executor(workers, warm=())
+    try:
+        done: Any = ex.map_unordered(ingest_one, jobs)
+        if progress is not None:
+            done = progress(done, len(jobs))
+        for i, res in done:
+            runs[i] = res
+    finally:
+        if own:
+            ex.close()
+    doc = {"format": "aapd-telemetry-folder/1", "inputs": len(runs),
+           "failed": sum(r["status"] != "ok" for r in runs), "runs": runs}  # fmt: skip
+    with atomic_file(root / SUMMARY, force=True) as tmp:
+        tmp.write_text(json.dumps(doc, indent=1, sort_keys=True) + "\n", encoding="utf-8")
+    return IngestBatch(root, runs)
