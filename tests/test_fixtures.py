@@ -1,13 +1,19 @@
-"""CI regression: every fixture bag re-ingested and re-detected matches golden.json."""
+"""CI regression: every fixture bag re-ingested and re-detected matches golden.json.
+
+The detections go through the path a lab's CI uses (``aapd detect BAGS --out DIR
+--golden golden.json``: `aapd_tools.workflows.batch.detect_many`, records by
+`aapd_tools.workflows.golden.run_record`, compared by `compare_runs`).
+"""
 
 from __future__ import annotations
 
 import importlib.util
 import json
-import math
 from pathlib import Path
 
 import pytest
+
+from aapd_tools.workflows import golden as g
 
 FIXTURES = Path(__file__).resolve().parents[1] / "data" / "fixtures"
 
@@ -21,12 +27,22 @@ def _regen():
 
 REGEN = _regen()
 DOC = json.loads((FIXTURES / "golden.json").read_text(encoding="utf-8"))
-GOLDEN = DOC["fixtures"]
-GOLDEN_O1 = DOC["order1"]
+GOLDEN = g.load_golden(FIXTURES / "golden.json")
+ORDER1 = DOC["order1"]
+RUNS = {name: REGEN.run_name(name) for name in REGEN.FIXTURES}
+
+
+@pytest.fixture(scope="module")
+def now():
+    """(order-0 records, order-1 records) of the bags, through ``aapd detect``'s path."""
+    return REGEN.golden_runs(REGEN.bag_paths())[0], REGEN.golden_runs(REGEN.bag_paths(), REGEN.Y1)[
+        0
+    ]
 
 
 def test_golden_covers_every_fixture_and_formats():
-    assert set(GOLDEN) == set(REGEN.FIXTURES)
+    assert set(DOC["fixtures"]) == set(REGEN.FIXTURES)
+    assert set(GOLDEN.runs) == set(RUNS.values()) == set(ORDER1["runs"])
     formats = {spec["format"] for spec in REGEN.FIXTURES.values()}
     assert formats == {"mcap", "rosbag2", "rosbag1"}
     assert any(s["scenario"] == "complete-failure" for s in REGEN.FIXTURES.values())
@@ -39,51 +55,37 @@ def test_bags_are_small():
 
 
 def test_golden_detections_are_non_trivial():
-    with_tp = [
-        n for n, g in GOLDEN.items() if any(m["tp_onsets"] > 0 for m in g["metrics"].values())
-    ]
-    assert len(with_tp) >= len(GOLDEN) - 1
-    for g in GOLDEN.values():
-        assert all(o["robot"] == "tb3_0" for o in g["onsets"])  # the degrading robot only
+    runs = GOLDEN.runs.values()
+    with_tp = [r for r in runs if any(m["tp_onsets"] > 0 for m in r["metrics"].values())]
+    assert len(with_tp) >= len(GOLDEN.runs) - 1
+    for r in runs:
+        assert all(o["robot"] == "tb3_0" for o in r["onsets"])  # the degrading robot only
 
 
 @pytest.mark.parametrize("name", sorted(REGEN.FIXTURES))
-def test_fixture_matches_golden(name):
-    got = json.loads(json.dumps({"spec": REGEN.FIXTURES[name], **REGEN.golden(FIXTURES / name)}))
-    diffs = REGEN.compare(got, GOLDEN[name], name)
-    assert not diffs, "drift from golden.json (regenerate only if intended):\n" + "\n".join(
-        diffs[:20]
+def test_fixture_matches_golden(name, now):
+    run = RUNS[name]
+    drift = g.compare_runs({run: now[0][run]}, {run: GOLDEN.runs[run]})
+    assert not drift, "drift from golden.json (regenerate only if intended):\n" + "\n".join(
+        map(str, drift[:20])
     )
+    facts = {k: v for k, v in DOC["fixtures"][name].items() if k not in ("spec", "run")}
+    assert REGEN.ingest_facts(FIXTURES / name) == facts
+    assert DOC["fixtures"][name]["spec"] == REGEN.FIXTURES[name]
 
 
-def test_order1_golden_matches():
-    got = json.loads(json.dumps(REGEN.golden_order1(REGEN.bag_paths())))
-    diffs = REGEN.compare(got, GOLDEN_O1, "order1")
-    assert not diffs, "drift from golden.json (regenerate only if intended):\n" + "\n".join(
-        diffs[:20]
+def test_order1_golden_matches(now):
+    drift = g.compare_runs(now[1], ORDER1["runs"])
+    assert not drift, "drift from golden.json (regenerate only if intended):\n" + "\n".join(
+        map(str, drift[:20])
     )
 
 
 def test_order1_golden_is_not_order0_again():
     """The committed Y_1 must move the numbers: stimulation and diagnosis show in them."""
-    assert set(GOLDEN_O1) == set(GOLDEN)
-    assert all(g["y_sizes"]["motor"] > 0 for g in GOLDEN_O1.values())
-    for name, g in GOLDEN_O1.items():
-        x0 = [o["x"] for o in GOLDEN[name]["onsets"]]
-        x1 = [o["x"] for o in g["onsets"]]
-        assert x1 != x0, name
-        assert {o["diagnosis"] for o in g["onsets"]} - {"undiagnosed"}, name
-
-
-def test_compare_is_exact_for_ints_and_tight_for_floats():
-    base = {"n": 3, "t_ns": [10, 20], "x": 1.0, "none": None, "s": "a"}
-    assert REGEN.compare(base, base) == []
-    assert REGEN.compare({**base, "n": 4}, base)
-    assert REGEN.compare({**base, "t_ns": [10, 21]}, base)
-    assert REGEN.compare({**base, "t_ns": [10]}, base)
-    assert REGEN.compare({**base, "x": 1.0 + 1e-12}, base) == []
-    assert REGEN.compare({**base, "x": 1.0 + 1e-6}, base)
-    assert REGEN.compare({**base, "x": None}, base)
-    assert REGEN.compare({**base, "s": "b"}, base)
-    assert REGEN.compare({k: v for k, v in base.items() if k != "s"}, base)
-    assert math.isclose(REGEN.REL_TOL, 1e-9)
+    assert ORDER1["y_sizes"]["motor"] > 0
+    for run, r1 in ORDER1["runs"].items():
+        x0 = [o["x"] for o in GOLDEN.runs[run]["onsets"]]
+        x1 = [o["x"] for o in r1["onsets"]]
+        assert x1 != x0, run
+        assert {o["diagnosis"] for o in r1["onsets"]} - {"undiagnosed"}, run

@@ -5,7 +5,9 @@
 - without a scheduler address it starts a `distributed.LocalCluster` of ``workers``
   worker processes with one thread each (a task is single-threaded numpy/numba work:
   threads in one process would share the GIL), no dashboard, listening on 127.0.0.1
-  only; the cluster lives until `close`;
+  only; the cluster lives until `close`. The kernels are warmed in this process first,
+  so the package's numba cache is complete and every worker's slot is seeded from it
+  (one compilation per machine, not one per worker);
 - with ``scheduler="tcp://HOST:8786"`` it joins a running cluster (``dask scheduler`` /
   ``dask worker``, or dask-jobqueue on SLURM/PBS) and leaves it running on `close`.
 
@@ -35,7 +37,7 @@ from distributed import Client, LocalCluster, WorkerPlugin, as_completed
 from distributed.scheduler import KilledWorker
 
 from aapd_tools.errors import ExecutorError
-from aapd_tools.execute.worker import THREAD_ENV, WARMERS, prepare
+from aapd_tools.execute.worker import THREAD_ENV, WARMERS, prepare, warm
 
 __all__ = ["CONNECT_TIMEOUT_S", "DaskExecutor", "WorkerSetup"]
 
@@ -97,6 +99,7 @@ class DaskExecutor:
                 msg = f"cannot reach the Dask scheduler at {self.scheduler}: {err}"
                 raise ExecutorError(msg) from err
         else:
+            warm(self.warm)  # compiled once here, the workers' slots are seeded from it
             self._cluster = LocalCluster(
                 n_workers=self.workers,
                 threads_per_worker=1,

@@ -8,8 +8,8 @@ from pathlib import Path
 import pytest
 
 from aapd_tools.execute.cache import Cache
-from aapd_tools.reproduce.context import Context
 from aapd_tools.execute.executor import SerialExecutor
+from aapd_tools.reproduce.context import Context
 from aapd_tools.reproduce.experiments import foraging as ex
 from aapd_tools.reproduce.experiments.common import COMBOS, combo_name
 

@@ -8,7 +8,6 @@ import math
 import pytest
 
 from aapd_tools.errors import ConfigError
-from aapd_tools.reproduce import paper
 from aapd_tools.execute.cache import Cache, digest, to_json
 from aapd_tools.execute.executor import (
     Executor,
@@ -17,6 +16,7 @@ from aapd_tools.execute.executor import (
     make_executor,
     run_tasks,
 )
+from aapd_tools.reproduce import paper
 from aapd_tools.reproduce.run import resolve_targets
 
 

@@ -7,8 +7,8 @@ from pathlib import Path
 import pytest
 
 from aapd_tools.execute.cache import Cache
-from aapd_tools.reproduce.context import Context
 from aapd_tools.execute.executor import SerialExecutor
+from aapd_tools.reproduce.context import Context
 from aapd_tools.reproduce.experiments.single import table2_cells
 from aapd_tools.reproduce.tasks import repertoire_digest
 
