@@ -22,7 +22,8 @@ result is released on the cluster as soon as it is read. A worker that dies mid-
 has its task rescheduled by the scheduler; after ``distributed.scheduler.
 allowed-failures`` (3) deaths the scheduler gives the task up (`KilledWorker`), which
 is raised here as `aapd_tools.errors.ExecutorError`. An exception inside a task is
-raised here with the task's own traceback, as with the process pool.
+raised here with the task's own traceback, as with the process pool
+(docs/decisions.md, "Executors: Dask beside the pool").
 """
 
 from __future__ import annotations

@@ -20,7 +20,7 @@ The cache directory must be chosen before numba builds its dispatchers (at the i
 of the kernel modules), so nothing here imports numba or a kernel module at module
 level, and `prepare` sets the environment before it warms. ``AAPD_NUMBA_CACHE`` names
 the slot root (default ``$XDG_CACHE_HOME/aapd-tools/numba``, i.e. ``~/.cache/...``);
-on a cluster point it at node-local disk.
+on a cluster point it at node-local disk (docs/decisions.md, "Worker numba cache slots").
 """
 
 from __future__ import annotations
@@ -28,6 +28,7 @@ from __future__ import annotations
 import os
 import shutil
 import sys
+import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -67,7 +68,11 @@ def cache_slot(root: Path) -> Path:
     key = str(root)
     if key in _HELD:
         return _HELD[key][1]
-    root.mkdir(parents=True, exist_ok=True)
+    try:
+        root.mkdir(parents=True, exist_ok=True)
+    except OSError:  # an unwritable home: the temporary folder instead
+        root = Path(tempfile.gettempdir()) / f"aapd-tools-numba-{getattr(os, 'getuid', int)()}"
+        root.mkdir(parents=True, exist_ok=True)
     try:
         import fcntl
     except ImportError:  # pragma: no cover - not POSIX

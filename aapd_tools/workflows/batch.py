@@ -20,7 +20,8 @@ When every job is back the driver writes ``DET_DIR/_summary.json`` (inputs, stat
 rows per run, the model settings, per-robot rows, pooled metrics, warnings) and
 ``DET_DIR/_robots.csv`` (the per-robot table), atomically. With ``force`` an existing
 folder is reused and ends holding exactly this batch's runs: partitions of runs not in
-this batch (or failed now) are removed; nothing else in it is touched.
+this batch (or failed now) are removed; nothing else in it is touched
+(docs/decisions.md, "Many recordings: a dataset folder").
 """
 
 from __future__ import annotations

@@ -18,7 +18,8 @@ or vanished rather than shifting every later one. A run in the golden file that 
 missing now (failed, or not given) is drift, and so is a run the golden file lacks.
 The model settings the file was written with (order, matching, config hash) are shown
 when they differ but are not drift by themselves: a new option added with its default
-changes the config hash without moving a single result.
+changes the config hash without moving a single result (docs/decisions.md, "Golden
+files").
 """
 
 from __future__ import annotations
