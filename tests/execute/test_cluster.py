@@ -2,8 +2,8 @@
 
 One cluster serves the module (starting one costs a few seconds). The reproduction
 subset is the offline protocol of Table 2 (`Context.offline`: order-0 tasks, the
-leave-one-out Y_1 built on the executor, order-1 tasks) on three 150 s replicates of a
-fast-wearing 4-robot swarm, so that it detects and learns something in seconds.
+leave-one-out Y_1 built on the executor, order-1 tasks) on three 120 s replicates of a
+fast-wearing 4-robot swarm, so that it detects and learns something in about a second.
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ def dask_ex():
 def _subset(executor, out: Path) -> tuple[dict, dict]:
     """(every task's cached result by key, Y_1 digests by run) of the offline subset."""
     ctx = Context(executor, Cache(out / "cache"), out, replicates=3, quick=True,
-                  duration_override_s=150.0)  # fmt: skip
+                  duration_override_s=120.0)  # fmt: skip
     off = ctx.offline("fast", "single-degrading", FAST, ("motor", "sensor"), 1, reps=3)
     tasks = {p.stem: p.read_text(encoding="utf-8") for p in (out / "cache" / "tasks").iterdir()}
     ys = {run: repertoire_digest(y) for run, y in off.loo[1].items()}
@@ -80,6 +80,9 @@ def test_a_worker_killed_mid_task_has_its_task_rerun(dask_ex, tmp_path):
     got = dict(dask_ex.map_unordered(die_once, [(str(tmp_path / "m"), 7)]))
     assert got[0]["x"] == 7 and got[0]["pid"] != got[0]["first"]
     assert sorted(r["x"] for _, r in dask_ex.map_unordered(square, [1, 2, 3])) == [1, 2, 3]
+    dask_ex._get().wait_for_workers(2, timeout=120)  # the nanny's replacement
+    envs = [e for _, e in dask_ex.map_unordered(worker_env, range(8))]
+    assert {e["threads"] for e in envs} == {"1"} and all(e["cache"] for e in envs)  # set up too
 
 
 def test_an_exception_in_a_task_reaches_the_caller(dask_ex):

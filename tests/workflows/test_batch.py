@@ -38,6 +38,14 @@ def bags(tmp_path_factory) -> Path:
 
 
 @pytest.fixture(scope="module")
+def one_file(bags, tmp_path_factory):
+    """The good bags through the one-file form, in run-name order (the dataset's order)."""
+    path = tmp_path_factory.mktemp("one") / "one.parquet"
+    res = detect_files([bags / n for n in sorted(BAGS)], path)
+    return path, res
+
+
+@pytest.fixture(scope="module")
 def detected(bags, tmp_path_factory):
     """``aapd detect BAGS_DIR --out DET --workers 2`` once, for the tests that read it."""
     out = tmp_path_factory.mktemp("det") / "det"
@@ -77,11 +85,11 @@ def test_a_bad_bag_is_skipped_and_the_others_kept(detected):
     assert set(robots["run"]) == {"complete-h1-ros1", "motor", "sensor-rosbag2"}
 
 
-def test_the_dataset_is_what_one_file_holds(detected, bags, tmp_path):
+def test_the_dataset_is_what_one_file_holds(detected, one_file, bags):
     out, r = detected
-    good = [bags / n for n in sorted(BAGS)]  # the dataset's rows are in run-name order
-    single = detect_files(good, tmp_path / "one.parquet")
-    one, _ = read_timeline(tmp_path / "one.parquet")
+    good = [bags / n for n in sorted(BAGS)]
+    path, single = one_file
+    one, _ = read_timeline(path)
     joined, metas, runs = read_dataset(out)
     assert runs == ["complete-h1-ros1", "motor", "sensor-rosbag2"]
     pd.testing.assert_frame_equal(joined, one)
@@ -90,11 +98,10 @@ def test_the_dataset_is_what_one_file_holds(detected, bags, tmp_path):
     assert json.loads(r.stdout)["metrics"] == single.metrics  # pooled the same way
 
 
-def test_report_reads_the_dataset_like_the_file(detected, bags, tmp_path):
+def test_report_reads_the_dataset_like_the_file(detected, one_file, tmp_path):
     out, _ = detected
-    detect_files([bags / n for n in sorted(BAGS)], tmp_path / "one.parquet")
     (ds,) = load_detections([out])
-    (one,) = load_detections([tmp_path / "one.parquet"])
+    (one,) = load_detections([one_file[0]])
     pd.testing.assert_frame_equal(ds.timeline, one.timeline)
     assert (ds.order, ds.scenario, ds.label) == (one.order, one.scenario, one.label)
     r = runner.invoke(app, ["report", str(out), "--out", str(tmp_path / "rep"),
