@@ -137,3 +137,21 @@ def test_a_seeded_slot_holds_the_package_cache(tmp_path):
                          check=True).stdout  # fmt: skip
     slot, cache_dir, threads = json.loads(out)
     assert slot == cache_dir and Path(slot).parent == tmp_path / "root" and threads == "1"
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["--executor", "threads"], "threads"),
+        (["--executor", "process", "--scheduler", "tcp://127.0.0.1:9"], "needs the dask executor"),
+    ],
+)
+def test_executor_options_are_checked_before_any_work(tmp_path, capsys, args, needle):
+    from aapd_tools.cli.main import main
+
+    out = tmp_path / "out"
+    with pytest.raises(SystemExit) as exit_:
+        main(["reproduce", "repertoires", "--quick", "--out", str(out), *args])
+    err = capsys.readouterr().err
+    assert exit_.value.code == 2 and err.startswith("error: ") and needle in err
+    assert len(err.strip().splitlines()) == 1 and not out.exists()

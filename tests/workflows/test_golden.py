@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 import json
 import math
 from pathlib import Path
@@ -30,6 +31,9 @@ def test_compare_is_exact_for_ints_and_tight_for_floats():
     assert g.compare_values({**base, "s": "b"}, base)
     assert g.compare_values({k: v for k, v in base.items() if k != "s"}, base)
     assert math.isclose(g.DEFAULT_TOLERANCE, 1e-9)
+    from aapd_tools.cli.detect import detect
+
+    assert inspect.signature(detect).parameters["golden_tolerance"].default == g.DEFAULT_TOLERANCE
 
 
 def _onset(t_ns: int, x: float = 2.0) -> dict:
