@@ -14,7 +14,8 @@ machine the ratio is what to read, both sides measured back to back). Also print
 the same bags with ``--executor dask`` and with today's one-file form (``--out
 X.parquet``, the bags joined in one process).
 
-Run: ``python benchmarks/bench_batch.py [--bags /tmp/aapd-bench-bags] [--n 40]``
+Run: ``python benchmarks/bench_batch.py [--bags /tmp/aapd-bench-bags] [--n 40] [--repeats 2]``
+(``--repeats``: pairs of runs back to back, the order alternating; the median ratio).
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ import argparse
 import json
 import os
 import resource
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -81,6 +83,7 @@ def main() -> None:
     ap.add_argument("--bags", type=Path, default=Path(tempfile.gettempdir()) / "aapd-bench-bags")
     ap.add_argument("--n", type=int, default=40)
     ap.add_argument("--skip-dask", action="store_true")
+    ap.add_argument("--repeats", type=int, default=1, help="pairs, the order alternating")
     args = ap.parse_args()
     args.bags.mkdir(parents=True, exist_ok=True)
     bags = _bags(args.bags, args.n)
@@ -88,16 +91,29 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as t:
         tmp = Path(t)
         _run(["detect", names[0], "--out", str(tmp / "warm.parquet")])  # numba cache warm
-        load0 = os.getloadavg()[0]
-        serial = _run(["detect", *names, "--out", str(tmp / "s"), "--workers", "1", "--json"])
-        par = _run(["detect", *names, "--out", str(tmp / "p"), "--workers", "2", "--json",
-                    "--write-golden", str(tmp / "golden.json")])  # fmt: skip
-        load1 = os.getloadavg()[0]
-        ratio = par[0] / serial[0]
-        print(f"{len(bags)} bags (N = 10, 900 s): one at a time {serial[0]:.1f} s wall "
-              f"({serial[1]:.0f} s CPU); --workers 2 {par[0]:.1f} s wall ({par[1]:.0f} s CPU); "
-              f"ratio {ratio:.2f} (bar ≤ {BAR_RATIO}); load {load0:.1f} -> {load1:.1f} on "
-              f"{os.cpu_count()} cores; exit {serial[2]}/{par[2]}")  # fmt: skip
+        ratios, serial, par = [], None, None
+        for k in range(args.repeats):  # pairs back to back, the order alternating
+            load0 = os.getloadavg()[0]
+            first_serial = k % 2 == 0
+            for which in ("serial", "par") if first_serial else ("par", "serial"):
+                if which == "serial":
+                    serial = _run(["detect", *names, "--out", str(tmp / f"s{k}"), "--workers",
+                                   "1", "--json"])  # fmt: skip
+                else:
+                    gold = ["--write-golden", str(tmp / "golden.json"), "--force"]
+                    par = _run(["detect", *names, "--out", str(tmp / f"p{k}"), "--workers", "2",
+                                "--json", *gold])  # fmt: skip
+            assert serial is not None and par is not None
+            load1 = os.getloadavg()[0]
+            ratios.append(par[0] / serial[0])
+            print(f"{len(bags)} bags (N = 10, 900 s): one at a time {serial[0]:.1f} s wall "
+                  f"({serial[1]:.0f} s CPU); --workers 2 {par[0]:.1f} s wall ({par[1]:.0f} s "
+                  f"CPU); ratio {ratios[-1]:.2f} (bar ≤ {BAR_RATIO}); "
+                  f"{'serial' if first_serial else 'parallel'} first; load {load0:.1f} -> "
+                  f"{load1:.1f} on {os.cpu_count()} cores; exit {serial[2]}/{par[2]}")  # fmt: skip
+        if len(ratios) > 1:
+            print(f"median ratio over {len(ratios)} pairs: {statistics.median(ratios):.2f}")
+        assert par is not None
         one = _single_rss_mb(bags[0], tmp)
         workers = _workers(json.loads(par[3]))
         peak = max(max(v) for v in workers.values())
