@@ -12,7 +12,9 @@ and the CPU time of the driver and its workers (reaped children), with the load
 average before and after (the 2 cores are shared with other jobs: a loaded machine
 inflates both, and the ratio of CPU times says what the executor itself costs).
 
-Run: ``python benchmarks/bench_cluster.py [--skip-full] [--workers 2] [--order dask-first]``
+Run: ``python benchmarks/bench_cluster.py [--skip-full] [--workers 2] [--order dask-first]
+[--replicates R]`` (``--replicates``: the full ``all`` with R replicates instead of 10, the
+full grids and run lengths: a subset for a machine where two full runs do not fit).
 """
 
 from __future__ import annotations
@@ -38,12 +40,15 @@ def _cpu_s() -> float:
     return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
 
 
-def _one(kind: str, *, quick: bool, workers: int, out: Path) -> dict[str, Any]:
+def _one(
+    kind: str, *, quick: bool, workers: int, out: Path, replicates: int | None = None
+) -> dict[str, Any]:
     load0 = os.getloadavg()[0]
     c0, t0 = _cpu_s(), time.perf_counter()
     ex = make_executor(workers, kind=kind)
     try:
-        res = reproduce(["all"], out=out, quick=quick, executor=ex, command=f"bench {kind}")
+        res = reproduce(["all"], out=out, quick=quick, replicates=replicates, executor=ex,
+                        command=f"bench {kind}")  # fmt: skip
     finally:
         ex.close()  # the workers exit here, so their CPU time is counted
     wall, cpu = time.perf_counter() - t0, _cpu_s() - c0
@@ -70,11 +75,14 @@ def _diff(a: Any, b: Any, where: str = "") -> list[str]:
     return [] if same else [f"{where}: {a!r} != {b!r}"]
 
 
-def _pair(label: str, *, quick: bool, workers: int, order: list[str]) -> None:
+def _pair(
+    label: str, *, quick: bool, workers: int, order: list[str], replicates: int | None = None
+) -> None:
     runs = {}
     with tempfile.TemporaryDirectory() as tmp:
         for kind in order:
-            runs[kind] = _one(kind, quick=quick, workers=workers, out=Path(tmp) / kind)
+            runs[kind] = _one(kind, quick=quick, workers=workers, out=Path(tmp) / kind,
+                              replicates=replicates)  # fmt: skip
     p, d = runs["process"], runs["dask"]
     diffs = _diff(p["data"], d["data"])
     for kind in order:
@@ -94,6 +102,7 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--skip-full", action="store_true", help="only all --quick")
     ap.add_argument("--order", choices=["process-first", "dask-first"], default="process-first")
+    ap.add_argument("--replicates", type=int, default=None, help="R of the full run (10)")
     args = ap.parse_args()
     order = ["process", "dask"] if args.order == "process-first" else ["dask", "process"]
     with tempfile.TemporaryDirectory() as tmp:  # warm the package's cache and the slots
@@ -104,7 +113,8 @@ def main() -> None:
             ex.close()
     _pair("all --quick", quick=True, workers=args.workers, order=order)
     if not args.skip_full:
-        _pair("all", quick=False, workers=args.workers, order=order)
+        label = "all" if args.replicates is None else f"all --replicates {args.replicates}"
+        _pair(label, quick=False, workers=args.workers, order=order, replicates=args.replicates)
 
 
 if __name__ == "__main__":
