@@ -107,6 +107,9 @@ class DaskExecutor:
                 processes=True,
                 host="127.0.0.1",
                 dashboard_address=None,
+                # the scheduler's HTTP server (health, metrics) still starts: on a free
+                # port, not 8787 (taken by any other cluster on the machine: a warning)
+                scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
                 silence_logs=logging.ERROR,
                 env=dict(THREAD_ENV),
             )

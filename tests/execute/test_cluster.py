@@ -8,6 +8,8 @@ fast-wearing 4-robot swarm, so that it detects and learns something in about a s
 
 from __future__ import annotations
 
+import contextlib
+import socket
 from pathlib import Path
 
 import pytest
@@ -24,7 +26,13 @@ FAST = {"robots": 4, "degradation_prob": "0.3,0.5", "degrading_range": "0.5,0.6"
 
 @pytest.fixture(scope="module")
 def dask_ex():
-    ex = cl.DaskExecutor(2)
+    # port 8787 taken, as by any other cluster on the machine: no warning (an error here)
+    with socket.socket() as held:
+        with contextlib.suppress(OSError):  # taken already: the same case
+            held.bind(("127.0.0.1", 8787))
+            held.listen()
+        ex = cl.DaskExecutor(2)
+        ex._get()
     yield ex
     ex.close()
 
