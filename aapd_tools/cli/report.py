@@ -30,7 +30,10 @@ MIN_COMPUTATIONS = 3
 def report(
     detections: Annotated[
         list[Path],
-        typer.Argument(metavar="DETECTIONS", help="Detections Parquet files from aapd detect."),
+        typer.Argument(
+            metavar="DETECTIONS",
+            help="Detections Parquet files or dataset folders (DET_DIR) from aapd detect.",
+        ),
     ],
     out: OutDir,
     force: Force = False,

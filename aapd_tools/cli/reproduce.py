@@ -12,7 +12,7 @@ import typer
 
 from aapd_tools.cli.common import err_console, fail, handle_errors, out_console, print_json
 from aapd_tools.cli.manpage import AapdCommand
-from aapd_tools.cli.options import Force, Json
+from aapd_tools.cli.options import ExecutorOpt, Force, Json, Scheduler, Workers
 from aapd_tools.vocab import ExperimentName, choices
 
 __all__ = ["register"]
@@ -63,10 +63,9 @@ def reproduce_command(
             help="A smoke test (2 replicates, 450 s runs, coarse grids), not the fidelity run.",
         ),
     ] = False,
-    workers: Annotated[
-        int | None,
-        typer.Option(metavar="N", help="Worker processes. [default: one per core]"),
-    ] = None,
+    workers: Workers = None,
+    executor: ExecutorOpt = None,
+    scheduler: Scheduler = None,
     seed: Annotated[int, typer.Option(metavar="S", help="Base run seed.")] = 0,
     force: Force = False,
     json_out: Json = False,
@@ -76,16 +75,22 @@ def reproduce_command(
     Experiments: repertoires, d0-sweep, single-degrading, earliness, swarm-size,
     multi-degrading, diagnosis, complete-failure, sudden, foraging, comparison,
     calibration (or all).
-    Results are cached per replicate under DIR/cache, so a rerun resumes.
+    Results are cached per replicate under DIR/cache, so a rerun resumes. The same
+    seeds give the same numbers on every executor.
     """
+    from aapd_tools.execute import make_executor
     from aapd_tools.reproduce.run import cache_line, reproduce, summary
 
     if workers is not None and workers < 1:
         raise fail(f"--workers must be ≥ 1, got {workers}")
-    with _bar() as update:
-        result = reproduce(experiments or ["all"], out=out, replicates=replicates,
-                           quick=quick, workers=workers, seed=seed, force=force,
-                           progress=update)  # fmt: skip
+    ex = make_executor(workers, kind=executor, scheduler=scheduler)
+    try:
+        with _bar() as update:
+            result = reproduce(experiments or ["all"], out=out, replicates=replicates,
+                               quick=quick, executor=ex, seed=seed, force=force,
+                               progress=update)  # fmt: skip
+    finally:
+        ex.close()
     if json_out:
         print_json(summary(result))
         return

@@ -14,9 +14,12 @@ __all__ = [
     "demo_robots_table",
     "demo_summary_table",
     "detections_table",
+    "drift_table",
     "ingest_table",
     "metrics_lines",
     "print_detect",
+    "print_runs",
+    "runs_table",
 ]
 
 
@@ -144,3 +147,66 @@ def demo_summary_table(summary: Mapping[int, Mapping[str, Mapping[str, Any]]]) -
                 num(s["delta_all"]), str(s["tp_onsets"]), str(s["fp_onsets"]),
             )  # fmt: skip
     return table
+
+
+def runs_table(runs: Iterable[Mapping[str, Any]], robots: Iterable[Mapping[str, Any]]) -> Table:
+    """Many-input ``aapd detect``'s per run summary: status, robot × channel pairs not
+    judged, robots detected, first onset."""
+    by_run: dict[str, list[Mapping[str, Any]]] = {}
+    for r in robots:
+        by_run.setdefault(r["run"], []).append(r)
+    table = Table(title="runs")
+    for col in ("run", "status", "not judged", "robots detected", "detections",
+                "first onset (s)", "note"):  # fmt: skip
+        table.add_column(col)
+    for run in runs:
+        rows = by_run.get(run["run"], [])
+        hit = sorted({f"{r['robot']} ({r['channel']})" for r in rows if r["detections"]})
+        firsts = [r["first_onset_s"] for r in rows if r["first_onset_s"] is not None]
+        short = sum(not r["judged"] for r in rows)
+        table.add_row(
+            run["run"], run["status"], f"{short} of {len(rows)}" if rows else MISSING,
+            ", ".join(hit) or MISSING, str(sum(r["detections"] for r in rows)),
+            num(min(firsts), 1) if firsts else MISSING, run.get("error") or "",
+        )  # fmt: skip
+    return table
+
+
+def print_runs(res: Any) -> None:
+    """Many-input ``aapd detect``'s result on stdout: the runs, the metrics, what was not
+    judged, what was written."""
+    from aapd_tools.cli.common import out_console
+    from aapd_tools.model.metrics import MIN_COMPUTATIONS
+
+    def say(text: str) -> None:
+        out_console.print(text, markup=False, highlight=False)
+
+    out_console.print(runs_table(res.runs, res.robots))
+    for line in metrics_lines(res.metrics or {}):
+        say(line)
+    short = [r for r in res.robots if not r["judged"]]
+    if short:
+        say(f"{len(short)} of {len(res.robots)} robot × channel pairs were not judged (fewer "
+            f"than {MIN_COMPUTATIONS} computations; per robot: {res.out}/_robots.csv)")  # fmt: skip
+    say(f"wrote {res.out} ({len(res.runs) - len(res.failed)} of {len(res.runs)} runs, "
+        f"{len(res.failed)} failed)")  # fmt: skip
+    if res.warnings or res.failed:
+        say(f"{len(res.warnings) + len(res.failed)} warnings (on stderr)")
+
+
+def drift_table(drift: Iterable[Any], limit: int = 60) -> Table:
+    """``--golden``: what moved, one row per difference (the first ``limit``)."""
+    rows = list(drift)
+    title = "golden drift" + (f" (first {limit} of {len(rows)})" if len(rows) > limit else "")
+    table = Table(title=title)
+    for col in ("run", "what", "golden", "now"):
+        table.add_column(col)
+    for d in rows[:limit]:
+        table.add_row(d.run, d.what, _cell(d.golden), _cell(d.now))
+    return table
+
+
+def _cell(v: Any) -> str:
+    if isinstance(v, float):
+        return repr(v)
+    return MISSING if v is None else str(v)

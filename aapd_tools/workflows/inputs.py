@@ -35,6 +35,7 @@ __all__ = [
     "iter_runs",
     "load_config",
     "read_input",
+    "read_run",
     "run_names",
 ]
 
@@ -118,5 +119,12 @@ def iter_runs(
     if progress is not None:
         pairs = progress(pairs, len(inputs))
     for path, run in pairs:
-        table, meta = read_input(path, topic_map)
-        yield InputRun(run, table, load_config(config_path, meta), meta, from_meta(meta))
+        yield read_run(path, run, config_path, topic_map)
+
+
+def read_run(
+    path: Path, run: str, config_path: Path | None, topic_map: TopicMap | None = None
+) -> InputRun:
+    """One input read as the run ``run`` (`iter_runs`' step; a many-input worker's read)."""
+    table, meta = read_input(path, topic_map)
+    return InputRun(run, table, load_config(config_path, meta), meta, from_meta(meta))

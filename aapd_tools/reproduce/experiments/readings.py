@@ -34,13 +34,13 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from aapd_tools.execute.executor import run_tasks
 from aapd_tools.model.config import ModelWarning
 from aapd_tools.model.earliness import PROFILE_COLUMNS, ideal_psi_t
 from aapd_tools.model.metrics import FIRST_COMPUTATION, compute_metrics, rows_json
 from aapd_tools.model.timeline import validate_timeline
 from aapd_tools.reproduce.cache import code_fingerprint, digest
 from aapd_tools.reproduce.context import Context, summary_of
-from aapd_tools.reproduce.executor import run_tasks
 from aapd_tools.reproduce.tasks import ONSET_KEEP, Task
 from aapd_tools.vocab import Channel
 
