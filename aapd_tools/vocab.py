@@ -177,6 +177,7 @@ class ExperimentName(StrEnum):
     repertoires = "repertoires"
     d0_sweep = "d0-sweep"
     single_degrading = "single-degrading"
+    earliness = "earliness"
     swarm_size = "swarm-size"
     multi_degrading = "multi-degrading"
     diagnosis = "diagnosis"
