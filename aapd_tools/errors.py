@@ -11,6 +11,7 @@ __all__ = [
     "AapdError",
     "AapdWarning",
     "ConfigError",
+    "ExecutorError",
     "IngestError",
     "ModelError",
     "OutputError",
@@ -55,3 +56,7 @@ class ModelError(AapdError):
 
 class ReportError(AapdError):
     """Metrics or a report cannot be computed from the given detections."""
+
+
+class ExecutorError(AapdError):
+    """Parallel work cannot run: no cluster at the address, or a task kept killing workers."""

@@ -7,14 +7,15 @@ from typing import Annotated
 
 import typer
 
-from aapd_tools.cli.common import bar, handle_errors, new_log, print_json, print_warnings
+from aapd_tools.cli import options as opt
+from aapd_tools.cli.common import fail, handle_errors
 from aapd_tools.cli.manpage import AapdCommand
 from aapd_tools.cli.options import (
     Channels,
     Config,
     Force,
     Json,
-    OutFile,
+    OutFileOrDir,
     Recordings,
     TopicMapOption,
 )
@@ -26,7 +27,7 @@ __all__ = ["detect", "register"]
 @handle_errors
 def detect(
     inputs: Recordings,
-    out: OutFile,
+    out: OutFileOrDir,
     order: Annotated[
         int | None,
         typer.Option(
@@ -60,39 +61,38 @@ def detect(
             "/<robot>/aapd/detection topic per robot (one input only).",
         ),
     ] = None,
+    workers: opt.Workers = None,
+    executor: opt.ExecutorOpt = None,
+    scheduler: opt.Scheduler = None,
+    golden: opt.GoldenIn = None,
+    write_golden: opt.GoldenOut = None,
+    golden_tolerance: opt.GoldenTolerance = 1e-9,
 ) -> None:
-    """Find degrading robots: write the detections timeline, print a per-robot summary.
+    """Find degrading robots: write the detections, print a per-robot summary.
 
     Order 0 needs no learned repertoire; an order-n model uses a Y_n from
     train-repertoire (--repertoire). With ground truth in the input it also prints
     Ψ_T, Ψ_F and δ. A robot × channel with fewer than 3 computations of the model (one
-    per 50 s window) is reported as not judged, never as healthy.
+    per 50 s window) is reported as not judged, never as healthy. With --out FILE.parquet
+    the inputs run here, in turn, into one file; with --out DIR (any other name, or a
+    folder) each recording (files, folders of them, glob patterns) is its own run, in
+    parallel, and DIR a Parquet dataset partitioned by run; a bad input is skipped (exit
+    status 1). --golden exits 1 when a run's onsets or metrics moved from the golden file.
     """
-    from aapd_tools.cli.tables import print_detect
-    from aapd_tools.workflows.detect import detect_files
+    from aapd_tools.cli import batch
 
-    log = new_log()
-    res = detect_files(
-        inputs, out, repertoire=repertoire, order=order, channel=channel, config=config,
-        topic_map=topic_map, annotate=annotate, force=force, log=log, progress=bar("detect"),
-    )  # fmt: skip
-    print_warnings(res.warnings)
-    if json_out:
-        print_json(
-            {
-                "out": str(out),
-                "order": res.order,
-                "matching": res.matching,
-                "robots": res.robots,
-                "metrics": res.metrics,
-                "rows": len(res.timeline),
-                "judged": res.judged,
-                "annotate": res.annotated.to_dict() if res.annotated else None,
-                "warnings": res.warnings,
-            }
-        )
+    par = batch.Parallel(workers, executor, scheduler)
+    gold = batch.GoldenOptions(golden, write_golden, golden_tolerance)
+    model = {"repertoire": repertoire, "order": order, "channel": channel, "config": config,
+             "topic_map": topic_map}  # fmt: skip
+    if batch.wants_dataset(out):
+        if annotate is not None:
+            raise fail("--annotate needs --out FILE.parquet (one input)")
+        batch.detect_many_command(inputs, out, par, gold, json_out=json_out, force=force, **model)
         return
-    print_detect(res)
+    par.refuse("--out DIR (many runs); --out FILE.parquet runs its inputs here, in turn")
+    batch.detect_file_command(inputs, out, gold, annotate=annotate, json_out=json_out,
+                              force=force, **model)  # fmt: skip
 
 
 def register(app: typer.Typer) -> None:

@@ -3,13 +3,17 @@
 Several BAG arguments are parts of one recording (e.g. split files), merged in time
 order; their clocks must overlap (`aapd_tools.ingest.core.check_clocks`). Prints what was
 mapped (a table on stdout; ``--json``: one JSON object), and every oddity of the input
-as a ``warning: ...`` line on stderr (`aapd_tools.workflows.ingest`).
+as a ``warning: ...`` line on stderr (`aapd_tools.workflows.ingest`). With ``--out DIR``
+(a folder, not FILE.parquet) each bag (files, folders of them, glob patterns) becomes
+its own ``DIR/<name>.parquet``, in parallel, a bad bag skipped (exit status 1;
+`aapd_tools.workflows.batch_ingest`, `aapd_tools.cli.batch`).
 """
 
 from __future__ import annotations
 
 import typer
 
+from aapd_tools.cli import options as opt
 from aapd_tools.cli.common import (
     handle_errors,
     new_log,
@@ -18,7 +22,7 @@ from aapd_tools.cli.common import (
     print_warnings,
 )
 from aapd_tools.cli.manpage import AapdCommand
-from aapd_tools.cli.options import Bags, Force, Json, OutFile, TopicMapOption
+from aapd_tools.cli.options import Bags, Force, Json, OutFileOrDir, TopicMapOption
 
 __all__ = ["ingest_command", "register"]
 
@@ -26,19 +30,30 @@ __all__ = ["ingest_command", "register"]
 @handle_errors
 def ingest_command(
     bags: Bags,
-    out: OutFile,
+    out: OutFileOrDir,
     topic_map: TopicMapOption = None,
     force: Force = False,
     json_out: Json = False,
+    workers: opt.Workers = None,
+    executor: opt.ExecutorOpt = None,
+    scheduler: opt.Scheduler = None,
 ) -> None:
     """Read the bags of one recording into a 6 Hz telemetry table (Parquet).
 
     Topics are found by message type (nav_msgs/msg/Odometry, Twist, BatteryState, the
     aapd_msgs types) and robots by namespace; a topic map names other topics and fields.
+    With --out DIR each bag is its own recording, its table DIR/<name>.parquet, made in
+    parallel; a bag that cannot be read is skipped (exit status 1).
     """
+    from aapd_tools.cli import batch
     from aapd_tools.cli.tables import ingest_table
     from aapd_tools.workflows.ingest import ingest_files
 
+    par = batch.Parallel(workers, executor, scheduler)
+    if batch.wants_dataset(out):
+        batch.ingest_many_command(bags, out, par, topic_map, force=force, json_out=json_out)
+        return
+    par.refuse("--out DIR (one table per bag); --out FILE.parquet merges its bags")
     log = new_log()
     result, meta = ingest_files(bags, out, topic_map=topic_map, force=force, log=log)
     report = result.report

@@ -14,18 +14,25 @@ from typing import Annotated
 
 import typer
 
-from aapd_tools.vocab import ChannelSelection
+from aapd_tools.vocab import ChannelSelection, ExecutorKind
 
 __all__ = [
     "Bags",
     "Channels",
     "Config",
+    "ExecutorOpt",
     "Force",
+    "GoldenIn",
+    "GoldenOut",
+    "GoldenTolerance",
     "Json",
     "OutDir",
     "OutFile",
+    "OutFileOrDir",
     "Recordings",
+    "Scheduler",
     "TopicMapOption",
+    "Workers",
 ]
 
 #: ``--force``: replace what ``--out`` names instead of refusing it.
@@ -80,6 +87,17 @@ OutFile = Annotated[
     ),
 ]
 
+#: ``--out`` of ``detect`` and ``ingest``: one file, or a folder of one output per input.
+OutFileOrDir = Annotated[
+    Path,
+    typer.Option(
+        "--out",
+        metavar="FILE|DIR",
+        help="FILE.parquet: one file for all inputs; DIR (any other name, or a folder): one "
+        "output per recording, made in parallel. Refused if it exists, unless --force.",
+    ),
+]
+
 #: ``--out`` of a command that writes a folder.
 OutDir = Annotated[
     Path,
@@ -104,6 +122,65 @@ Bags = Annotated[
     typer.Argument(
         metavar="BAG",
         help="MCAP files, rosbag2 folders, .db3 files or ROS 1 .bag files: the parts of "
-        "one recording (their clocks must overlap).",
+        "one recording (their clocks must overlap); with --out DIR, each bag is its own "
+        "recording (folders of bags and glob patterns too).",
+    ),
+]
+
+#: ``--workers``: how many worker processes a parallel command uses.
+Workers = Annotated[
+    int | None,
+    typer.Option("--workers", metavar="N", help="Worker processes. [default: one per core]"),
+]
+
+#: ``--executor``: where parallel tasks run (`aapd_tools.vocab.ExecutorKind`).
+ExecutorOpt = Annotated[
+    ExecutorKind | None,
+    typer.Option(
+        "--executor",
+        metavar="process|dask",
+        help="process: a process pool here; dask: a Dask LocalCluster of --workers "
+        "processes (or the cluster of --scheduler). [default: process]",
+    ),
+]
+
+#: ``--scheduler``: join a running Dask cluster.
+Scheduler = Annotated[
+    str | None,
+    typer.Option(
+        "--scheduler",
+        metavar="tcp://HOST:8786",
+        help="Address of a running Dask scheduler (its workers run the tasks).",
+    ),
+]
+
+#: ``--golden``: compare per-run results with a golden file (exit 1 on drift).
+GoldenIn = Annotated[
+    Path | None,
+    typer.Option(
+        "--golden",
+        metavar="GOLDEN.json",
+        help="Compare each run with this golden file; exit 1 if anything moved.",
+    ),
+]
+
+#: ``--write-golden``: record per-run results as a golden file.
+GoldenOut = Annotated[
+    Path | None,
+    typer.Option(
+        "--write-golden",
+        metavar="GOLDEN.json",
+        help="Record each run's onsets and metrics in this golden file.",
+    ),
+]
+
+#: ``--golden-tolerance``: relative tolerance of floats in a golden comparison.
+GoldenTolerance = Annotated[
+    float,
+    typer.Option(
+        "--golden-tolerance",
+        min=0.0,
+        metavar="X",
+        help="Relative tolerance for floats (x, δ, Ψ); counts, times, labels are exact.",
     ),
 ]

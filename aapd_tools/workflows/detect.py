@@ -6,7 +6,9 @@ loads the repertoire (its order is the model's), runs the model over every input
 annotated MCAP copy of the input, then the joined timeline with the merged metadata and
 every warning of the run (`aapd_tools.warnlog`). `summary_rows` (with each robot ×
 channel's computations and verdict, `aapd_tools.model.judged`) and `metrics_summary`
-shape what the command prints.
+shape what the command prints. `detect_input` (one input through the model, its
+warnings logged, an error naming it), `span_s` and `judgement` are shared with the
+many-input form, which runs each input as its own job (`aapd_tools.workflows.batch`).
 """
 
 from __future__ import annotations
@@ -36,7 +38,7 @@ from aapd_tools.model.timeline import write_timeline
 from aapd_tools.units import NS_PER_S, SAMPLE_PERIOD_S, samples_to_s
 from aapd_tools.vocab import ChannelSelection
 from aapd_tools.warnlog import LEGACY_KEYS, META_KEY, WarningLog
-from aapd_tools.workflows.inputs import Progress, iter_runs
+from aapd_tools.workflows.inputs import InputRun, Progress, iter_runs
 
 if TYPE_CHECKING:
     from aapd_tools.annotate import AnnotateResult
@@ -44,9 +46,13 @@ if TYPE_CHECKING:
 __all__ = [
     "DetectResult",
     "detect_files",
+    "detect_input",
     "detections_meta",
+    "judgement",
     "metrics_summary",
     "open_repertoire",
+    "shape_metrics",
+    "span_s",
     "summary_rows",
 ]
 
@@ -120,6 +126,40 @@ def _channels(rep: Repertoire | None, selection: ChannelSelection) -> tuple[str,
     return chans
 
 
+def detect_input(
+    item: InputRun, rep: Repertoire | None, channel: ChannelSelection, log: WarningLog, *,
+    prefix: str = "",
+) -> pd.DataFrame:  # fmt: skip
+    """One input through the model: its detections timeline.
+
+    The input's stored warnings and the model's go into ``log`` (each line starting
+    with ``prefix`` when given); a `ModelError` names the input (e.g. a one-robot bag
+    among several), and a block that raises adds no model warning.
+    """
+    log.extend(item.warnings, prefix=prefix)
+    with log.capture(prefix=prefix):
+        chans = _channels(rep, channel)
+        try:
+            res = run_detection(item.table, item.config, rep, chans, item.run)
+        except ModelError as err:
+            raise ModelError(f"{item.run}: {err}") from None
+    return res.timeline
+
+
+def span_s(table: pd.DataFrame) -> float:
+    """The seconds a telemetry table spans (the last sample's period included)."""
+    t = table["t_ns"].to_numpy()
+    return float(t.max() - t.min()) / NS_PER_S + SAMPLE_PERIOD_S if len(t) else 0.0
+
+
+def judgement(
+    rows: Sequence[dict[str, Any]], config: ModelConfig, spans: dict[str, float]
+) -> list[str]:
+    """The "too little to judge" warnings of `summary_rows` (`aapd_tools.model.judged`)."""
+    return judgement_lines(rows, min_computations=MIN_COMPUTATIONS, span_s=spans,
+                           window_s=config.window_len * SAMPLE_PERIOD_S)  # fmt: skip
+
+
 def detections_meta(
     metas: Sequence[dict[str, str]],
     config: ModelConfig,
@@ -190,26 +230,14 @@ def detect_files(
     spans: dict[str, float] = {}
     many = len(inputs) > 1
     for item in iter_runs(inputs, config, topic_map=tmap, progress=progress):
-        prefix = item.run if many else ""
-        log.extend(item.warnings, prefix=prefix)
-        with log.capture(prefix=prefix):
-            chans = _channels(rep, channel)
-            try:
-                res = run_detection(item.table, item.config, rep, chans, item.run)
-            except ModelError as err:  # say which input (e.g. a one-robot bag among several)
-                raise ModelError(f"{item.run}: {err}") from None
-        timelines.append(res.timeline)
+        timelines.append(detect_input(item, rep, channel, log, prefix=item.run if many else ""))
         configs.append(item.config)
         metas.append(item.meta)
-        t = item.table["t_ns"].to_numpy()
-        spans[item.run] = float(t.max() - t.min()) / NS_PER_S + SAMPLE_PERIOD_S
+        spans[item.run] = span_s(item.table)
     timeline = concat_timelines(timelines)
     cfg = configs[0]
     rows = summary_rows(timeline)
-    log.extend(
-        judgement_lines(rows, min_computations=MIN_COMPUTATIONS, span_s=spans,
-                        window_s=cfg.window_len * SAMPLE_PERIOD_S)
-    )  # fmt: skip
+    log.extend(judgement(rows, cfg, spans))
     meta = detections_meta(metas, cfg, want, rep, inputs)
     annotated = None
     if annotate is not None:
@@ -259,8 +287,13 @@ def metrics_summary(timeline: pd.DataFrame) -> dict[str, Any] | None:
     there is ground truth."""
     if not has_ground_truth(timeline):
         return None
+    return shape_metrics(compute_metrics(timeline).summary)
+
+
+def shape_metrics(summary: dict[str, Any]) -> dict[str, Any]:
+    """`metrics_summary`'s shape of an `aapd_tools.model.metrics.summarise` result."""
     out = {}
-    for ch, s in compute_metrics(timeline).summary.items():
+    for ch, s in summary.items():
         pooled = s.get("pooled", {})
         out[ch] = {
             "psi_t": pooled.get("psi_t"),

@@ -19,16 +19,17 @@ from aapd_tools.model.timeline import read_timeline
 from aapd_tools.rosio.write import write_bag
 from aapd_tools.sim import simulate
 from aapd_tools.telemetry import read_meta, read_table, write_table
+from aapd_tools.warnlog import from_meta
 
 
-def aapd(capsys, *argv: object) -> tuple[int, str, str]:
+def aapd(capsys, *argv: object, codes: tuple[int, ...] = (0, 2)) -> tuple[int, str, str]:
     """Run ``aapd argv...``: (exit status, stdout, stderr); a traceback fails the test."""
     with pytest.raises(SystemExit) as exc:
         main([str(a) for a in argv])
     out, err = capsys.readouterr()
     assert "Traceback" not in out + err
     code = exc.value.code or 0
-    assert code in (0, 2), (argv, out, err)
+    assert code in codes, (argv, out, err)
     if code == 2:
         lines = err.strip().splitlines()
         assert len(lines) == 1 and lines[0].startswith("error: "), err
@@ -332,7 +333,7 @@ def test_help_shows_defaults_and_choices(capsys):
     _, out, _ = aapd(capsys, "report", "--help")
     assert "--count-from first-computation|0" in out
     _, out, _ = aapd(capsys, "detect", "--help")
-    assert out.splitlines()[0] == "Usage: aapd detect INPUT... --out FILE [OPTIONS]"
+    assert out.splitlines()[0] == "Usage: aapd detect INPUT... --out FILE|DIR [OPTIONS]"
     assert "--order 0|1|2" in out and "--topic-map MAP.toml" in out
 
 
@@ -345,3 +346,83 @@ def test_a_refused_input_among_several_is_named(capsys, bags, tmp_path):
     code, _, err = aapd(capsys, "detect", bags["bare"], lone, "--out", out)
     assert code == 2 and err.startswith("error: lone: ") and "at least 2 robots" in err
     assert not out.exists()
+
+
+# The many-input forms (``--out DIR``, issue 15) keep the same bars.
+
+
+def _folder(tmp_path: Path, *paths: Path) -> Path:
+    d = tmp_path / "in"
+    d.mkdir()
+    for p in paths:
+        (d / p.name).symlink_to(p)
+    return d
+
+
+def test_many_inputs_carry_warnings_and_verdicts(capsys, bags, tmp_path):
+    src = _folder(tmp_path, bags["long"], bags["short"], bags["cut"])
+    det = tmp_path / "det"
+    code, out, err = aapd(capsys, "detect", src, "--out", det, "--workers", "1", "--json")
+    doc = _json(out)
+    assert code == 0 and isinstance(doc["warnings"], list)
+    cut = [w for w in doc["warnings"] if w.startswith("cut: ") and "truncated" in w]
+    assert cut and f"warning: {cut[0]}" in err  # each line names its run
+    assert any(w.startswith("short: the model never ran") for w in doc["warnings"])
+    verdicts = {r["run"]: {x["verdict"] for x in doc["robots"] if x["run"] == r["run"]}
+                for r in doc["runs"]}  # fmt: skip
+    assert verdicts["short"] == {"never ran"} and "never ran" not in verdicts["long"]
+    assert {r["run"]: r["judged"] for r in doc["runs"]} == {"cut": False, "long": True,
+                                                             "short": False}  # fmt: skip
+    assert not doc["judged"]
+    assert cut[0] in from_meta(read_meta(det / "run=cut" / "part-0.parquet"))
+    assert "never ran" in (det / "_robots.csv").read_text()
+    code, out, _ = aapd(capsys, "report", det, "--out", tmp_path / "rep", "--json",
+                        "--max-timelines", "0")  # fmt: skip
+    assert code == 0 and cut[0] in _json(out)["warnings"]  # every run's, not only shared
+    code, out, err = aapd(capsys, "detect", src, "--out", tmp_path / "det2", "--workers", "1")
+    assert "runs" in out and "not judged" in out and f"wrote {tmp_path / 'det2'}" in out
+    assert err and all(line.startswith("warning: ") for line in err.splitlines())
+
+
+def test_many_inputs_check_every_output_first(capsys, bags, tmp_path):
+    src = _folder(tmp_path, bags["long"])
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("keep me")
+    gold = tmp_path / "g.json"
+    gold.write_text("mine")
+    before = sorted(tmp_path.rglob("*"))
+    for cmd, args in (
+        ("detect", ["--out", tmp_path / "det", "--write-golden", gold]),  # exists
+        ("detect", ["--out", tmp_path / "det", "--write-golden", tmp_path / "det"]),
+        ("detect", ["--out", src, "--force"]),  # the input folder itself
+        ("detect", ["--out", mine, "--force"]),  # a folder of other things
+        ("ingest", ["--out", mine, "--force"]),
+        ("detect", ["--out", "/proc/det"]),
+        ("ingest", ["--out", "/proc/tel"]),
+    ):
+        code, _, err = aapd(capsys, cmd, src, *args)
+        assert code == 2, (cmd, args, err)
+        assert sorted(tmp_path.rglob("*")) == before, (cmd, args)
+    assert gold.read_text() == "mine"
+
+
+def test_many_inputs_take_the_topic_map(capsys, tmp_path):
+    src = _folder(tmp_path, _pose_twist_bag(tmp_path / "poses.mcap"))
+    code, out, err = aapd(capsys, "detect", src, "--out", tmp_path / "d0", "--workers", "1",
+                          codes=(1,))  # fmt: skip
+    assert "skipped" in err and "no odometry topic" in err and "--topic-map" in err
+    tmap = tmp_path / "map.toml"
+    tmap.write_text(
+        '[robots.one]\npose = "/r1/location"\ntwist = "/r1/velocity"\n'
+        '[robots.two]\npose = "/r2/location"\ntwist = "/r2/velocity"\n'
+    )
+    code, out, _ = aapd(capsys, "detect", src, "--topic-map", tmap, "--out", tmp_path / "d1",
+                        "--workers", "1", "--json")  # fmt: skip
+    doc = _json(out)
+    assert code == 0 and {r["robot"] for r in doc["robots"]} == {"one", "two"}
+    code, out, _ = aapd(capsys, "ingest", src, "--topic-map", tmap, "--out", tmp_path / "tel",
+                        "--workers", "1", "--json")  # fmt: skip
+    assert code == 0 and _json(out)["runs"][0]["robots"] == ["one", "two"]
+    table, _ = read_table(tmp_path / "tel" / "poses.parquet")
+    assert set(table["robot"].astype(str)) == {"one", "two"}
