@@ -36,9 +36,11 @@ __all__ = [
     "ChannelPlan",
     "DetectionResult",
     "concat_timelines",
+    "dense_grid",
     "detect",
     "plan_channels",
     "run_detection",
+    "timeline_of",
 ]
 
 
@@ -129,6 +131,26 @@ def _dense(table: pd.DataFrame, robots: list[str]):
         raise ModelError(msg)
     rowidx.reshape(-1)[flat] = np.arange(len(table))
     return grid_ns(np.arange(k0, k0 + n_t)), rowidx >= 0, rowidx
+
+
+def dense_grid(
+    table: pd.DataFrame, robots: list[str]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The table on the 6 Hz grid: times [T], present [T, robot], row index [T, robot] (-1).
+
+    The same placement the monitor is fed from (AAPD's peers use it too).
+
+    Raises:
+        ModelError: the table is off the grid or has two samples of a robot on one point.
+    """
+    return _dense(table, robots)
+
+
+def timeline_of(
+    table: pd.DataFrame, comps: list[Computation], channels: Sequence[str], run: str
+) -> pd.DataFrame:
+    """The detections table of ``comps`` over ``table`` (state held between computations)."""
+    return _timeline(table, comps, channels, run)
 
 
 def run_detection(
