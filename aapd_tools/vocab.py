@@ -17,6 +17,7 @@ __all__ = [
     "Channel",
     "ChannelSelection",
     "CountFrom",
+    "DetectorName",
     "Diagnosis",
     "Engine",
     "Fault",
@@ -75,6 +76,16 @@ class Diagnosis(StrEnum):
     sensor = "sensor"
     false_positive = "false-positive"
     undiagnosed = "undiagnosed"
+
+
+class DetectorName(StrEnum):
+    """The detectors ``--detector`` names: AAPD and its peers (docs/design.md §5)."""
+
+    aapd = "aapd"
+    zscore = "zscore"
+    iforest = "iforest"
+    crm = "crm"
+    gbm = "gbm"
 
 
 class Matching(StrEnum):

@@ -133,9 +133,7 @@ def _dense(table: pd.DataFrame, robots: list[str]):
     return grid_ns(np.arange(k0, k0 + n_t)), rowidx >= 0, rowidx
 
 
-def dense_grid(
-    table: pd.DataFrame, robots: list[str]
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def dense_grid(table: pd.DataFrame, robots: list[str]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The table on the 6 Hz grid: times [T], present [T, robot], row index [T, robot] (-1).
 
     The same placement the monitor is fed from (AAPD's peers use it too).

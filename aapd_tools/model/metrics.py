@@ -54,6 +54,7 @@ import pandas as pd
 
 from aapd_tools.errors import ConfigError
 from aapd_tools.model.diagnosis import true_category
+from aapd_tools.model.latency import comparison_summary, floats, fp_per_robot_hour, latency_per_row
 from aapd_tools.model.timeline import CHANNELS, validate_timeline
 from aapd_tools.units import NS_PER_S, SAMPLE_RATE_HZ
 from aapd_tools.vocab import Channel, CountFrom, Diagnosis
@@ -100,6 +101,8 @@ ROW_COLUMNS = (
     "first_onset_s",  # time of the first counted onset since recording start
     "delta_first",  # d_true at the first onset
     "min_d_true",  # lowest d_true over the counted time
+    "latency_s",  # first TP sample − first faulty sample (aapd_tools.model.latency)
+    "fp_per_robot_hour",  # FP onsets per healthy robot-hour
     "diagnosed",
     "correct",
 )
@@ -428,6 +431,10 @@ def _rows(
             "first_onset_s": first_onset_s,
             "delta_first": delta_first,
             "min_d_true": np.fmin.reduceat(np.where(counted, sev, np.nan), b.starts),
+            "latency_s": latency_per_row(
+                b.t, b.starts, counted & faulty, counted & detected & faulty
+            ),
+            "fp_per_robot_hour": fp_per_robot_hour(count(onsets["fp"].to_numpy()), n_healthy / hz),
             "diagnosed": count(onsets["diagnosed"].to_numpy()),
             "correct": count(onsets["correct"].to_numpy()),
         }
@@ -510,6 +517,7 @@ def summarise(
             "delta_tp": _stats(o["delta"].to_numpy(dtype=float)[o["tp"].to_numpy(dtype=bool)]),
             "delta_all": _stats(o["delta"].to_numpy(dtype=float)),
             "fbeta": _stats(r["fbeta"].to_numpy(dtype=float)),
+            "latency_s": _stats(floats(r, "latency_s")),
         }
         tp, fp, fn = (float(r[f"time_{k}_s"].sum()) for k in ("tp", "fp", "fn"))
         faulty = float(r["time_faulty_s"].sum())
@@ -540,6 +548,7 @@ def summarise(
                     "time_fp_s": fp,
                     "time_fn_s": fn,
                 },
+                **comparison_summary(r, o),
                 "diagnosis": _diagnosis_summary(o),
                 "d0": cfg.d0,
                 "beta": cfg.beta,

@@ -287,9 +287,7 @@ class WindowDetector:
         self, channel: str, runs: Sequence[TrainingRun], datas: Sequence[dict[str, ChannelData]]
     ) -> float:
         """The channel's threshold at the budget over the training runs (module docstring)."""
-        decs = [
-            self.decisions(r.table, d[channel]) for r, d in zip(runs, datas, strict=True)
-        ]
+        decs = [self.decisions(r.table, d[channel]) for r, d in zip(runs, datas, strict=True)]
         return threshold_at_budget(decs, self.params.budget)
 
     def decisions(self, table: pd.DataFrame, data: ChannelData) -> Decisions:
@@ -387,9 +385,17 @@ def _computations(data: ChannelData, dec: Decisions, threshold: float) -> list[C
         prev[j] = det
         out.append(
             Computation(
-                int(data.times[dec.k[i]]), data.robots[j], data.channel, det, onset, 0, -1,
-                s if det else math.nan, str(label) if det else None, (),
-            )  # fmt: skip
+                int(data.times[dec.k[i]]),
+                data.robots[j],
+                data.channel,
+                det,
+                onset,
+                0,
+                -1,
+                s if det else math.nan,
+                str(label) if det else None,
+                (),
+            )
         )
     return out
 

@@ -115,7 +115,7 @@ def _blocks(values: np.ndarray, l: int) -> np.ndarray:
 def block_samples(
     data: ChannelData, features: BlockFeatures, config: ModelConfig
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Every complete block of every robot: features [n, F], robot index [n], row of its last sample [n].
+    """Every complete block of every robot: features [n, F], robot [n], row of its end [n].
 
     Robots left out of the channel contribute nothing.
     """
