@@ -15,8 +15,18 @@ from aapd_tools.cli.common import (
     print_json,
     print_warning,
 )
-from aapd_tools.cli.options import Channels, Config, Force, Json, OutFile, Recordings
-from aapd_tools.vocab import ChannelSelection
+from aapd_tools.cli.options import (
+    Channels,
+    Config,
+    DetectorOpt,
+    Force,
+    Json,
+    ModelFile,
+    OutFile,
+    Recordings,
+    Train,
+)
+from aapd_tools.vocab import ChannelSelection, DetectorName
 
 __all__ = ["detect", "register"]
 
@@ -45,12 +55,16 @@ def detect(
             "topics (for Foxglove; one input only).",
         ),
     ] = None,
+    detector: DetectorOpt = DetectorName.aapd,
+    train: Train = None,
+    model: ModelFile = None,
 ) -> None:
     """Find degrading robots: write the detections timeline and print a per-robot summary.
 
     An order-n model uses a learned Y_n (``--repertoire``; Y_1 is built by
     train-repertoire from order-0 runs); order 0 uses none. With ground truth in the
-    input it also prints Ψ_T, Ψ_F and δ.
+    input it also prints Ψ_T, Ψ_F and δ. ``--detector`` runs one of AAPD's peers instead,
+    fitted on ``--train`` recordings or loaded from ``--model`` (aapd fit).
     """
     from aapd_tools.cli.tables import detections_table, metrics_lines
     from aapd_tools.workflows.detect import detect_files
@@ -58,11 +72,13 @@ def detect(
     res = detect_files(
         inputs, out, repertoire=repertoire, order=order, channel=channel, config=config,
         annotate=annotate, force=force, on_warning=print_warning, progress=bar("detect"),
+        detector=detector.value, train=train or (), model=model,
     )  # fmt: skip
     if json_out:
         print_json(
             {
                 "out": str(out),
+                "detector": res.detector,
                 "order": res.order,
                 "matching": res.matching,
                 "robots": res.robots,
@@ -75,7 +91,8 @@ def detect(
     for line in metrics_lines(res.metrics or {}):
         out_console.print(line)
     err_console.print(
-        f"wrote {out} ({len(res.timeline)} rows, order {res.order}, {res.matching} matching)"
+        f"wrote {out} ({len(res.timeline)} rows, {res.detector}"
+        + (f", order {res.order}, {res.matching} matching)" if res.detector == "aapd" else ")")
     )
 
 

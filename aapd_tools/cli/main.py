@@ -14,7 +14,7 @@ import sys
 import typer
 
 from aapd_tools import __version__
-from aapd_tools.cli import demo, detect, ingest, repertoire, report, reproduce, simulate
+from aapd_tools.cli import demo, detect, fit, ingest, repertoire, report, reproduce, simulate
 
 __all__ = ["app", "main"]
 
@@ -27,7 +27,7 @@ app = typer.Typer(
 )
 
 #: Command modules, in the order they appear in --help.
-COMMAND_MODULES = (simulate, ingest, detect, repertoire, report, demo, reproduce)
+COMMAND_MODULES = (simulate, ingest, detect, fit, repertoire, report, demo, reproduce)
 
 
 def _version(value: bool) -> None:

@@ -11,9 +11,20 @@ from typing import Annotated
 
 import typer
 
-from aapd_tools.vocab import ChannelSelection
+from aapd_tools.vocab import ChannelSelection, DetectorName
 
-__all__ = ["Channels", "Config", "Force", "Json", "OutDir", "OutFile", "Recordings"]
+__all__ = [
+    "Channels",
+    "Config",
+    "DetectorOpt",
+    "Force",
+    "Json",
+    "ModelFile",
+    "OutDir",
+    "OutFile",
+    "Recordings",
+    "Train",
+]
 
 #: ``--force``: replace what ``--out`` names instead of refusing it.
 Force = Annotated[bool, typer.Option("--force", help="Replace an existing output.")]
@@ -43,4 +54,28 @@ OutDir = Annotated[
 Recordings = Annotated[
     list[Path],
     typer.Argument(help="Recordings: bags (MCAP, rosbag2, ROS 1) or telemetry Parquet files."),
+]
+
+#: ``--detector``: AAPD or one of its peers (docs/design.md §5 "Detectors").
+DetectorOpt = Annotated[
+    DetectorName,
+    typer.Option(
+        "--detector",
+        help="aapd (the model, default), zscore, iforest, crm or gbm (its peers).",
+    ),
+]
+
+#: ``--train``: training recordings a detector is fitted on first (repeatable).
+Train = Annotated[
+    list[Path] | None,
+    typer.Option(
+        "--train",
+        help="Fit the detector on this recording first (a bag, a telemetry Parquet file "
+        "or a folder of them; repeat for more).",
+    ),
+]
+
+#: ``--model``: a fitted detector written by ``aapd fit``.
+ModelFile = Annotated[
+    Path | None, typer.Option("--model", help="A fitted detector (from aapd fit).")
 ]

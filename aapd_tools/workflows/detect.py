@@ -24,7 +24,8 @@ from aapd_tools.model.metrics import compute_metrics, has_ground_truth, jsonable
 from aapd_tools.model.repertoire import Repertoire
 from aapd_tools.model.timeline import write_timeline
 from aapd_tools.units import NS_PER_S, samples_to_s
-from aapd_tools.vocab import ChannelSelection
+from aapd_tools.vocab import ChannelSelection, DetectorName
+from aapd_tools.workflows.detectors import detector_meta, resolve_detector
 from aapd_tools.workflows.inputs import Progress, iter_runs, model_warnings
 
 __all__ = [
@@ -52,6 +53,7 @@ class DetectResult(NamedTuple):
         robots: `summary_rows` of the timeline.
         metrics: `metrics_summary` of the timeline (None without ground truth).
         warnings: the model's warnings, once each.
+        detector: the detector's name (aapd or a peer, `aapd_tools.model.detectors`).
     """
 
     out: Path
@@ -62,6 +64,7 @@ class DetectResult(NamedTuple):
     robots: list[dict[str, Any]]
     metrics: dict[str, Any] | None
     warnings: list[str]
+    detector: str = DetectorName.aapd.value
 
 
 def open_repertoire(path: Path | None, order: int | None) -> tuple[Repertoire | None, int]:
@@ -137,6 +140,9 @@ def detect_files(
     force: bool = False,
     on_warning: Callable[[str], None] | None = None,
     progress: Progress | None = None,
+    detector: str = DetectorName.aapd.value,
+    train: Sequence[Path] = (),
+    model: Path | None = None,
 ) -> DetectResult:
     """Run the model over recordings and write the detections timeline (module docstring).
 
@@ -151,32 +157,69 @@ def detect_files(
         force: replace existing outputs.
         on_warning: called with each model warning once the inputs have run.
         progress: wraps the iteration over the inputs.
+        detector: which detector (`aapd_tools.workflows.detectors.resolve_detector`).
+        train: recordings to fit it on first.
+        model: a fitted model file instead.
 
     Raises:
         AapdError: an output exists, an input or the repertoire cannot be used.
     """
     check_writable(out, force=force)
-    rep, want = open_repertoire(repertoire, order)
+    rep, want = open_repertoire(repertoire, order if model is None and not train else None)
     said: list[str] = []
     timelines: list[pd.DataFrame] = []
     configs: list[ModelConfig] = []
     metas: list[dict[str, str]] = []
     with model_warnings(on_warning, said):
+        det, rep, want = _peer(detector, train, model, rep, want, order, config)
         for item in iter_runs(inputs, config, progress=progress):
             configs.append(item.config)
             chans = _channels(rep, channel)
-            timelines.append(run_detection(item.table, item.config, rep, chans, item.run).timeline)
+            if det is None or det.name == DetectorName.aapd:  # the model (config may be LPF)
+                tl = run_detection(item.table, item.config, rep, chans, item.run).timeline
+            else:
+                tl = det.detect(item.table, run=item.run, channels=chans)
+            timelines.append(tl)
             metas.append(item.meta)
     timeline = concat_timelines(timelines)
     cfg = configs[0]
     meta = detections_meta(metas, cfg, want, rep, inputs)
+    meta |= detector_meta(det if det is not None else _aapd(rep, cfg))
     write_timeline(timeline, out, meta=meta, force=force)
     if annotate is not None:
         from aapd_tools.annotate import annotate_detections
 
         annotate_detections(inputs, timeline, annotate, meta=meta, force=force)
     rows, metrics = summary_rows(timeline), metrics_summary(timeline)
-    return DetectResult(out, want, cfg.matching, timeline, meta, rows, metrics, said)
+    name = det.name if det is not None else DetectorName.aapd.value
+    return DetectResult(out, want, cfg.matching, timeline, meta, rows, metrics, said, name)
+
+
+def _aapd(rep: Repertoire | None, config: ModelConfig) -> Any:
+    from aapd_tools.model.detectors import AapdDetector
+
+    return AapdDetector(config=config, repertoire=rep)
+
+
+def _peer(
+    detector: str,
+    train: Sequence[Path],
+    model: Path | None,
+    rep: Repertoire | None,
+    want: int,
+    order: int | None,
+    config: Path | None,
+) -> tuple[Any, Repertoire | None, int]:
+    """(the detector, None for plain AAPD; AAPD's Y; the model order) from the options."""
+    if detector == DetectorName.aapd and model is None and not train:
+        return None, rep, want
+    det, _ = resolve_detector(detector, train=train, model=model, repertoire=rep, config=config)
+    if det.name != DetectorName.aapd:
+        return det, None, 0
+    if order is not None and order != det.order:
+        msg = f"--order {order} does not match the fitted AAPD model (order {det.order})"
+        raise ModelError(msg)
+    return det, det.repertoire_, det.order
 
 
 def summary_rows(timeline: pd.DataFrame) -> list[dict[str, Any]]:
@@ -201,6 +244,15 @@ def summary_rows(timeline: pd.DataFrame) -> list[dict[str, Any]]:
     return rows
 
 
+def comparison_metrics(summary: dict[str, Any]) -> dict[str, Any]:
+    """Latency (median s, missed rows) and FP onsets per healthy robot-hour of a channel."""
+    return {
+        "latency_s": summary.get("latency_s"),
+        "latency_missed": summary.get("latency_missed"),
+        "fp_per_robot_hour": summary.get("fp_per_robot_hour"),
+    }
+
+
 def metrics_summary(timeline: pd.DataFrame) -> dict[str, Any] | None:
     """Pooled Ψ_T, Ψ_F and median δ per channel (JSON-able), when there is ground truth."""
     if not has_ground_truth(timeline):
@@ -217,5 +269,6 @@ def metrics_summary(timeline: pd.DataFrame) -> dict[str, Any] | None:
             "delta_all": s.get("delta_all"),
             "tp_onsets": s.get("tp_onsets"),
             "fp_onsets": s.get("fp_onsets"),
+            **comparison_metrics(s),
         }
     return jsonable(out)

@@ -1,0 +1,175 @@
+"""Choosing, fitting and describing a detector for ``aapd detect`` and ``aapd fit``.
+
+`resolve_detector` turns the command's options into a ready detector: a model file
+(``--model``, `aapd_tools.model.detectors.store`), or ``--detector NAME`` fitted on
+``--train`` recordings (each a bag, a telemetry Parquet file or a folder of them), or
+an unfitted detector that needs no training (`zscore`, AAPD at order 0; AAPD with
+``--repertoire`` as before). A detector that needs training and gets none is refused
+in one line. `fit_files` is ``aapd fit``: fit on recordings, write a model file.
+`detector_meta` is what every detections file records: the detector, its parameters
+and its training inputs with their fingerprint.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any, NamedTuple
+
+from aapd_tools.atomic import check_writable
+from aapd_tools.errors import ModelError
+from aapd_tools.model.config import ModelConfig
+from aapd_tools.model.detectors import AapdDetector, TrainingRun, make_detector
+from aapd_tools.model.detectors.store import load_detector, save_detector
+from aapd_tools.model.repertoire import Repertoire
+from aapd_tools.vocab import DetectorName
+from aapd_tools.workflows.inputs import Progress, iter_runs, load_config, model_warnings
+
+__all__ = [
+    "FitResult",
+    "detector_meta",
+    "expand_inputs",
+    "fit_files",
+    "resolve_detector",
+    "training_runs",
+]
+
+#: Files a folder given to ``--train`` contributes (a rosbag2 folder is itself a recording).
+_SUFFIXES = (".mcap", ".bag", ".db3", ".parquet")
+#: The simulator's events tables beside its telemetry (not recordings).
+_EVENTS = ".events.parquet"
+
+
+def expand_inputs(paths: Sequence[Path]) -> list[Path]:
+    """Recordings named by ``paths``: files as given, folders expanded to the recordings
+    in them (sorted; a folder holding ``metadata.yaml`` is one rosbag2 recording).
+
+    Raises:
+        ModelError: a path does not exist, or a folder holds no recording.
+    """
+    out: list[Path] = []
+    for p in paths:
+        if not p.exists():
+            msg = f"{p}: no such file or folder"
+            raise ModelError(msg)
+        if p.is_dir() and not (p / "metadata.yaml").exists():
+            found = sorted(
+                q for q in p.iterdir()
+                if (q.is_file() and q.suffix in _SUFFIXES and not q.name.endswith(_EVENTS))
+                or (q.is_dir() and (q / "metadata.yaml").exists())
+            )  # fmt: skip
+            if not found:
+                msg = f"{p}: folder holds no recording (.mcap, .bag, .db3, .parquet, rosbag2)"
+                raise ModelError(msg)
+            out.extend(found)
+        else:
+            out.append(p)
+    return out
+
+
+def training_runs(
+    paths: Sequence[Path], config: Path | None, *, progress: Progress | None = None
+) -> list[TrainingRun]:
+    """Read training recordings (names must differ, as for any command's inputs)."""
+    return [TrainingRun(r.run, r.table) for r in iter_runs(paths, config, progress=progress)]
+
+
+def _config_of(config: Path | None) -> ModelConfig:
+    return load_config(config)
+
+
+def resolve_detector(
+    detector: str = DetectorName.aapd.value,
+    *,
+    train: Sequence[Path] = (),
+    model: Path | None = None,
+    repertoire: Repertoire | None = None,
+    config: Path | None = None,
+    params: dict[str, Any] | None = None,
+    progress: Progress | None = None,
+) -> tuple[Any, list[str]]:
+    """The detector the options ask for, fitted when they say so (module docstring).
+
+    Returns:
+        The detector and the training inputs it was fitted on (paths as strings).
+
+    Raises:
+        ModelError, ConfigError: conflicting options, a detector that needs training
+            without any, an unreadable model file or training input.
+    """
+    if model is not None:
+        if train:
+            msg = "give --model or --train, not both"
+            raise ModelError(msg)
+        det = load_detector(model)
+        if detector not in (DetectorName.aapd.value, det.name):
+            msg = f"--detector {detector} does not match the model file's ({det.name})"
+            raise ModelError(msg)
+        return det, list(det.training_.get("inputs", []))
+    det = make_detector(detector, params, _config_of(config))
+    if repertoire is not None:
+        if not isinstance(det, AapdDetector):
+            msg = "--repertoire is AAPD's learned Y; it goes with --detector aapd"
+            raise ModelError(msg)
+        if train:
+            msg = "give --repertoire or --train, not both"
+            raise ModelError(msg)
+        det.repertoire_ = repertoire
+        return det, []
+    if not train:
+        if det.needs_training:
+            msg = f"the {detector} detector needs training: give --train TRAIN or --model MODEL"
+            raise ModelError(msg)
+        return det, []
+    paths = expand_inputs(train)
+    det.fit(training_runs(paths, config, progress=progress))
+    inputs = [str(p) for p in paths]
+    det.training_ = {**det.training_, "inputs": inputs}
+    return det, inputs
+
+
+def detector_meta(det: Any) -> dict[str, str]:
+    """Detections metadata naming the detector, its parameters and its training."""
+    desc = det.describe()
+    return {
+        "aapd.detector": det.name,
+        "aapd.detector_params": json.dumps(desc, sort_keys=True, default=str),
+        "aapd.training": json.dumps(det.training_, sort_keys=True) if det.training_ else "",
+    }
+
+
+class FitResult(NamedTuple):
+    """What `fit_files` wrote: the model file, the detector, its description, warnings."""
+
+    out: Path
+    detector: Any
+    describe: dict[str, Any]
+    runs: int
+    warnings: list[str]
+
+
+def fit_files(
+    inputs: Sequence[Path],
+    out: Path,
+    *,
+    detector: str,
+    config: Path | None = None,
+    params: dict[str, Any] | None = None,
+    force: bool = False,
+    on_warning: Callable[[str], None] | None = None,
+    progress: Progress | None = None,
+) -> FitResult:
+    """``aapd fit``: fit a detector on recordings and write its model file.
+
+    Raises:
+        AapdError: the output exists, an input cannot be read, the fit fails.
+    """
+    check_writable(out, force=force)
+    said: list[str] = []
+    with model_warnings(on_warning, said):
+        det, paths = resolve_detector(
+            detector, train=list(inputs), config=config, params=params, progress=progress
+        )
+    save_detector(det, out, inputs=paths, force=force)
+    return FitResult(out, det, det.describe(), len(paths), said)
