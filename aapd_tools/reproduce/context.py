@@ -164,6 +164,17 @@ class Context:
             advance=self.advance,
         )
 
+    def run_with(
+        self, fn: Callable[[Any], dict[str, Any]], tasks: Sequence[Any], experiment: str
+    ) -> list[dict[str, Any]]:
+        """Results of ``fn`` over tasks that carry their own ``key()`` (cached alike)."""
+        if self.grow:
+            self.grow(len(tasks))
+        return run_tasks(
+            fn, tasks, executor=self.executor, cache=self.cache, experiment=experiment,
+            keys=[t.key() for t in tasks], advance=self.advance,
+        )  # fmt: skip
+
     def telemetry_path(self, task: Task) -> str | None:
         """Where a replicate's telemetry is kept between offline orders."""
         if self.cache.root is None:

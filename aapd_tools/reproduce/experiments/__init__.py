@@ -6,7 +6,8 @@ paper's numbers (`aapd_tools.reproduce.paper`) beside ours:
 - `repertoires`: the training Ys; `d0_sweep`: Figs. 5 and 12; `single`: Table 2 /
   Fig. 6; `swarm_size`: Fig. 7; `multi`: Fig. 8; `diagnosis`: Fig. 9; `complete`:
   Fig. 10; `sudden`: Fig. 11; `foraging`: Table 3, Figs. 13-14; `comparison`: the F_β
-  of §Comparisons; `calibration`: readings and simulator choices one at a time;
+  of §Comparisons; `compare` (module `detectors`): AAPD and its peers side by side;
+  `calibration`: readings and simulator choices one at a time;
 - `common`: tables, medians, notes, the foraging scenarios and the training Ys that
   several experiments share; `charts`: the figures they draw.
 
@@ -28,6 +29,7 @@ from aapd_tools.reproduce.experiments.common import Experiment
 from aapd_tools.reproduce.experiments.comparison import exp_comparison
 from aapd_tools.reproduce.experiments.complete import exp_complete
 from aapd_tools.reproduce.experiments.d0_sweep import exp_d0_sweep
+from aapd_tools.reproduce.experiments.detectors import exp_compare
 from aapd_tools.reproduce.experiments.diagnosis import exp_diagnosis
 from aapd_tools.reproduce.experiments.foraging import exp_foraging
 from aapd_tools.reproduce.experiments.multi import exp_multi
@@ -50,6 +52,7 @@ EXPERIMENTS: dict[str, Experiment] = {
     "sudden": exp_sudden,
     "foraging": exp_foraging,
     "comparison": exp_comparison,
+    "compare": exp_compare,
     "calibration": exp_calibration,
 }
 
