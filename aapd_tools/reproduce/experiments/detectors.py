@@ -13,8 +13,9 @@ then all run on each evaluation replicate of every cell:
 - a sudden drop to 2/3 of K = 1, 3, 6 robots (both channels);
 - K = 1, 3, 6, 10 robots wearing their motors.
 
-Quick: two training runs, four cells (motor and sensor 0.75, H1 at N = 10, sudden K = 3),
-R replicates of 450 s. Medians and IQRs are over robots × replicates (Ψ_T over the
+Quick: two training runs, three cells (motor and sensor 0.75, H1 at N = 10), R
+replicates of 450 s, smaller forests and boosting (a smoke run, not a result).
+Medians and IQRs are over robots × replicates (Ψ_T over the
 faulty robots, Ψ_F over all; δ over TP onsets, latency over the faulty robots a
 detector caught); F_β, Ψ_F (pooled) and FP onsets per healthy robot-hour are pooled.
 """
@@ -78,7 +79,12 @@ CELLS: dict[str, tuple[str, dict[str, Any], tuple[str, ...], str]] = {
         for k in (1, 3, 6, 10)
     },
 }
-_QUICK = ("motor-0.75", "sensor-0.75", "H1-N10", "sudden-K3")
+_QUICK = ("motor-0.75", "sensor-0.75", "H1-N10")
+#: Smaller models in quick mode (a smoke run, not a result).
+_QUICK_PARAMS: dict[str, tuple[tuple[str, Any], ...]] = {
+    "gbm": (("folds", 2), ("max_iter", 50)),
+    "iforest": (("n_estimators", 50),),
+}
 
 
 def cells(ctx: Context) -> list[str]:
@@ -97,7 +103,7 @@ def fitted_detectors(ctx: Context) -> tuple[dict[str, Any], dict[str, float], in
             ctx.seed,
             n_train,
             ctx.duration_s,
-            (("folds", 2),) if name == "gbm" and ctx.quick else (),
+            _QUICK_PARAMS.get(name, ()) if ctx.quick else (),
         )
         for name in DETECTORS
     ]
