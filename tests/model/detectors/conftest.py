@@ -1,0 +1,45 @@
+"""Seeded runs the detector tests share: training runs and evaluation replicates (module scope)."""
+
+from __future__ import annotations
+
+import functools
+
+import pytest
+
+from aapd_tools import sim
+from aapd_tools.model.detectors import TrainingRun
+
+#: Training seeds and evaluation seeds never overlap (as in `aapd reproduce compare`).
+TRAIN_SEED = 9_100
+EVAL_SEED = 31
+
+
+@functools.cache
+def tables(scenario: str, seed: int, replicates: int, **overrides: str) -> tuple:
+    res = sim.simulate(scenario, seed=seed, replicates=replicates, overrides=overrides)
+    return tuple(r.telemetry for r in res)
+
+
+@pytest.fixture(scope="session")
+def training_runs() -> list[TrainingRun]:
+    """Four 400 s training runs (the paper's training scenario, N = 10)."""
+    ts = tables("training", TRAIN_SEED, 4, duration_s="400")
+    return [TrainingRun(f"train/r{k}", t) for k, t in enumerate(ts)]
+
+
+@pytest.fixture(scope="session")
+def h1_tables() -> tuple:
+    """Two 400 s replicates of H1 (R1's motors dead from t = 0) at N = 10."""
+    return tables("complete-failure", EVAL_SEED, 2, fault="H1", duration_s="400")
+
+
+@pytest.fixture(scope="session")
+def fitted(training_runs):
+    """Every peer fitted once on the training runs (small forests and boosting)."""
+    from aapd_tools.model.detectors import make_detector
+
+    small = {"iforest": {"n_estimators": 50}, "gbm": {"max_iter": 60, "folds": 2}}
+    out = {}
+    for name in ("zscore", "iforest", "crm", "gbm"):
+        out[name] = make_detector(name, small.get(name)).fit(training_runs)
+    return out
