@@ -9,6 +9,7 @@ of docs/design.md §9.
 
 from __future__ import annotations
 
+import json
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -142,6 +143,16 @@ def collect(inputs: Sequence[DetectionsInput], config: MetricsConfig) -> ReportD
     )
 
 
+def _json_meta(raw: str | None) -> Any:
+    """A JSON-valued ``aapd.*`` metadata entry (None when absent, empty or unreadable)."""
+    if not raw:
+        return None
+    try:
+        return json.loads(raw)
+    except ValueError:
+        return None
+
+
 def metrics_document(data: ReportData) -> dict[str, Any]:
     """The ``metrics.json`` document (docs/design.md §9).
 
@@ -169,6 +180,9 @@ def metrics_document(data: ReportData) -> dict[str, Any]:
                     "params": i.params,
                     "seed": i.meta.get("aapd.seed"),
                     "source": i.meta.get("aapd.source"),
+                    "detector": i.meta.get("aapd.detector", "aapd"),
+                    "detector_params": _json_meta(i.meta.get("aapd.detector_params")),
+                    "training": _json_meta(i.meta.get("aapd.training")),
                 }
                 for i in data.inputs
             ],

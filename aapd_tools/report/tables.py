@@ -8,7 +8,8 @@ ground truth). Long tables are cut at `MAX_ROWS` with a note; the full lists are
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import json
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -208,16 +209,32 @@ def onsets_table(data: ReportData) -> str:
     return md_table(header, rows) + note
 
 
+def _detector(meta: Mapping[str, str]) -> str:
+    """``name`` or ``name (trained: fingerprint, n runs)`` from a file's metadata."""
+    name = meta.get("aapd.detector") or "aapd"
+    try:
+        tr = json.loads(meta.get("aapd.training") or "null")
+    except ValueError:
+        tr = None
+    if isinstance(tr, dict) and tr.get("fingerprint"):
+        return f"{name} (trained: {tr['fingerprint']}, {len(tr.get('runs') or [])} runs)"
+    return name
+
+
 def inputs_table(data: ReportData) -> str:
-    """What was read: files, runs, robots, order, scenario, source, seed."""
-    header = ["file", "runs", "robots", "order", "scenario", "source", "seed"]
+    """What was read: files, runs, robots, detector, order, scenario, source, seed.
+
+    The detector column names the peer (``aapd.detector``) and its training
+    fingerprint when it was fitted (``aapd.training``); files from before peers: aapd.
+    """
+    header = ["file", "runs", "robots", "detector", "order", "scenario", "source", "seed"]
     rows = []
     for i in data.inputs:
         runs = data.runs[data.runs["file"] == i.name]
         robots = sorted(set(runs["robots"].astype(int)))
         rows.append([
             i.shown or str(i.path), len(i.runs), ", ".join(map(str, robots)) or "0",
-            order_name(i.order), i.label, i.meta.get("aapd.source", MISSING),
+            _detector(i.meta), order_name(i.order), i.label, i.meta.get("aapd.source", MISSING),
             i.meta.get("aapd.seed", MISSING),
         ])  # fmt: skip
     return md_table(header, rows)

@@ -50,6 +50,11 @@ def test_fit_then_detect_bag_and_parquet(name, train_dir, parquet, tmp_path):
         assert "latency_s" in j["metrics"]["motor"]
         rep = r.invoke(app, ["report", str(out), "--out", str(tmp_path / f"rep-{src.stem}")])
         assert rep.exit_code == 0, rep.output
+        doc = json.loads((tmp_path / f"rep-{src.stem}" / "metrics.json").read_text())
+        assert doc["inputs"][0]["detector"] == name
+        assert doc["inputs"][0]["training"]["fingerprint"] == fit["training"]["fingerprint"]
+        md = (tmp_path / f"rep-{src.stem}" / "report.md").read_text()
+        assert f"{name} (trained: {fit['training']['fingerprint']}" in md
     import pyarrow.parquet as pq
 
     meta = {k.decode(): v.decode() for k, v in pq.read_metadata(out).metadata.items()}
