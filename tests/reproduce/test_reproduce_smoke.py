@@ -96,3 +96,17 @@ def test_cli_json_is_one_object_on_stdout(tmp_path):
     assert doc["sections"] == ["repertoires"] and doc["tasks"] == 6
     assert (out / "REPRODUCTION.md").is_file()
     assert len(r.stdout.strip().splitlines()) == 1
+
+
+def test_compare_quick_scores_every_detector(smoke):
+    """`compare --quick` (inside `all`): every detector scored on the same H1 replicates."""
+    out, res = smoke
+    data = {s.name: s.data for s in res.sections}["compare"]
+    from aapd_tools.model.detectors import DETECTORS
+
+    h1 = data["cells"]["H1-N10/motor"]
+    assert set(h1) == set(DETECTORS)
+    for name in ("zscore", "iforest"):  # a baseline that cannot see a dead robot is a bug
+        assert h1[name]["psi_t"] >= 0.5, name
+    assert data["readme_table"].startswith("| scenario group | aapd |")
+    assert (out / "figures" / "compare_detectors.png").stat().st_size > 1000
