@@ -24,6 +24,7 @@ from aapd_tools.cli.options import (
     ModelFile,
     OutFile,
     Recordings,
+    Settings,
     Train,
 )
 from aapd_tools.vocab import ChannelSelection, DetectorName
@@ -58,21 +59,25 @@ def detect(
     detector: DetectorOpt = DetectorName.aapd,
     train: Train = None,
     model: ModelFile = None,
+    settings: Settings = None,
 ) -> None:
     """Find degrading robots: write the detections timeline and print a per-robot summary.
 
     An order-n model uses a learned Y_n (``--repertoire``; Y_1 is built by
     train-repertoire from order-0 runs); order 0 uses none. With ground truth in the
     input it also prints Ψ_T, Ψ_F and δ. ``--detector`` runs one of AAPD's peers instead,
-    fitted on ``--train`` recordings or loaded from ``--model`` (aapd fit).
+    fitted on ``--train`` recordings or loaded from ``--model`` (aapd fit); ``--set``
+    sets its parameters (not with ``--model``).
     """
     from aapd_tools.cli.tables import detections_table, metrics_lines
     from aapd_tools.workflows.detect import detect_files
+    from aapd_tools.workflows.detectors import parse_settings
 
     res = detect_files(
         inputs, out, repertoire=repertoire, order=order, channel=channel, config=config,
         annotate=annotate, force=force, on_warning=print_warning, progress=bar("detect"),
         detector=detector.value, train=train or (), model=model,
+        params=parse_settings(settings or ()),
     )  # fmt: skip
     if json_out:
         print_json(

@@ -7,7 +7,7 @@ from typing import Annotated
 import typer
 
 from aapd_tools.cli.common import bar, err_console, handle_errors, print_json, print_warning
-from aapd_tools.cli.options import Config, DetectorOpt, Force, Json, OutFile
+from aapd_tools.cli.options import Config, DetectorOpt, Force, Json, OutFile, Settings
 from aapd_tools.vocab import DetectorName
 
 __all__ = ["fit", "register"]
@@ -25,22 +25,24 @@ def fit(
     out: OutFile,
     detector: DetectorOpt = DetectorName.aapd,
     config: Config = None,
+    settings: Settings = None,
     force: Force = False,
     json_out: Json = False,
 ) -> None:
     """Fit a detector on training recordings and write it (detect --model reads it).
 
     AAPD's fit is train-repertoire (Y_1 from order-0 runs); the peers learn their
-    features and set their thresholds at training Ψ_F ≤ 0.01. The file is a zip of
+    features and set their thresholds at training Ψ_F ≤ 0.01. ``--set KEY=VALUE`` sets
+    a detector parameter (an unknown key or a bad value is refused). The file is a zip of
     JSON, numpy arrays and skops estimators: safe to load, nothing is unpickled.
     """
     from pathlib import Path
 
-    from aapd_tools.workflows.detectors import fit_files
+    from aapd_tools.workflows.detectors import fit_files, parse_settings
 
     res = fit_files(
         [Path(p) for p in inputs], out, detector=detector.value, config=config, force=force,
-        on_warning=print_warning, progress=bar("fit"),
+        params=parse_settings(settings or ()), on_warning=print_warning, progress=bar("fit"),
     )  # fmt: skip
     desc = res.describe
     if json_out:

@@ -23,6 +23,7 @@ __all__ = [
     "OutDir",
     "OutFile",
     "Recordings",
+    "Settings",
     "Train",
 ]
 
@@ -78,4 +79,15 @@ Train = Annotated[
 #: ``--model``: a fitted detector written by ``aapd fit``.
 ModelFile = Annotated[
     Path | None, typer.Option("--model", help="A fitted detector (from aapd fit).")
+]
+
+#: ``--set KEY=VALUE``: a detector parameter (repeatable; checked by the detector's params).
+Settings = Annotated[
+    list[str] | None,
+    typer.Option(
+        "--set",
+        metavar="KEY=VALUE",
+        help="Set a detector parameter before it is fitted, e.g. --set n_estimators=50 "
+        "(repeat for more; lists as 0.9,0.99).",
+    ),
 ]

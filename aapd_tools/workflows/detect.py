@@ -20,6 +20,7 @@ from aapd_tools.atomic import check_writable
 from aapd_tools.errors import ModelError
 from aapd_tools.model.config import ModelConfig, ModelWarning
 from aapd_tools.model.detect import concat_timelines, run_detection
+from aapd_tools.model.detectors.aapd import AapdParams
 from aapd_tools.model.metrics import compute_metrics, has_ground_truth, jsonable
 from aapd_tools.model.repertoire import Repertoire
 from aapd_tools.model.timeline import write_timeline
@@ -143,6 +144,7 @@ def detect_files(
     detector: str = DetectorName.aapd.value,
     train: Sequence[Path] = (),
     model: Path | None = None,
+    params: dict[str, Any] | None = None,
 ) -> DetectResult:
     """Run the model over recordings and write the detections timeline (module docstring).
 
@@ -160,6 +162,7 @@ def detect_files(
         detector: which detector (`aapd_tools.workflows.detectors.resolve_detector`).
         train: recordings to fit it on first.
         model: a fitted model file instead.
+        params: the detector's parameters (``--set``; not with ``model``).
 
     Raises:
         AapdError: an output exists, an input or the repertoire cannot be used.
@@ -171,12 +174,14 @@ def detect_files(
     configs: list[ModelConfig] = []
     metas: list[dict[str, str]] = []
     with model_warnings(on_warning, said):
-        det, rep, want = _peer(detector, train, model, rep, want, order, config)
+        det, rep, want = _peer(detector, train, model, rep, want, order, config, params)
         for item in iter_runs(inputs, config, progress=progress):
             configs.append(item.config)
             chans = _channels(rep, channel)
             if det is None or det.name == DetectorName.aapd:  # the model (config may be LPF)
-                tl = run_detection(item.table, item.config, rep, chans, item.run).timeline
+                engine = det.params.engine if det is not None else AapdParams().engine
+                tl = run_detection(item.table, item.config, rep, chans, item.run, engine=engine)
+                tl = tl.timeline
             else:
                 tl = det.detect(item.table, run=item.run, channels=chans)
             timelines.append(tl)
@@ -209,11 +214,14 @@ def _peer(
     want: int,
     order: int | None,
     config: Path | None,
+    params: dict[str, Any] | None = None,
 ) -> tuple[Any, Repertoire | None, int]:
     """(the detector, None for plain AAPD; AAPD's Y; the model order) from the options."""
-    if detector == DetectorName.aapd and model is None and not train:
+    if detector == DetectorName.aapd and model is None and not train and not params:
         return None, rep, want
-    det, _ = resolve_detector(detector, train=train, model=model, repertoire=rep, config=config)
+    det, _ = resolve_detector(
+        detector, train=train, model=model, repertoire=rep, config=config, params=params
+    )
     if det.name != DetectorName.aapd:
         return det, None, 0
     if order is not None and order != det.order:

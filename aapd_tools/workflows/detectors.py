@@ -7,7 +7,8 @@ an unfitted detector that needs no training (`zscore`, AAPD at order 0; AAPD wit
 ``--repertoire`` as before). A detector that needs training and gets none is refused
 in one line. `fit_files` is ``aapd fit``: fit on recordings, write a model file.
 `detector_meta` is what every detections file records: the detector, its parameters
-and its training inputs with their fingerprint.
+and its training inputs with their fingerprint. `parse_settings` reads ``--set
+KEY=VALUE`` items into the params mapping `make_detector` validates.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 from aapd_tools.atomic import check_writable
-from aapd_tools.errors import ModelError
+from aapd_tools.errors import ConfigError, ModelError
 from aapd_tools.model.config import ModelConfig
 from aapd_tools.model.detectors import AapdDetector, TrainingRun, make_detector
 from aapd_tools.model.detectors.store import load_detector, save_detector
@@ -31,6 +32,7 @@ __all__ = [
     "detector_meta",
     "expand_inputs",
     "fit_files",
+    "parse_settings",
     "resolve_detector",
     "training_runs",
 ]
@@ -75,6 +77,38 @@ def training_runs(
     return [TrainingRun(r.run, r.table) for r in iter_runs(paths, config, progress=progress)]
 
 
+def _value(text: str) -> Any:
+    """A ``--set`` value: JSON (number, true/false, list) if it parses, else the string;
+    a comma-separated list (``0.9,0.99``) is a list of such values."""
+    try:
+        return json.loads(text)
+    except ValueError:
+        if "," in text:
+            return [_value(t.strip()) for t in text.split(",")]
+        return text
+
+
+def parse_settings(items: Sequence[str]) -> dict[str, Any]:
+    """``KEY=VALUE`` items (``--set``, repeatable) -> a params mapping for `make_detector`,
+    which refuses unknown keys and bad values.
+
+    Raises:
+        ConfigError: an item is not KEY=VALUE, or a key is given twice.
+    """
+    out: dict[str, Any] = {}
+    for item in items:
+        key, eq, text = item.partition("=")
+        key = key.strip()
+        if not eq or not key or not text.strip():
+            msg = f"--set {item!r}: expected KEY=VALUE (e.g. --set max_iter=50)"
+            raise ConfigError(msg)
+        if key in out:
+            msg = f"--set {key} given twice"
+            raise ConfigError(msg)
+        out[key] = _value(text.strip())
+    return out
+
+
 def _config_of(config: Path | None) -> ModelConfig:
     return load_config(config)
 
@@ -101,6 +135,9 @@ def resolve_detector(
     if model is not None:
         if train:
             msg = "give --model or --train, not both"
+            raise ModelError(msg)
+        if params:
+            msg = "--set sets the parameters of a detector to fit; a --model file is fitted"
             raise ModelError(msg)
         det = load_detector(model)
         if detector not in (DetectorName.aapd.value, det.name):

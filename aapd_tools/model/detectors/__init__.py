@@ -82,12 +82,15 @@ def make_detector(
     if unknown:
         msg = f"{name}: unknown parameter {unknown[0]!r} (known: {', '.join(sorted(known))})"
         raise ConfigError(msg)
+    defaults = {f.name: f.default for f in dataclasses.fields(p_cls)}
     for key, value in given.items():
         if isinstance(value, list):
             given[key] = tuple(value)
+        elif isinstance(defaults[key], tuple):  # one value of a list (--set quantiles=0.99)
+            given[key] = (value,)
     try:
         p = p_cls(**given)
-    except TypeError as err:
+    except (TypeError, ValueError) as err:
         msg = f"{name}: bad parameters: {err}"
         raise ConfigError(msg) from err
     return cls(p, config)

@@ -14,6 +14,19 @@ TRAIN_SEED = 9_100
 EVAL_SEED = 31
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _one_openmp_thread():
+    """Fit the small test models on one OpenMP thread: on a shared 2-core machine the
+    boosting's parallel split search spun ~35 ms per split (its data are ~10³ blocks);
+    the fixture's gbm fit took 24 s of CPU on two threads, 2.4 s on one. (threadpoolctl
+    limits loaded libraries only, hence the import first.)"""
+    import sklearn.ensemble  # noqa: F401  (loads scikit-learn's OpenMP runtime)
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1, user_api="openmp"):
+        yield
+
+
 @functools.cache
 def tables(scenario: str, seed: int, replicates: int, **overrides: str) -> tuple:
     res = sim.simulate(scenario, seed=seed, replicates=replicates, overrides=overrides)

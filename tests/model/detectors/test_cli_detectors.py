@@ -1,4 +1,9 @@
-"""`aapd fit` and `aapd detect --detector/--train/--model` from a bag and from Parquet."""
+"""`aapd fit` and `aapd detect --detector/--train/--model` from a bag and from Parquet.
+
+These test the plumbing (fit -> model file -> detect -> report -> metadata), not quality
+(tests/model/detectors/test_peer_floors.py holds the seeded floors): the peers are fitted
+small through ``--set`` on two training runs, and the Parquet input is 200 s of H1.
+"""
 
 from __future__ import annotations
 
@@ -18,7 +23,7 @@ BAG = ROOT / "data" / "fixtures" / "motor.mcap"
 @pytest.fixture(scope="module")
 def train_dir(tmp_path_factory, training_runs) -> Path:
     d = tmp_path_factory.mktemp("train")
-    for r in training_runs[:3]:
+    for r in training_runs[:2]:
         write_table(r.table, d / f"{r.run.replace('/', '-')}.parquet")
     return d
 
@@ -26,8 +31,23 @@ def train_dir(tmp_path_factory, training_runs) -> Path:
 @pytest.fixture(scope="module")
 def parquet(tmp_path_factory, h1_tables) -> Path:
     p = tmp_path_factory.mktemp("in") / "h1.parquet"
-    write_table(h1_tables[0], p)
+    t = h1_tables[0]
+    write_table(t[t["t_ns"] < 200 * 10**9].reset_index(drop=True), p)
     return p
+
+
+#: Small fits (the defaults are what `aapd reproduce compare` runs; the floors use theirs).
+SMALL = {
+    "iforest": ["n_estimators=10", "max_samples=64"],
+    "gbm": ["max_iter=10", "folds=2", "max_leaf_nodes=7"],
+    "crm": ["quantiles=0.99,0.999"],
+    "zscore": ["threshold=3.0"],
+    "aapd": [],
+}
+
+
+def _set(name):
+    return [a for kv in SMALL[name] for a in ("--set", kv)]
 
 
 def _json(res):
@@ -40,26 +60,39 @@ def test_fit_then_detect_bag_and_parquet(name, train_dir, parquet, tmp_path):
     r = CliRunner()
     model = tmp_path / "m.model"
     fit = _json(r.invoke(app, ["fit", "--detector", name, str(train_dir), "--out", str(model),
-                               "--json"]))  # fmt: skip
-    assert fit["detector"] == name and fit["runs"] == 3
+                               *_set(name), "--json"]))  # fmt: skip
+    assert fit["detector"] == name and fit["runs"] == 2
+    for kv in SMALL[name]:  # the settings reached the detector and its file
+        key, value = kv.split("=")
+        got = fit["params"][key]
+        assert (list(got) if isinstance(got, list) else [got]) == [
+            float(v) for v in value.split(",")
+        ]
+    outs = []
     for src in (BAG, parquet):
         out = tmp_path / f"{src.stem}.parquet"
         j = _json(r.invoke(app, ["detect", str(src), "--model", str(model), "--out", str(out),
                                  "--json"]))  # fmt: skip
         assert j["detector"] == name and j["robots"]
         assert "latency_s" in j["metrics"]["motor"]
-        rep = r.invoke(app, ["report", str(out), "--out", str(tmp_path / f"rep-{src.stem}")])
-        assert rep.exit_code == 0, rep.output
-        doc = json.loads((tmp_path / f"rep-{src.stem}" / "metrics.json").read_text())
-        assert doc["inputs"][0]["detector"] == name
-        assert doc["inputs"][0]["training"]["fingerprint"] == fit["training"]["fingerprint"]
-        md = (tmp_path / f"rep-{src.stem}" / "report.md").read_text()
-        assert f"{name} (trained: {fit['training']['fingerprint']}" in md
+        outs.append(out)
+    rep_dir = tmp_path / "rep"
+    rep = r.invoke(app, ["report", *map(str, outs), "--out", str(rep_dir), "--max-timelines", "0"])
+    assert rep.exit_code == 0, rep.output
+    doc = json.loads((rep_dir / "metrics.json").read_text())
+    assert len(doc["inputs"]) == 2
+    for inp in doc["inputs"]:
+        assert inp["detector"] == name
+        assert inp["training"]["fingerprint"] == fit["training"]["fingerprint"]
+    md = (rep_dir / "report.md").read_text()
+    assert f"{name} (trained: {fit['training']['fingerprint']}" in md
     import pyarrow.parquet as pq
 
-    meta = {k.decode(): v.decode() for k, v in pq.read_metadata(out).metadata.items()}
-    assert meta["aapd.detector"] == name
-    assert json.loads(meta["aapd.training"])["fingerprint"] == fit["training"]["fingerprint"]
+    for out in outs:
+        meta = {k.decode(): v.decode() for k, v in pq.read_metadata(out).metadata.items()}
+        assert meta["aapd.detector"] == name
+        assert json.loads(meta["aapd.detector_params"])["params"] == fit["params"]
+        assert json.loads(meta["aapd.training"])["fingerprint"] == fit["training"]["fingerprint"]
 
 
 def test_train_is_repeatable_and_a_needed_fit_is_asked_for(train_dir, tmp_path):
@@ -74,3 +107,49 @@ def test_train_is_repeatable_and_a_needed_fit_is_asked_for(train_dir, tmp_path):
     assert res.exit_code == 2
     assert "needs training" in res.stderr and len(res.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "g.parquet").exists()
+
+
+@pytest.mark.parametrize(
+    ("args", "said"),
+    [
+        (["--detector", "gbm", "--set", "nope=1"], "unknown parameter 'nope'"),
+        (["--detector", "gbm", "--set", "folds=1"], "folds must be an integer >= 2"),
+        (["--detector", "iforest", "--set", "n_estimators=ten"], "n_estimators must be"),
+        (["--detector", "crm", "--set", "quantiles=0.3"], "quantiles must be"),
+        (["--detector", "zscore", "--set", "threshold"], "expected KEY=VALUE"),
+        (["--detector", "zscore", "--set", "d0=0.5", "--set", "d0=0.6"], "given twice"),
+        (["--detector", "aapd", "--set", "engine=gpu"], "engine"),
+    ],
+)
+def test_bad_settings_are_one_error_line(args, said, train_dir, tmp_path):
+    r = CliRunner()
+    out = tmp_path / "m.model"
+    res = r.invoke(app, ["fit", str(train_dir), "--out", str(out), *args])
+    assert res.exit_code == 2, res.output
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error:") and said in lines[0], lines
+    assert not out.exists()
+    res = r.invoke(app, ["detect", str(BAG), "--train", str(train_dir), "--out",
+                         str(tmp_path / "d.parquet"), *args])  # fmt: skip
+    assert res.exit_code == 2 and said in res.stderr, res.output
+    assert len(res.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "d.parquet").exists()
+
+
+def test_set_on_detect_fits_with_it_and_is_refused_with_a_model(train_dir, tmp_path):
+    r = CliRunner()
+    out = tmp_path / "z.parquet"
+    j = _json(r.invoke(app, ["detect", str(BAG), "--detector", "zscore", "--set",
+                             "threshold=5.5", "--out", str(out), "--json"]))  # fmt: skip
+    assert j["detector"] == "zscore"
+    import pyarrow.parquet as pq
+
+    meta = pq.read_metadata(out).metadata
+    assert json.loads(meta[b"aapd.detector_params"])["params"]["threshold"] == 5.5
+    model = tmp_path / "z.model"
+    _json(r.invoke(app, ["fit", "--detector", "zscore", str(train_dir), "--out", str(model),
+                         "--json"]))  # fmt: skip
+    res = r.invoke(app, ["detect", str(BAG), "--model", str(model), "--set", "threshold=4",
+                         "--out", str(tmp_path / "y.parquet")])  # fmt: skip
+    assert res.exit_code == 2 and "--set" in res.stderr, res.output
+    assert len(res.stderr.strip().splitlines()) == 1
