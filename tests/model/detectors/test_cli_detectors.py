@@ -55,12 +55,33 @@ def _json(res):
     return json.loads(res.stdout)
 
 
-@pytest.mark.parametrize("name", ["zscore", "iforest", "crm", "gbm", "aapd"])
-def test_fit_then_detect_bag_and_parquet(name, train_dir, parquet, tmp_path):
+NAMES = ["zscore", "iforest", "crm", "gbm", "aapd"]
+
+
+@pytest.fixture(scope="module")
+def cli_runs(train_dir, parquet, tmp_path_factory) -> dict:
+    """Per detector: ``aapd fit`` (small, --set) then ``aapd detect --model`` on the bag
+    and on the Parquet file; the JSON each printed and the detections files."""
     r = CliRunner()
-    model = tmp_path / "m.model"
-    fit = _json(r.invoke(app, ["fit", "--detector", name, str(train_dir), "--out", str(model),
-                               *_set(name), "--json"]))  # fmt: skip
+    d = tmp_path_factory.mktemp("cli")
+    runs = {}
+    for name in NAMES:
+        model = d / f"{name}.model"
+        fit = _json(r.invoke(app, ["fit", "--detector", name, str(train_dir), "--out",
+                                   str(model), *_set(name), "--json"]))  # fmt: skip
+        outs, dets = [], []
+        for src in (BAG, parquet):
+            out = d / f"{name}-{src.stem}.parquet"
+            dets.append(_json(r.invoke(app, ["detect", str(src), "--model", str(model),
+                                             "--out", str(out), "--json"])))  # fmt: skip
+            outs.append(out)
+        runs[name] = {"fit": fit, "detect": dets, "outs": outs}
+    return runs
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_fit_then_detect_bag_and_parquet(name, cli_runs):
+    fit = cli_runs[name]["fit"]
     assert fit["detector"] == name and fit["runs"] == 2
     for kv in SMALL[name]:  # the settings reached the detector and its file
         key, value = kv.split("=")
@@ -68,31 +89,31 @@ def test_fit_then_detect_bag_and_parquet(name, train_dir, parquet, tmp_path):
         assert (list(got) if isinstance(got, list) else [got]) == [
             float(v) for v in value.split(",")
         ]
-    outs = []
-    for src in (BAG, parquet):
-        out = tmp_path / f"{src.stem}.parquet"
-        j = _json(r.invoke(app, ["detect", str(src), "--model", str(model), "--out", str(out),
-                                 "--json"]))  # fmt: skip
+    for j in cli_runs[name]["detect"]:
         assert j["detector"] == name and j["robots"]
         assert "latency_s" in j["metrics"]["motor"]
-        outs.append(out)
-    rep_dir = tmp_path / "rep"
-    rep = r.invoke(app, ["report", *map(str, outs), "--out", str(rep_dir), "--max-timelines", "0"])
-    assert rep.exit_code == 0, rep.output
-    doc = json.loads((rep_dir / "metrics.json").read_text())
-    assert len(doc["inputs"]) == 2
-    for inp in doc["inputs"]:
-        assert inp["detector"] == name
-        assert inp["training"]["fingerprint"] == fit["training"]["fingerprint"]
-    md = (rep_dir / "report.md").read_text()
-    assert f"{name} (trained: {fit['training']['fingerprint']}" in md
     import pyarrow.parquet as pq
 
-    for out in outs:
+    for out in cli_runs[name]["outs"]:
         meta = {k.decode(): v.decode() for k, v in pq.read_metadata(out).metadata.items()}
         assert meta["aapd.detector"] == name
         assert json.loads(meta["aapd.detector_params"])["params"] == fit["params"]
         assert json.loads(meta["aapd.training"])["fingerprint"] == fit["training"]["fingerprint"]
+
+
+def test_one_report_names_every_detector_and_its_training(cli_runs, tmp_path):
+    """One ``aapd report`` over all ten detections files (figures are the report's cost)."""
+    outs = [str(o) for name in NAMES for o in cli_runs[name]["outs"]]
+    rep_dir = tmp_path / "rep"
+    rep = CliRunner().invoke(app, ["report", *outs, "--out", str(rep_dir), "--max-timelines", "0"])
+    assert rep.exit_code == 0, rep.output
+    doc = json.loads((rep_dir / "metrics.json").read_text())
+    md = (rep_dir / "report.md").read_text()
+    assert [i["detector"] for i in doc["inputs"]] == [n for n in NAMES for _ in range(2)]
+    for k, inp in enumerate(doc["inputs"]):
+        fit = cli_runs[NAMES[k // 2]]["fit"]
+        assert inp["training"]["fingerprint"] == fit["training"]["fingerprint"]
+        assert f"{fit['detector']} (trained: {fit['training']['fingerprint']}" in md
 
 
 def test_train_is_repeatable_and_a_needed_fit_is_asked_for(train_dir, tmp_path):
