@@ -17,6 +17,7 @@ __all__ = [
     "Channel",
     "ChannelSelection",
     "CountFrom",
+    "DetectorName",
     "Diagnosis",
     "Engine",
     "ExecutorKind",
@@ -76,6 +77,16 @@ class Diagnosis(StrEnum):
     sensor = "sensor"
     false_positive = "false-positive"
     undiagnosed = "undiagnosed"
+
+
+class DetectorName(StrEnum):
+    """The detectors ``--detector`` names: AAPD and its peers (docs/design.md §5)."""
+
+    aapd = "aapd"
+    zscore = "zscore"
+    iforest = "iforest"
+    crm = "crm"
+    gbm = "gbm"
 
 
 class Matching(StrEnum):
@@ -185,6 +196,7 @@ class ExperimentName(StrEnum):
     sudden = "sudden"
     foraging = "foraging"
     comparison = "comparison"
+    compare = "compare"
     calibration = "calibration"
 
 

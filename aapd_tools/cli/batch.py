@@ -121,23 +121,29 @@ def exit_on_drift(gpart: dict[str, Any]) -> None:
         raise typer.Exit(1)
 
 
+def _given(opts: dict[str, Any], gold: GoldenOptions) -> list[Path | None]:
+    """What the command reads besides its recordings (an output may be none of them)."""
+    return [opts["repertoire"], opts["config"], opts["topic_map"], opts["model"],
+            *opts["train"], gold.golden]  # fmt: skip
+
+
 def detect_file_command(
     inputs: list[Path], out: Path, gold: GoldenOptions, *, annotate: Path | None,
-    json_out: bool, force: bool, **model: Any,
+    json_out: bool, force: bool, **opts: Any,
 ) -> None:  # fmt: skip
-    """``aapd detect INPUT... --out FILE.parquet`` (`aapd_tools.workflows.detect`)."""
+    """``aapd detect INPUT... --out FILE.parquet`` (`aapd_tools.workflows.detect`);
+    ``opts``: the model's and the detector's options (`detect_files`' keywords)."""
     from aapd_tools.atomic import check_outputs
     from aapd_tools.cli.tables import print_detect
     from aapd_tools.workflows.detect import detect_files
     from aapd_tools.workflows.golden import records, settings_of
 
-    given = [*inputs, model["repertoire"], model["config"], model["topic_map"], gold.golden]
     check_outputs({"--out": out, "--annotate": annotate, "--write-golden": gold.write},
-                  inputs=given, force=force)  # fmt: skip
+                  inputs=[*inputs, *_given(opts, gold)], force=force)  # fmt: skip
     loaded = gold.load()
     log = new_log()
     res = detect_files(inputs, out, annotate=annotate, force=force, log=log,
-                       progress=bar("detect"), **model)  # fmt: skip
+                       progress=bar("detect"), **opts)  # fmt: skip
     if not json_out:
         print_detect(res)
     gpart: dict[str, Any] = {}
@@ -146,7 +152,8 @@ def detect_file_command(
                               force=force, json_out=json_out)  # fmt: skip
     print_warnings(log)
     if json_out:
-        print_json({"out": str(out), "order": res.order, "matching": res.matching,
+        print_json({"out": str(out), "detector": res.detector, "order": res.order,
+                    "matching": res.matching,
                     "robots": res.robots, "metrics": res.metrics, "rows": len(res.timeline),
                     "judged": res.judged,
                     "annotate": res.annotated.to_dict() if res.annotated else None,
@@ -156,22 +163,22 @@ def detect_file_command(
 
 def detect_many_command(
     inputs: list[Path], out: Path, par: Parallel, gold: GoldenOptions, *, json_out: bool,
-    force: bool, **model: Any,
+    force: bool, **opts: Any,
 ) -> None:  # fmt: skip
-    """``aapd detect DIR_OR_GLOB... --out DET_DIR`` (`aapd_tools.workflows.batch`)."""
+    """``aapd detect DIR_OR_GLOB... --out DET_DIR`` (`aapd_tools.workflows.batch`); the
+    detector is fitted once, here, and every run detected with it on the workers."""
     from aapd_tools.cli.tables import print_runs
     from aapd_tools.workflows.batch import check_batch_outputs, detect_many
     from aapd_tools.workflows.recordings import expand_recordings
 
     recs = expand_recordings(inputs)
-    given = [*(r.path for r in recs), model["repertoire"], model["config"], model["topic_map"],
-             gold.golden]  # fmt: skip
+    given = [*(r.path for r in recs), *_given(opts, gold)]
     check_batch_outputs(out, {"--write-golden": gold.write}, inputs=given, force=force)
     loaded = gold.load()
     log = new_log()
     ex = par.make(("model",))
     try:
-        res = detect_many(inputs, out, force=force, executor=ex, progress=bar("detect"), **model)
+        res = detect_many(inputs, out, force=force, executor=ex, progress=bar("detect"), **opts)
     finally:
         ex.close()
     log.extend(res.warnings)
@@ -183,7 +190,8 @@ def detect_many_command(
                           json_out=json_out, failed=failed)  # fmt: skip
     print_warnings(log)
     if json_out:
-        print_json({"out": str(res.out), "runs": res.runs, "robots": res.robots,
+        print_json({"out": str(res.out), "detector": res.settings.get("detector"),
+                    "runs": res.runs, "robots": res.robots,
                     "metrics": res.metrics, "failed": len(res.failed),
                     "judged": all(r.get("judged", False) for r in res.runs),
                     "warnings": log.lines, **gpart})  # fmt: skip

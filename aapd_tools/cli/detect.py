@@ -19,7 +19,7 @@ from aapd_tools.cli.options import (
     Recordings,
     TopicMapOption,
 )
-from aapd_tools.vocab import ChannelSelection
+from aapd_tools.vocab import ChannelSelection, DetectorName
 
 __all__ = ["detect", "register"]
 
@@ -67,6 +67,10 @@ def detect(
     golden: opt.GoldenIn = None,
     write_golden: opt.GoldenOut = None,
     golden_tolerance: opt.GoldenTolerance = 1e-9,
+    detector: opt.DetectorOpt = DetectorName.aapd,
+    train: opt.Train = None,
+    model_file: opt.ModelFile = None,
+    settings: opt.Settings = None,
 ) -> None:
     """Find degrading robots: write the detections, print a per-robot summary.
 
@@ -78,21 +82,25 @@ def detect(
     folder) each recording (files, folders of them, glob patterns) is its own run, in
     parallel, and DIR a Parquet dataset partitioned by run; a bad input is skipped (exit
     status 1). --golden exits 1 when a run's onsets or metrics moved from the golden file.
+    --detector runs one of AAPD's peers instead, fitted once on --train recordings or
+    loaded from --model (aapd fit); --set sets its parameters (not with --model).
     """
     from aapd_tools.cli import batch
+    from aapd_tools.workflows.detectors import parse_settings
 
     par = batch.Parallel(workers, executor, scheduler)
     gold = batch.GoldenOptions(golden, write_golden, golden_tolerance)
-    model = {"repertoire": repertoire, "order": order, "channel": channel, "config": config,
-             "topic_map": topic_map}  # fmt: skip
+    opts = {"repertoire": repertoire, "order": order, "channel": channel, "config": config,
+            "topic_map": topic_map, "detector": detector.value, "train": tuple(train or ()),
+            "model": model_file, "params": parse_settings(settings or ())}  # fmt: skip
     if batch.wants_dataset(out):
         if annotate is not None:
             raise fail("--annotate needs --out FILE.parquet (one input)")
-        batch.detect_many_command(inputs, out, par, gold, json_out=json_out, force=force, **model)
+        batch.detect_many_command(inputs, out, par, gold, json_out=json_out, force=force, **opts)
         return
     par.refuse("--out DIR (many runs); --out FILE.parquet runs its inputs here, in turn")
     batch.detect_file_command(inputs, out, gold, annotate=annotate, json_out=json_out,
-                              force=force, **model)  # fmt: skip
+                              force=force, **opts)  # fmt: skip
 
 
 def register(app: typer.Typer) -> None:
@@ -100,5 +108,5 @@ def register(app: typer.Typer) -> None:
     app.command(
         "detect",
         cls=AapdCommand,
-        short_help="Find degrading robots in recordings (the AAPD model).",
+        short_help="Find degrading robots in recordings (the AAPD model or a peer).",
     )(detect)

@@ -14,24 +14,28 @@ from typing import Annotated
 
 import typer
 
-from aapd_tools.vocab import ChannelSelection, ExecutorKind
+from aapd_tools.vocab import ChannelSelection, DetectorName, ExecutorKind
 
 __all__ = [
     "Bags",
     "Channels",
     "Config",
+    "DetectorOpt",
     "ExecutorOpt",
     "Force",
     "GoldenIn",
     "GoldenOut",
     "GoldenTolerance",
     "Json",
+    "ModelFile",
     "OutDir",
     "OutFile",
     "OutFileOrDir",
     "Recordings",
     "Scheduler",
+    "Settings",
     "TopicMapOption",
+    "Train",
     "Workers",
 ]
 
@@ -182,5 +186,43 @@ GoldenTolerance = Annotated[
         min=0.0,
         metavar="X",
         help="Relative tolerance for floats (x, δ, Ψ); counts, times, labels are exact.",
+    ),
+]
+
+#: ``--detector``: AAPD or one of its peers (docs/design.md §5 "Detectors").
+DetectorOpt = Annotated[
+    DetectorName,
+    typer.Option(
+        "--detector",
+        metavar="aapd|zscore|iforest|crm|gbm",
+        help="aapd (the model, default), zscore, iforest, crm or gbm (its peers).",
+    ),
+]
+
+#: ``--train``: training recordings a detector is fitted on first (repeatable).
+Train = Annotated[
+    list[Path] | None,
+    typer.Option(
+        "--train",
+        metavar="TRAIN",
+        help="Fit the detector on this recording first (a bag, a telemetry Parquet file "
+        "or a folder of them; repeat for more).",
+    ),
+]
+
+#: ``--model``: a fitted detector written by ``aapd fit``.
+ModelFile = Annotated[
+    Path | None,
+    typer.Option("--model", metavar="MODEL", help="A fitted detector (from aapd fit)."),
+]
+
+#: ``--set KEY=VALUE``: a detector parameter (repeatable; checked by the detector's params).
+Settings = Annotated[
+    list[str] | None,
+    typer.Option(
+        "--set",
+        metavar="KEY=VALUE",
+        help="Set a detector parameter before it is fitted, e.g. --set n_estimators=50 "
+        "(repeat for more; lists as 0.9,0.99).",
     ),
 ]

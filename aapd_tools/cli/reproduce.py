@@ -74,7 +74,7 @@ def reproduce_command(
 
     Experiments: repertoires, d0-sweep, single-degrading, earliness, swarm-size,
     multi-degrading, diagnosis, complete-failure, sudden, foraging, comparison,
-    calibration (or all).
+    compare (AAPD beside its peers), calibration (or all).
     Results are cached per replicate under DIR/cache, so a rerun resumes. The same
     seeds give the same numbers on every executor.
     """

@@ -86,8 +86,9 @@ def print_detect(res: Any) -> None:
     elif len(judged) < len(res.robots):
         say(f"{len(res.robots) - len(judged)} of {len(res.robots)} robot × channel pairs "
             "were not judged (too few computations).")  # fmt: skip
-    say(f"wrote {res.out} ({len(res.timeline)} rows, order {res.order}, "
-        f"{res.matching} matching)")  # fmt: skip
+    how = (f"order {res.order}, {res.matching} matching" if res.detector == "aapd"
+           else f"detector {res.detector}")  # fmt: skip
+    say(f"wrote {res.out} ({len(res.timeline)} rows, {how})")
     if res.annotated is not None:
         a = res.annotated
         topics = len(a.to_dict()["detection_topics"])
@@ -188,8 +189,9 @@ def print_runs(res: Any) -> None:
     if short:
         say(f"{len(short)} of {len(res.robots)} robot × channel pairs were not judged (fewer "
             f"than {MIN_COMPUTATIONS} computations; per robot: {res.out}/_robots.csv)")  # fmt: skip
+    det = res.settings.get("detector") or "aapd"
     say(f"wrote {res.out} ({len(res.runs) - len(res.failed)} of {len(res.runs)} runs, "
-        f"{len(res.failed)} failed)")  # fmt: skip
+        f"{len(res.failed)} failed, detector {det})")  # fmt: skip
     if res.warnings or res.failed:
         say(f"{len(res.warnings) + len(res.failed)} warnings (on stderr)")
 

@@ -17,7 +17,10 @@ detector that drops out and fires again has onsets below its first one.
 from __future__ import annotations
 
 import math
+import textwrap
+import warnings
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -134,8 +137,21 @@ def draw_frontier(data: ReportData, path: Path) -> Path | None:
         ax.set_title(f"{ch}: ideal detector (line) vs detector (point)", fontsize=8)
         ax.grid(alpha=0.3)
         ax.tick_params(labelsize=7)
-        ax.legend(fontsize=6, loc="lower left")
+        _legend(ax)
     fig.suptitle("How early was possible: the earliness limit per group", fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=DPI, format="png", metadata={"Software": None})
+    with warnings.catch_warnings():  # a long legend (many groups) defeats tight_layout:
+        warnings.filterwarnings("ignore", "Tight layout not applied", UserWarning)
+        fig.tight_layout()  # then bbox_inches="tight" below still keeps all of it
+    fig.savefig(path, dpi=DPI, format="png", metadata={"Software": None}, bbox_inches="tight")
     return path
+
+
+def _legend(ax: Any) -> None:
+    """The panel's legend: inside (lower left) for a few short entries; below the panel,
+    labels wrapped, when many groups or long labels (e.g. several detectors' files)."""
+    handles, labels = ax.get_legend_handles_labels()
+    if len(labels) <= 4 and max((len(t) for t in labels), default=0) <= 40:
+        ax.legend(fontsize=6, loc="lower left")
+        return
+    wrapped = [textwrap.fill(t, 60) for t in labels]
+    ax.legend(handles, wrapped, fontsize=5, loc="upper left", bbox_to_anchor=(0.0, -0.14))

@@ -4,9 +4,11 @@
 (`aapd_tools.workflows.recordings`), checks every output before any work
 (`check_batch_outputs`: the folder, and the command's other outputs with
 `aapd_tools.atomic.check_outputs`), reads what the user gave (the topic map, the
-repertoire, the config), then hands one `DetectJob` per recording to an
-`aapd_tools.execute.Executor`. The worker (`detect_one`) reads its recording (with the
-topic map), runs the model as the one-file form does
+repertoire, the config, the detector: ``--detector``/``--train``/``--model``/``--set``,
+fitted here once, `aapd_tools.workflows.detect.pick_detector`), then hands one
+`DetectJob` per recording to an `aapd_tools.execute.Executor`, each carrying the fitted
+detector. The worker (`detect_one`) reads its recording (with the topic map), runs the
+detector as the one-file form does
 (`aapd_tools.workflows.detect.detect_input`), writes the run's partition of the
 detections dataset (`aapd_tools.model.dataset.write_run`, atomic, with the run's
 warnings in its metadata, `aapd_tools.warnlog`) and returns only small things: the
@@ -32,6 +34,7 @@ is refused even with ``force`` (docs/decisions.md, "Many recordings: a dataset f
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import resource
@@ -52,6 +55,7 @@ from aapd_tools.execute import Executor, make_executor
 from aapd_tools.ingest import load_topic_map
 from aapd_tools.model.config import ModelConfig
 from aapd_tools.model.dataset import is_dataset, partition_dir, write_run
+from aapd_tools.model.detectors import AapdDetector
 from aapd_tools.model.earliness import PROFILE_COLUMNS
 from aapd_tools.model.metrics import ONSET_COLUMNS, ROW_COLUMNS, compute_metrics, summarise
 from aapd_tools.model.repertoire import Repertoire
@@ -62,11 +66,13 @@ from aapd_tools.workflows.detect import (
     detections_meta,
     judgement,
     open_repertoire,
+    pick_detector,
     shape_metrics,
     span_s,
     summary_rows,
 )
-from aapd_tools.workflows.golden import run_record
+from aapd_tools.workflows.detectors import detector_meta
+from aapd_tools.workflows.golden import detector_settings, run_record
 from aapd_tools.workflows.inputs import Progress, read_run
 from aapd_tools.workflows.recordings import expand_recordings
 
@@ -106,6 +112,8 @@ class DetectJob:
     channel: str
     config: str | None
     topic_map: TopicMap | None = None
+    detector: Any = None  # a fitted peer or AAPD (`pick_detector`); None: plain AAPD
+    detector_meta: tuple[tuple[str, str], ...] = ()  # its ``aapd.detector*`` metadata
 
 
 class BatchResult(NamedTuple):
@@ -120,9 +128,10 @@ class BatchResult(NamedTuple):
         robots: per-robot rows of every run (`summary_rows`: computations, verdict).
         metrics: pooled metrics over the runs (`shape_metrics`; None without truth).
         golden: the golden record per run that succeeded.
-        settings: order, matching and config hash of the model.
-        warnings: every run's warnings (reading, model, judgement), each line naming
-            its run, once each.
+        settings: order, matching and config hash of the model, the detector's name
+            and training fingerprint.
+        warnings: the training's warnings, then every run's (reading, model,
+            judgement), each line naming its run, once each.
     """
 
     out: Path
@@ -145,17 +154,31 @@ def _peak_rss_mb() -> float:
     return peak / (1024 * 1024) if sys.platform == "darwin" else peak / 1024
 
 
+def _one_thread(detector: Any) -> Any:
+    """One BLAS/OpenMP thread for a peer in a worker: its scikit-learn runtime may have
+    been loaded by the driver's fit before the fork, after which the worker's
+    ``OMP_NUM_THREADS`` is not read again (`aapd_tools.execute.worker`)."""
+    if detector is None or isinstance(detector, AapdDetector):
+        return contextlib.nullcontext()
+    from threadpoolctl import threadpool_limits
+
+    return threadpool_limits(1)
+
+
 def _detect(job: DetectJob, log: WarningLog) -> dict[str, Any]:
     """Read, detect, write the partition; the small results (see `detect_one`)."""
     config = Path(job.config) if job.config else None
     item = read_run(Path(job.path), job.run, config, job.topic_map)
-    tl = detect_input(item, job.repertoire, ChannelSelection(job.channel), log, prefix=job.run)
+    with _one_thread(job.detector):
+        tl = detect_input(item, job.repertoire, ChannelSelection(job.channel), log,
+                          prefix=job.run, detector=job.detector)  # fmt: skip
     spans = {job.run: span_s(item.table)}
     meta, cfg = item.meta, item.config
     del item
     robots = summary_rows(tl)
     log.extend(judgement(robots, cfg, spans))
     pmeta = detections_meta([meta], cfg, job.order, job.repertoire, [Path(job.path)])
+    pmeta |= dict(job.detector_meta)
     write_run(tl, Path(job.out), job.run, meta=pmeta | log.meta())
     m = compute_metrics(tl)
     return {
@@ -171,6 +194,7 @@ def _detect(job: DetectJob, log: WarningLog) -> dict[str, Any]:
             "order": job.order,
             "matching": cfg.matching,
             "config_hash": cfg.config_hash(),
+            **detector_settings(dict(job.detector_meta)),
         },
     }
 
@@ -314,6 +338,10 @@ def detect_many(
     executor: Executor | None = None,
     workers: int | None = None,
     progress: Progress | None = None,
+    detector: str = "aapd",
+    train: Sequence[Path] = (),
+    model: Path | None = None,
+    params: dict[str, Any] | None = None,
 ) -> BatchResult:
     """Detect on every recording as its own run, in parallel (module docstring).
 
@@ -329,21 +357,30 @@ def detect_many(
         executor: where the jobs run (not closed here); default one from ``workers``.
         workers: processes of the default executor (default: one per core).
         progress: wraps the stream of finished jobs.
+        detector, train, model, params: the detector (as for
+            `aapd_tools.workflows.detect.detect_files`), fitted once, here, before any
+            job; every run is detected with it.
 
     Raises:
-        AapdError: nothing to read, an output refused, a bad repertoire, config or
-            topic map.
+        AapdError: nothing to read, an output refused, a bad repertoire, config, topic
+            map or detector option, a training input that cannot be read.
     """
     recs = expand_recordings(inputs)
-    given = [*(r.path for r in recs), repertoire, config, topic_map]
+    given = [*(r.path for r in recs), repertoire, config, topic_map, model, *train]
     check_batch_outputs(out, {}, inputs=given, force=force)
     tmap = load_topic_map(topic_map) if topic_map is not None else None
-    rep, want = open_repertoire(repertoire, order)
+    rep, want = open_repertoire(repertoire, order if model is None and not train else None)
     if config is not None:
         ModelConfig.from_toml(config)  # a bad config is a usage error, found now
+    pre = WarningLog()  # the training's warnings
+    det, rep, want = pick_detector(detector, train=train, model=model, rep=rep, want=want,
+                                   order=order, config=config, params=params,
+                                   topic_map=tmap, log=pre)  # fmt: skip
+    dmeta = tuple(detector_meta(det if det is not None else AapdDetector(repertoire=rep)).items())
     root = prepare_out_dir(out, force=force)
     jobs = [DetectJob(str(r.path), r.run, str(root), rep, want, channel.value,
-                      str(config) if config else None, tmap) for r in recs]  # fmt: skip
+                      str(config) if config else None, tmap, det, dmeta)
+            for r in recs]  # fmt: skip
     results: list[dict[str, Any]] = [{} for _ in jobs]
     own = executor is None
     ex = executor or make_executor(workers, warm=("model",))
@@ -356,7 +393,8 @@ def detect_many(
     finally:
         if own:
             ex.close()
-    return _finish(root, results, force=force)
+    desc = json.loads(dict(dmeta)["aapd.detector_params"])
+    return _finish(root, results, force=force, pre=pre.lines, detector=desc)
 
 
 #: The columns of ``_robots.csv`` (`summary_rows`).
@@ -364,8 +402,12 @@ ROBOT_COLUMNS = ("run", "robot", "channel", "computations", "judged", "verdict",
                  "first_onset_s", "time_detected_s", "diagnosis")  # fmt: skip
 
 
-def _finish(root: Path, results: list[dict[str, Any]], *, force: bool) -> BatchResult:
-    """Remove stale partitions, write the summary and the robots table, the result."""
+def _finish(
+    root: Path, results: list[dict[str, Any]], *, force: bool, pre: Sequence[str] = (),
+    detector: dict[str, Any] | None = None,
+) -> BatchResult:  # fmt: skip
+    """Remove stale partitions, write the summary and the robots table, the result
+    (``pre``: the driver's warnings, before the runs'; ``detector``: its description)."""
     ok = [r for r in results if r["status"] == "ok"]
     if force:
         keep = {partition_dir(root, r["run"]).name for r in ok}
@@ -376,6 +418,7 @@ def _finish(root: Path, results: list[dict[str, Any]], *, force: bool) -> BatchR
     metrics = _pooled(ok)
     settings = ok[0]["settings"] if ok else {}
     log = WarningLog()
+    log.extend(pre)
     for r in results:
         log.extend(r.get("warnings", []))
     runs: list[dict[str, Any]] = [
@@ -385,7 +428,7 @@ def _finish(root: Path, results: list[dict[str, Any]], *, force: bool) -> BatchR
     ]  # fmt: skip
     doc = {"format": FORMAT, "inputs": len(results), "ok": len(ok),
            "failed": len(results) - len(ok), "settings": settings, "runs": runs,
-           "metrics": metrics, "warnings": log.lines}  # fmt: skip
+           "metrics": metrics, "detector": detector, "warnings": log.lines}  # fmt: skip
     with atomic_file(root / ROBOTS, force=True) as tmp:
         pd.DataFrame(robots, columns=list(ROBOT_COLUMNS)).to_csv(tmp, index=False)
     with atomic_file(root / SUMMARY, force=True) as tmp:

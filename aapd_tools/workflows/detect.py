@@ -1,12 +1,15 @@
 """``aapd detect``'s job: recordings -> a detections timeline file, summaries for the user.
 
 `detect_files` checks every output before any work (`aapd_tools.atomic.check_outputs`),
-loads the repertoire (its order is the model's), runs the model over every input
+loads the repertoire (its order is the model's) or the detector the options ask for
+(``--detector``/``--train``/``--model``/``--set``: `pick_detector`, fitted once, on
+training recordings read with the same topic map), runs it over every input
 (`aapd_tools.workflows.inputs`, with the command's topic map), writes, when asked, an
 annotated MCAP copy of the input, then the joined timeline with the merged metadata and
-every warning of the run (`aapd_tools.warnlog`). `summary_rows` (with each robot ×
-channel's computations and verdict, `aapd_tools.model.judged`) and `metrics_summary`
-shape what the command prints. `detect_input` (one input through the model, its
+every warning of the run (`aapd_tools.warnlog`) and the detector's name, parameters and
+training fingerprint (`aapd_tools.workflows.detectors.detector_meta`). `summary_rows`
+(with each robot × channel's computations and verdict, `aapd_tools.model.judged`) and
+`metrics_summary` shape what the command prints. `detect_input` (one input through the model, its
 warnings logged, an error naming it), `span_s` and `judgement` are shared with the
 many-input form, which runs each input as its own job (`aapd_tools.workflows.batch`).
 """
@@ -26,6 +29,7 @@ from aapd_tools.errors import ModelError, OutputError
 from aapd_tools.ingest import load_topic_map
 from aapd_tools.model.config import ModelConfig, ModelWarning
 from aapd_tools.model.detect import concat_timelines, run_detection
+from aapd_tools.model.detectors.aapd import AapdDetector
 from aapd_tools.model.judged import judgement_lines, verdict
 from aapd_tools.model.metrics import (
     MIN_COMPUTATIONS,
@@ -36,21 +40,25 @@ from aapd_tools.model.metrics import (
 from aapd_tools.model.repertoire import Repertoire
 from aapd_tools.model.timeline import write_timeline
 from aapd_tools.units import NS_PER_S, SAMPLE_PERIOD_S, samples_to_s
-from aapd_tools.vocab import ChannelSelection
+from aapd_tools.vocab import ChannelSelection, DetectorName
 from aapd_tools.warnlog import LEGACY_KEYS, META_KEY, WarningLog
+from aapd_tools.workflows.detectors import detector_meta, resolve_detector
 from aapd_tools.workflows.inputs import InputRun, Progress, iter_runs
 
 if TYPE_CHECKING:
     from aapd_tools.annotate import AnnotateResult
+    from aapd_tools.ingest import TopicMap
 
 __all__ = [
     "DetectResult",
+    "comparison_metrics",
     "detect_files",
     "detect_input",
     "detections_meta",
     "judgement",
     "metrics_summary",
     "open_repertoire",
+    "pick_detector",
     "shape_metrics",
     "span_s",
     "summary_rows",
@@ -74,6 +82,7 @@ class DetectResult(NamedTuple):
         warnings: every warning of the run (reading, model, judgement, annotate), once each.
         judged: every robot × channel had enough computations to judge.
         annotated: what ``--annotate`` wrote (None without it).
+        detector: the detector's name (aapd or a peer, `aapd_tools.model.detectors`).
     """
 
     out: Path
@@ -86,6 +95,7 @@ class DetectResult(NamedTuple):
     warnings: list[str]
     judged: bool
     annotated: AnnotateResult | None
+    detector: str = DetectorName.aapd.value
 
 
 def open_repertoire(path: Path | None, order: int | None) -> tuple[Repertoire | None, int]:
@@ -128,22 +138,30 @@ def _channels(rep: Repertoire | None, selection: ChannelSelection) -> tuple[str,
 
 def detect_input(
     item: InputRun, rep: Repertoire | None, channel: ChannelSelection, log: WarningLog, *,
-    prefix: str = "",
+    prefix: str = "", detector: Any = None,
 ) -> pd.DataFrame:  # fmt: skip
-    """One input through the model: its detections timeline.
+    """One input through the model (or ``detector``, `pick_detector`'s): its detections
+    timeline.
 
     The input's stored warnings and the model's go into ``log`` (each line starting
     with ``prefix`` when given); a `ModelError` names the input (e.g. a one-robot bag
-    among several), and a block that raises adds no model warning.
+    among several), and a block that raises adds no model warning. AAPD runs with the
+    input's own config (LPF from its scenario) and, fitted, the detector's Y and engine.
     """
     log.extend(item.warnings, prefix=prefix)
     with log.capture(prefix=prefix):
         chans = _channels(rep, channel)
         try:
-            res = run_detection(item.table, item.config, rep, chans, item.run)
+            if detector is None:
+                tl = run_detection(item.table, item.config, rep, chans, item.run).timeline
+            elif isinstance(detector, AapdDetector):
+                tl = run_detection(item.table, item.config, rep, chans, item.run,
+                                   engine=detector.params.engine).timeline  # fmt: skip
+            else:
+                tl = detector.detect(item.table, run=item.run, channels=chans)
         except ModelError as err:
             raise ModelError(f"{item.run}: {err}") from None
-    return res.timeline
+    return tl
 
 
 def span_s(table: pd.DataFrame) -> float:
@@ -196,6 +214,10 @@ def detect_files(
     force: bool = False,
     log: WarningLog | None = None,
     progress: Progress | None = None,
+    detector: str = DetectorName.aapd.value,
+    train: Sequence[Path] = (),
+    model: Path | None = None,
+    params: dict[str, Any] | None = None,
 ) -> DetectResult:
     """Run the model over recordings and write the detections timeline (module docstring).
 
@@ -212,25 +234,34 @@ def detect_files(
         log: collects every warning (reading, model, judgement, annotate); a new one
             when None.
         progress: wraps the iteration over the inputs.
+        detector: which detector (`aapd_tools.workflows.detectors.resolve_detector`).
+        train: recordings to fit it on first (read with ``topic_map``).
+        model: a fitted model file instead.
+        params: the detector's parameters (``--set``; not with ``model``).
 
     Raises:
-        AapdError: an output is refused, an input or the repertoire cannot be used.
+        AapdError: an output is refused, an input, the repertoire or the detector
+            options cannot be used.
     """
-    given = [*inputs, repertoire, config, topic_map]
+    given = [*inputs, repertoire, config, topic_map, model, *train]
     check_outputs({"--out": out, "--annotate": annotate}, inputs=given, force=force)
     if annotate is not None and len(inputs) != 1:
         msg = f"--annotate takes exactly one input recording, got {len(inputs)}"
         raise OutputError(msg)
     tmap = load_topic_map(topic_map) if topic_map is not None else None
-    rep, want = open_repertoire(repertoire, order)
+    rep, want = open_repertoire(repertoire, order if model is None and not train else None)
     log = log if log is not None else WarningLog()
+    det, rep, want = pick_detector(detector, train=train, model=model, rep=rep, want=want,
+                                   order=order, config=config, params=params,
+                                   topic_map=tmap, log=log)  # fmt: skip
     timelines: list[pd.DataFrame] = []
     configs: list[ModelConfig] = []
     metas: list[dict[str, str]] = []
     spans: dict[str, float] = {}
     many = len(inputs) > 1
     for item in iter_runs(inputs, config, topic_map=tmap, progress=progress):
-        timelines.append(detect_input(item, rep, channel, log, prefix=item.run if many else ""))
+        pre = item.run if many else ""
+        timelines.append(detect_input(item, rep, channel, log, prefix=pre, detector=det))
         configs.append(item.config)
         metas.append(item.meta)
         spans[item.run] = span_s(item.table)
@@ -239,6 +270,7 @@ def detect_files(
     rows = summary_rows(timeline)
     log.extend(judgement(rows, cfg, spans))
     meta = detections_meta(metas, cfg, want, rep, inputs)
+    meta |= detector_meta(det if det is not None else AapdDetector(config=cfg, repertoire=rep))
     annotated = None
     if annotate is not None:
         from aapd_tools.annotate import annotate_detections
@@ -250,7 +282,33 @@ def detect_files(
     return DetectResult(
         out, want, cfg.matching, timeline, meta, rows, metrics_summary(timeline), log.lines,
         all(r["judged"] for r in rows) and bool(rows), annotated,
+        det.name if det is not None else DetectorName.aapd.value,
     )  # fmt: skip
+
+
+def pick_detector(
+    detector: str, *, train: Sequence[Path], model: Path | None, rep: Repertoire | None,
+    want: int, order: int | None, config: Path | None, params: dict[str, Any] | None,
+    topic_map: TopicMap | None = None, log: WarningLog | None = None,
+) -> tuple[Any, Repertoire | None, int]:  # fmt: skip
+    """(the detector, None for plain AAPD; AAPD's Y; the model order) from the options:
+    `aapd_tools.workflows.detectors.resolve_detector`, fitted here once when ``train``
+    is given (its recordings read with ``topic_map``, their warnings into ``log``).
+
+    Raises:
+        ModelError, ConfigError: conflicting options, ``--order`` not the fitted model's.
+    """
+    if detector == DetectorName.aapd and model is None and not train and not params:
+        return None, rep, want
+    det, _ = resolve_detector(detector, train=train, model=model, repertoire=rep,
+                              config=config, params=params, topic_map=topic_map,
+                              log=log)  # fmt: skip
+    if det.name != DetectorName.aapd:
+        return det, None, 0
+    if order is not None and order != det.order:
+        msg = f"--order {order} does not match the fitted AAPD model (order {det.order})"
+        raise ModelError(msg)
+    return det, det.repertoire_, det.order
 
 
 def summary_rows(
@@ -306,5 +364,16 @@ def shape_metrics(summary: dict[str, Any]) -> dict[str, Any]:
             "fp_onsets": s.get("fp_onsets"),
             "psi_t_limit": s.get("psi_t_limit"),
             "psi_t_limit_curve": s.get("psi_t_limit_curve"),
+            **comparison_metrics(s),
         }
     return jsonable(out)
+
+
+def comparison_metrics(summary: dict[str, Any]) -> dict[str, Any]:
+    """Latency (median s, missed rows) and FP onsets per healthy robot-hour of a channel
+    (`aapd_tools.model.latency`)."""
+    return {
+        "latency_s": summary.get("latency_s"),
+        "latency_missed": summary.get("latency_missed"),
+        "fp_per_robot_hour": summary.get("fp_per_robot_hour"),
+    }

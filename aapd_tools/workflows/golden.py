@@ -54,7 +54,7 @@ FORMAT = "aapd-golden/1"
 DEFAULT_TOLERANCE = 1e-9
 _METRIC_KEYS = ("psi_t", "psi_f", "delta_tp", "delta_all", "tp_onsets", "fp_onsets",
                 "onsets", "fbeta")  # fmt: skip
-_SETTING_KEYS = ("order", "matching", "config_hash")
+_SETTING_KEYS = ("order", "matching", "config_hash", "detector", "training_fingerprint")
 
 
 class Drift(NamedTuple):
@@ -271,7 +271,20 @@ def settings_of(meta: Mapping[str, str]) -> dict[str, Any]:
         "order": int(order) if order not in (None, "") else None,
         "matching": meta.get("aapd.matching"),
         "config_hash": meta.get("aapd.config_hash"),
+        **detector_settings(meta),
     }
+
+
+def detector_settings(meta: Mapping[str, str]) -> dict[str, Any]:
+    """The detector's name and training fingerprint from ``aapd.detector`` and
+    ``aapd.training`` (`aapd_tools.workflows.detectors.detector_meta`); a file from
+    before peers: aapd, untrained. A golden file without them draws no note."""
+    try:
+        training = json.loads(meta.get("aapd.training") or "null")
+    except ValueError:
+        training = None
+    fp = training.get("fingerprint") if isinstance(training, dict) else None
+    return {"detector": meta.get("aapd.detector") or "aapd", "training_fingerprint": fp}
 
 
 def drift_rows(drift: Iterable[Drift]) -> list[dict[str, Any]]:
@@ -279,4 +292,4 @@ def drift_rows(drift: Iterable[Drift]) -> list[dict[str, Any]]:
     return [d._asdict() for d in drift]
 
 
-__all__ += ["drift_rows", "settings_of"]
+__all__ += ["detector_settings", "drift_rows", "settings_of"]

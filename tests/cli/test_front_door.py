@@ -287,6 +287,18 @@ def test_detect_takes_the_topic_map(capsys, tmp_path):
     code, out, _ = aapd(capsys, "train-repertoire", bag, "--topic-map", tmap, "--out",
                         tmp_path / "y.parquet", "--json")  # fmt: skip
     assert code == 0 and _json(out)["runs"] == 1
+    # the detectors' training inputs are read with it too (aapd fit, detect --train)
+    code, _, err = aapd(capsys, "fit", bag, "--out", tmp_path / "m.model")
+    assert code == 2 and "no odometry topic" in err and not (tmp_path / "m.model").exists()
+    code, out, _ = aapd(capsys, "fit", bag, "--topic-map", tmap, "--out", tmp_path / "m.model",
+                        "--json")  # fmt: skip
+    assert code == 0 and _json(out)["runs"] == 1 and isinstance(_json(out)["warnings"], list)
+    code, _, err = aapd(capsys, "detect", bag, "--train", bag, "--out",
+                        tmp_path / "t.parquet")  # fmt: skip
+    assert code == 2 and "no odometry topic" in err and not (tmp_path / "t.parquet").exists()
+    code, out, _ = aapd(capsys, "detect", bag, "--train", bag, "--topic-map", tmap, "--out",
+                        tmp_path / "t.parquet", "--json")  # fmt: skip
+    assert code == 0 and _json(out)["detector"] == "aapd" and _json(out)["order"] == 1
 
 
 def test_every_json_has_warnings(capsys, bags, tmp_path):
@@ -314,8 +326,8 @@ def test_results_on_stdout_progress_and_warnings_on_stderr(capsys, bags, tmp_pat
     assert "'undiagnosed'" in out
 
 
-HELP_COMMANDS = ("", "simulate", "ingest", "detect", "train-repertoire", "report", "demo",
-                 "reproduce")  # fmt: skip
+HELP_COMMANDS = ("", "simulate", "ingest", "detect", "fit", "train-repertoire", "report",
+                 "demo", "reproduce")  # fmt: skip
 
 
 @pytest.mark.parametrize("cmd", HELP_COMMANDS)

@@ -180,3 +180,41 @@ def test_ingest_many_bags_one_table_each(bags, tmp_path):
         "_summary.json", "complete-h1-ros1.parquet", "motor.parquet", "sensor-rosbag2.parquet",
     ]  # fmt: skip
     assert doc["runs"][2]["messages"] == 21615 and doc["runs"][2]["rows"] == 3600
+
+
+def test_a_peer_is_fitted_once_and_every_run_detected_with_it(bags, tmp_path):
+    """``--detector iforest --train`` with ``--out DIR``: one fit in the driver, the fitted
+    forest on two workers; every partition names it with one fingerprint, the runs'
+    detections are the one-file form's, and ``--train`` is an input ``--out`` may not be."""
+    import pyarrow.parquet as pq
+
+    peer = ["--detector", "iforest", "--train", str(bags / "sensor-rosbag2"),
+            "--set", "n_estimators=10", "--set", "max_samples=64"]  # fmt: skip
+    good = [str(bags / "complete-h1-ros1.bag"), str(bags / "motor.mcap")]  # run-name order
+    out = tmp_path / "det"
+    r = runner.invoke(app, ["detect", *good, *peer, "--out", str(out), "--workers", "2",
+                            "--json"])  # fmt: skip
+    assert r.exit_code == 0, r.output
+    doc = json.loads(r.stdout)
+    assert doc["detector"] == "iforest" and doc["failed"] == 0
+    summary = json.loads((out / batch.SUMMARY).read_text(encoding="utf-8"))
+    fp = summary["settings"]["training_fingerprint"]
+    assert summary["detector"]["detector"] == "iforest" and fp
+    assert summary["detector"]["params"]["n_estimators"] == 10
+    _, metas, runs = read_dataset(out)
+    assert runs == ["complete-h1-ros1", "motor"]
+    for m in metas:
+        assert m["aapd.detector"] == "iforest"
+        assert json.loads(m["aapd.training"])["fingerprint"] == fp
+    one = tmp_path / "one.parquet"
+    r1 = runner.invoke(app, ["detect", *good, *peer, "--out", str(one), "--json"])
+    assert r1.exit_code == 0, r1.output
+    assert json.loads(pq.read_metadata(one).metadata[b"aapd.training"])["fingerprint"] == fp
+    joined, _, _ = read_dataset(out)
+    pd.testing.assert_frame_equal(joined, read_timeline(one)[0])
+    for dest in (str(bags / "sensor-rosbag2"), str(tmp_path / "new")):  # refused before work
+        r2 = runner.invoke(app, ["detect", good[0], "--detector", "gbm", "--out", dest])
+        assert r2.exit_code == 2 and len(r2.stderr.strip().splitlines()) == 1, r2.output
+    r3 = runner.invoke(app, ["detect", good[0], *peer, "--out", str(bags / "sensor-rosbag2")])
+    assert r3.exit_code == 2 and "input" in r3.stderr, r3.output
+    assert not (tmp_path / "new").exists()

@@ -7,7 +7,8 @@ paper's numbers (`aapd_tools.reproduce.paper`) beside ours:
   Fig. 6; `earliness`: Table 2 beside the earliness limit and the readings of its pairs
   (`readings`); `swarm_size`: Fig. 7; `multi`: Fig. 8; `diagnosis`: Fig. 9; `complete`:
   Fig. 10; `sudden`: Fig. 11; `foraging`: Table 3, Figs. 13-14; `comparison`: the F_β
-  of §Comparisons; `calibration`: readings and simulator choices one at a time;
+  of §Comparisons; `compare` (module `detectors`): AAPD and its peers side by side;
+  `calibration`: readings and simulator choices one at a time;
 - `common`: tables, medians, notes, the foraging scenarios and the training Ys that
   several experiments share; `charts`: the figures they draw.
 
@@ -29,6 +30,7 @@ from aapd_tools.reproduce.experiments.common import Experiment
 from aapd_tools.reproduce.experiments.comparison import exp_comparison
 from aapd_tools.reproduce.experiments.complete import exp_complete
 from aapd_tools.reproduce.experiments.d0_sweep import exp_d0_sweep
+from aapd_tools.reproduce.experiments.detectors import exp_compare
 from aapd_tools.reproduce.experiments.diagnosis import exp_diagnosis
 from aapd_tools.reproduce.experiments.earliness import exp_earliness
 from aapd_tools.reproduce.experiments.foraging import exp_foraging
@@ -53,6 +55,7 @@ EXPERIMENTS: dict[str, Experiment] = {
     "sudden": exp_sudden,
     "foraging": exp_foraging,
     "comparison": exp_comparison,
+    "compare": exp_compare,
     "calibration": exp_calibration,
 }
 
