@@ -8,15 +8,42 @@ engine's are `aapd_tools.model.kernels`.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from aapd_tools.model import kernels
 from aapd_tools.model.config import ModelConfig
 from aapd_tools.model.matching import specificity_batch
 from aapd_tools.model.repertoire import Repertoire
-from aapd_tools.vocab import Channel
+from aapd_tools.vocab import Channel, Diagnosis, Label
 
-__all__: list[str] = []
+__all__ = ["Above", "Computation"]
+
+
+class Above(NamedTuple):
+    """A population above F at a computation."""
+
+    population_id: int
+    x: float
+    paratope: np.ndarray  # [dim, l] normalised
+    y_best: int  # index of the best-matching ŷ, -1 if none has m > 0
+    y_max: float
+
+
+class Computation(NamedTuple):
+    """The outcome of one Eq. (2) computation for one robot and channel."""
+
+    t_ns: int
+    robot: str
+    channel: str
+    detected: bool
+    onset: bool
+    n_populations: int
+    population_id: int  # strongest population > F, -1 if none
+    x: float  # its population, NaN if none
+    diagnosis: str | None  # left/right/both/false-positive/undiagnosed/sensor, None if clear
+    above: tuple[Above, ...]
 
 
 class _Channel:
@@ -152,3 +179,47 @@ class _Channel:
         y_best[:m] = yb[keep]
         y_max[:m] = ym[keep]
         return keep
+
+    def step_numpy(self, r: int, windows: np.ndarray, others: np.ndarray, k2hat: float) -> None:
+        """Eq. (2) for robot r with the reference engine, then X compacted as the kernel does."""
+        n = int(self.count[r])
+        y_best = np.full(max(n, 1), -1, dtype=np.int64)
+        y_max = np.zeros(max(n, 1))
+        idx = np.flatnonzero(self.update_numpy(r, windows, others, k2hat, y_best, y_max))
+        m = idx.size
+        self.pops[r, :m] = self.pops[r, idx]
+        self.cpops[r, :m] = self.cpops[r, idx]
+        self.ids[r, :m] = self.ids[r, idx]
+        self.y_arg[r, :m] = y_best[:m]
+        self.y_val[r, :m] = y_max[:m]
+        self.y_known[r, :m] = True
+        self.y_known[r, m:] = False
+        self.count[r] = m
+
+    def outcome(self, r: int, t_ns: int, robot: str) -> Computation:
+        """Robot r's computation just made: detection, onset, strongest population, diagnosis."""
+        m = int(self.count[r])
+        xs = self.xs[r, :m]
+        above_idx = np.flatnonzero(xs > self.config.F)
+        yb, ym = self.y_arg[r, :m], self.y_val[r, :m]
+        ids, pops = self.ids[r], self.pops[r]
+        above = tuple(
+            Above(int(ids[i]), float(xs[i]), pops[i].copy(), int(yb[i]), float(ym[i]))
+            for i in above_idx
+        )
+        detected = above_idx.size > 0
+        onset = detected and not self.detected[r]
+        self.detected[r] = detected
+        if not detected:
+            nan = float("nan")
+            return Computation(t_ns, robot, self.name, False, False, m, -1, nan, None, above)
+        best = above_idx[np.argmax(xs[above_idx])]
+        pid, xv = int(self.ids[r, best]), float(xs[best])
+        if self.name == Channel.sensor:
+            diag = Diagnosis.sensor.value
+        elif yb[best] >= 0 and ym[best] > 0.0:
+            lab = str(self.y_labels[yb[best]])
+            diag = lab if lab != Label.unlabelled else Diagnosis.undiagnosed.value
+        else:
+            diag = Diagnosis.undiagnosed.value
+        return Computation(t_ns, robot, self.name, True, onset, m, pid, xv, diag, above)

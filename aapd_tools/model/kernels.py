@@ -29,6 +29,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from aapd_tools.model.suppression import spec_pair, suppression, window_set
+
 __all__ = [
     "admit",
     "admit_all",
@@ -39,6 +41,7 @@ __all__ = [
     "spec_one",
     "spec_rows",
     "update",
+    "update_robots",
     "warm_up",
 ]
 
@@ -329,47 +332,16 @@ def admit_all(buf, pos, robots, length, pops, cpops, xs, ids, count, next_id, s,
 
 
 @njit(cache=True)
-def _suppression(p, cp, windows, cwindows, others, s_w, g_w, k_w, joint, limit, prune):
-    """Σ_j m(p, W_j) over ``others`` in index order; with ``prune``, the most similar
-    windows (by mean) go first and the sum stops (returning -1) once it exceeds ``limit``
-    (the x_i is then doomed: no decision changes). A survivor's sum is redone in index
-    order so its value does not depend on the pruning."""
-    n_o = others.shape[0]
-    if prune:
-        dim = p.shape[0]
-        len_p = p.shape[1]
-        len_w = windows.shape[2]
-        key = np.empty(n_o)
-        for jj in range(n_o):
-            j = others[jj]
-            dist = 0.0
-            for d in range(dim):
-                dist += abs(cwindows[j, d, len_w] / len_w - cp[d, len_p] / len_p)
-            key[jj] = dist
-        order = np.argsort(key)
-        acc = 0.0
-        for jj in range(n_o):
-            j = others[order[jj]]
-            acc += spec_one(windows[j], p, cwindows[j], cp, s_w, g_w, k_w, joint, False)
-            if acc > limit:
-                return -1.0
-    acc = 0.0
-    for jj in range(n_o):
-        j = others[jj]
-        acc += spec_one(windows[j], p, cwindows[j], cp, s_w, g_w, k_w, joint, False)
-    return acc
-
-
-@njit(cache=True)
-def update(pops, cpops, xs, n, windows, cwindows, self_i, others, yt, n_y, s_w, g_w, k_w,
-           s_y, g_y, k_y, k1, k2hat, k3, joint, prune, y_known, y_arg, y_val, y_best,
-           y_max):  # fmt: skip
+def update(pops, cpops, xs, n, windows, cwindows, ws_dev, ws_sums, self_i, others, yt, n_y,
+           s_w, g_w, k_w, s_y, g_y, k_y, k1, k2hat, k3, joint, prune, y_known, y_arg, y_val,
+           y_best, y_max):  # fmt: skip
     """One Eq. (2) step for one robot's X, compacting survivors in place.
 
     Args:
         pops: [cap, dim, l] paratopes (first ``n`` used), ``cpops`` prefix sums,
             ``xs`` [cap] populations.
         windows: [R, dim, |W|] every robot's W, ``cwindows`` their prefix sums.
+        ws_dev, ws_sums: the windows' deviations and sums (`suppression.WindowSet`).
         self_i: this robot's row in ``windows``; ``others``: rows whose W suppress.
         yt: repertoire Y in `rows_layout` [dim, l, ≥ n_y] (first ``n_y`` ŷ used).
         y_known, y_arg, y_val: [cap] per population (old order): its best-matching ŷ
@@ -390,16 +362,19 @@ def update(pops, cpops, xs, n, windows, cwindows, self_i, others, yt, n_y, s_w, 
     mrow = np.empty(max(n_y, 1))  # [n_y] m(p_i, ŷ_j)
     wself = windows[self_i]
     cself = cwindows[self_i]
+    n_off = (windows.shape[2] - pops.shape[2] + k_w) // g_w + 1
+    todo = np.empty(n_off * pops.shape[1], dtype=np.int64)  # spec_pair scratch
+    rbuf = np.empty(n_off * pops.shape[1])
     for i in range(n):
         p = pops[i]
         cp = cpops[i]
-        ms = spec_one(wself, p, cself, cp, s_w, g_w, k_w, joint, False)
+        ms = spec_pair(wself, p, cself, cp, s_w, g_w, k_w, joint, todo, rbuf)
         ub = xs[i] + ms * (1.0 + k1 * y_cap) - k3  # max m(p, Y) <= s_Y
         if prune and ub < 0.0:
             continue
         limit = ub / k2hat if k2hat > 0.0 else np.inf
-        supp = _suppression(p, cp, windows, cwindows, others, s_w, g_w, k_w, joint, limit,
-                            prune)  # fmt: skip
+        supp = suppression(p, cp, windows, cwindows, ws_dev, ws_sums, others, s_w, g_w, k_w,
+                           joint, limit, prune)  # fmt: skip
         if supp < 0.0:
             continue
         base = xs[i] + ms - k2hat * supp - k3
@@ -437,6 +412,48 @@ def update(pops, cpops, xs, n, windows, cwindows, self_i, others, yt, n_y, s_w, 
     return keep
 
 
+@njit(cache=True)
+def update_robots(rows, k2hats, optr, oidx, pops, cpops, xs, ids, count, y_known, y_arg, y_val,
+                  windows, cwindows, ws_dev, ws_sums, yt, n_y, s_w, g_w, k_w, s_y, g_y, k_y, k1,
+                  k3, joint):  # fmt: skip
+    """`update` for every robot computing at this sample, compacting X in place.
+
+    Args:
+        rows: [c] the robots that compute; ``k2hats`` [c] their k̂2.
+        optr, oidx: robot ``rows[i]``'s others are ``oidx[optr[i]:optr[i + 1]]`` (rows
+            of ``windows``, increasing).
+        pops, cpops, xs, ids, count, y_known, y_arg, y_val: the channel's X of every
+            robot ([R, cap, …]); survivors are compacted to the front, their best ŷ and
+            its m stored (``y_known`` set), ``count`` updated.
+        windows … joint: as `update` (with pruning).
+    """
+    cap = xs.shape[1]
+    y_best = np.empty(max(cap, 1), dtype=np.int64)
+    y_max = np.empty(max(cap, 1))
+    for ii in range(rows.shape[0]):
+        r = rows[ii]
+        n = count[r]
+        others = oidx[optr[ii] : optr[ii + 1]]
+        keep = update(pops[r], cpops[r], xs[r], n, windows, cwindows, ws_dev, ws_sums, r, others,
+                      yt, n_y, s_w, g_w, k_w, s_y, g_y, k_y, k1, k2hats[ii], k3, joint, True,
+                      y_known[r], y_arg[r], y_val[r], y_best, y_max)  # fmt: skip
+        m = 0
+        for i in range(n):
+            if keep[i]:
+                if m != i:
+                    pops[r, m] = pops[r, i]
+                    cpops[r, m] = cpops[r, i]
+                    ids[r, m] = ids[r, i]
+                m += 1
+        for i in range(m):
+            y_arg[r, i] = y_best[i]
+            y_val[r, i] = y_max[i]
+            y_known[r, i] = True
+        for i in range(m, cap):
+            y_known[r, i] = False
+        count[r] = m
+
+
 def warm_up() -> None:
     """Compile (or load from cache) every kernel on tiny inputs."""
     a = np.zeros((2, 4, 3, 4))  # [R, cap, dim, l]
@@ -455,8 +472,17 @@ def warm_up() -> None:
             np.zeros(2, dtype=i64), 1.0, 1, 2, 0.5, joint, True,
         )  # fmt: skip
         spec_rows(a[0, 0], rows_layout(a[0]), 2, 1.0, 1, 2, joint, np.zeros(2))
+        ws = window_set(w, cw, 4, 1)
+        update_robots(
+            np.array([0], dtype=i64), np.array([0.1]), np.array([0, 1], dtype=i64),
+            np.array([1], dtype=i64), a.copy(), ca.copy(), np.ones((2, 4)),
+            np.zeros((2, 4), dtype=i64), np.ones(2, dtype=i64), np.zeros((2, 4), dtype=np.bool_),
+            np.zeros((2, 4), dtype=i64), np.zeros((2, 4)), w, cw, ws.dev, ws.sums,
+            rows_layout(a[0]), 1, 1.0, 1, 0, 1.0, 1, 2, 0.1, 0.1, joint,
+        )  # fmt: skip
         update(
-            a[0].copy(), ca[0].copy(), np.zeros(4), 1, w, cw, 0, np.array([1], dtype=i64),
+            a[0].copy(), ca[0].copy(), np.zeros(4), 1, w, cw, ws.dev, ws.sums, 0,
+            np.array([1], dtype=i64),
             rows_layout(a[0]), 1, 1.0, 1, 0, 1.0, 1, 2, 0.1, 0.1, 0.1, joint, True,
             np.zeros(4, dtype=np.bool_), np.zeros(4, dtype=i64), np.zeros(4),
             np.zeros(4, dtype=i64), np.zeros(4),

@@ -42,42 +42,18 @@ import numpy as np
 
 from aapd_tools.errors import ModelError
 from aapd_tools.model import kernels
-from aapd_tools.model._channel import _Channel
+from aapd_tools.model._channel import Above, Computation, _Channel
 from aapd_tools.model.config import ModelConfig
 from aapd_tools.model.paratopes import CHANNEL_COLUMNS, normalise
 from aapd_tools.model.repertoire import Repertoire
-from aapd_tools.vocab import Channel, Diagnosis, Engine, Label, Reduce, choices, parse
+from aapd_tools.model.suppression import window_set
+from aapd_tools.vocab import Channel, Engine, Reduce, choices, parse
 
 __all__ = ["ENGINES", "Above", "Computation", "Monitor", "NextComputation", "Snapshot"]
 
 #: "numba": compiled kernels with exact pruning (default); "numpy": the vectorised
 #: reference without pruning (slow; for checking the kernels).
 ENGINES = choices(Engine)
-
-
-class Above(NamedTuple):
-    """A population above F at a computation."""
-
-    population_id: int
-    x: float
-    paratope: np.ndarray  # [dim, l] normalised
-    y_best: int  # index of the best-matching ŷ, -1 if none has m > 0
-    y_max: float
-
-
-class Computation(NamedTuple):
-    """The outcome of one Eq. (2) computation for one robot and channel."""
-
-    t_ns: int
-    robot: str
-    channel: str
-    detected: bool
-    onset: bool
-    n_populations: int
-    population_id: int  # strongest population > F, -1 if none
-    x: float  # its population, NaN if none
-    diagnosis: str | None  # left/right/both/false-positive/undiagnosed/sensor, None if clear
-    above: tuple[Above, ...]
 
 
 class NextComputation(NamedTuple):
@@ -391,74 +367,29 @@ class Monitor:
             pos = int(ch.pos[r])
             windows[r] = ch.buf[r, :, pos - big : pos]
         cwindows = kernels.prefix(windows)
-        out = []
-        for r in due:
-            if ch.moving_rule and not moving[r]:
-                continue
-            others = np.flatnonzero(full)
-            others = others[others != r]
-            if others.size < need:
-                continue
-            out.append(self._compute(ch, int(r), t_ns, windows, cwindows, others))
-            ch.since[r] = 0
-        return out
-
-    def _compute(
-        self,
-        ch: _Channel,
-        r: int,
-        t_ns: int,
-        windows: np.ndarray,
-        cwindows: np.ndarray,
-        others: np.ndarray,
-    ) -> Computation:
-        cfg = self.config
+        comp = due[moving[due]] if ch.moving_rule else due
+        full_idx = np.flatnonzero(full)
+        n_oth = full_idx.size - full[comp]  # [comp] others per computing robot
+        comp = comp[n_oth >= need]
+        if comp.size == 0:
+            return []
+        others = np.broadcast_to(full_idx, (comp.size, full_idx.size))
+        mask = others != comp[:, None]  # [comp, full] every full W but its own
+        optr = np.zeros(comp.size + 1, dtype=np.int64)
+        np.cumsum(mask.sum(axis=1), out=optr[1:])
+        oidx = others[mask].astype(np.int64)
         cc = ch.cfg
-        n = int(ch.count[r])
-        k2hat = cc.k2 * cfg.k2_reference / others.size
-        y_best = np.full(max(n, 1), -1, dtype=np.int64)
-        y_max = np.zeros(max(n, 1))
+        k2hats = cc.k2 * cfg.k2_reference / np.diff(optr)
         if self.engine == Engine.numba:
-            keep = kernels.update(
-                ch.pops[r], ch.cpops[r], ch.xs[r], n, windows, cwindows, r,
-                others.astype(np.int64), ch.yt, ch.n_y,
-                cc.window.s, cc.window.g, cc.window.k,
-                cc.repertoire.s, cc.repertoire.g, cc.repertoire.k,
-                cc.k1, k2hat, cc.k3, cfg.joint, True, ch.y_known[r], ch.y_arg[r],
-                ch.y_val[r], y_best, y_max,
+            ws = window_set(windows, cwindows, cfg.l, cc.window.g)
+            w, y = cc.window, cc.repertoire
+            kernels.update_robots(
+                comp.astype(np.int64), k2hats, optr, oidx, ch.pops, ch.cpops, ch.xs, ch.ids,
+                ch.count, ch.y_known, ch.y_arg, ch.y_val, windows, cwindows, ws.dev, ws.sums,
+                ch.yt, ch.n_y, w.s, w.g, w.k, y.s, y.g, y.k, cc.k1, cc.k3, cfg.joint,
             )  # fmt: skip
         else:
-            keep = ch.update_numpy(r, windows, others, k2hat, y_best, y_max)
-        idx = np.flatnonzero(keep)
-        m = idx.size
-        ch.pops[r, :m] = ch.pops[r, idx]
-        ch.cpops[r, :m] = ch.cpops[r, idx]
-        ch.ids[r, :m] = ch.ids[r, idx]
-        ch.y_arg[r, :m] = y_best[:m]
-        ch.y_val[r, :m] = y_max[:m]
-        ch.y_known[r, :m] = True
-        ch.y_known[r, m:] = False
-        ch.count[r] = m
-        xs = ch.xs[r, :m]
-        above_idx = np.flatnonzero(xs > cfg.F)
-        yb, ym = y_best[:m], y_max[:m]
-        above = tuple(
-            Above(int(ch.ids[r, i]), float(xs[i]), ch.pops[r, i].copy(), int(yb[i]), float(ym[i]))
-            for i in above_idx
-        )
-        detected = above_idx.size > 0
-        onset = detected and not ch.detected[r]
-        ch.detected[r] = detected
-        if detected:
-            best = above_idx[np.argmax(xs[above_idx])]
-            pid, xv = int(ch.ids[r, best]), float(xs[best])
-            if ch.name == Channel.sensor:
-                diag = Diagnosis.sensor.value
-            elif yb[best] >= 0 and ym[best] > 0.0:
-                lab = str(ch.y_labels[yb[best]])
-                diag = lab if lab != Label.unlabelled else Diagnosis.undiagnosed.value
-            else:
-                diag = Diagnosis.undiagnosed.value
-        else:
-            pid, xv, diag = -1, float("nan"), None
-        return Computation(t_ns, self.robots[r], ch.name, detected, onset, m, pid, xv, diag, above)
+            for i, r in enumerate(comp):
+                ch.step_numpy(int(r), windows, oidx[optr[i] : optr[i + 1]], float(k2hats[i]))
+        ch.since[comp] = 0
+        return [ch.outcome(int(r), t_ns, self.robots[r]) for r in comp]

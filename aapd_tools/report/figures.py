@@ -19,20 +19,19 @@ from __future__ import annotations
 import re
 import textwrap
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pandas as pd
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
-from matplotlib.lines import Line2D
-from matplotlib.patches import Patch
 
 from aapd_tools.model.timeline import CHANNELS
 from aapd_tools.report.collect import ReportData
 from aapd_tools.report.inputs import DetectionsInput, order_name
 from aapd_tools.units import NS_PER_S, SAMPLE_PERIOD_S
 from aapd_tools.vocab import Channel
+
+if TYPE_CHECKING:  # matplotlib loads on the first figure (`aapd detect` never draws)
+    from matplotlib.figure import Figure
 
 __all__ = [
     "CHANNEL_NAMES",
@@ -52,6 +51,9 @@ MAX_COLUMNS = 12
 
 
 def _new(width: float, height: float) -> Figure:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
     fig = Figure(figsize=(width, height), dpi=DPI)
     FigureCanvasAgg(fig)
     return fig
@@ -109,6 +111,9 @@ def _orders(data: ReportData) -> list[int]:
 def draw_orders(data: ReportData, path: Path) -> Path | None:
     """Fig. 6 style: row i Ψ_T (red) and Ψ_F (blue), row ii δ of TP (red) and all
     (grey) onsets, boxes per model order; one column per (channel, scenario)."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
     cols = _columns(data)
     if not cols or not data.ground_truth:
         return None
