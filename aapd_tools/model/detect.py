@@ -139,6 +139,7 @@ def run_detection(
     run: str = "run",
     *,
     engine: str = Engine.numba,
+    candidates: bool = True,
 ) -> DetectionResult:
     """Run the AAPD monitor over a recorded telemetry table.
 
@@ -149,6 +150,8 @@ def run_detection(
         channels: channels to run ("motor", "sensor").
         run: recording id written in the ``run`` column.
         engine: "numba" (default) or "numpy" (reference).
+        candidates: also list the candidates (False: an empty list, for a caller that
+            only wants the timeline).
 
     Returns:
         The timeline, the candidates for Y_(order+1), the channel plan and the raw
@@ -184,7 +187,7 @@ def run_detection(
     samples["moving"] = table["moving"].to_numpy(dtype=bool)[safe] & present
     comps = monitor.feed(times, samples, present)
     timeline = _timeline(table, comps, plan.channels, run)
-    cands = _candidates(table, comps, run)
+    cands = _candidates(table, comps, run) if candidates else []
     return DetectionResult(timeline, cands, plan, comps)
 
 

@@ -165,7 +165,8 @@ def detect_files(
         for item in iter_runs(inputs, config, progress=progress):
             configs.append(item.config)
             chans = _channels(rep, channel)
-            timelines.append(run_detection(item.table, item.config, rep, chans, item.run).timeline)
+            res = run_detection(item.table, item.config, rep, chans, item.run, candidates=False)
+            timelines.append(res.timeline)
             metas.append(item.meta)
     timeline = concat_timelines(timelines)
     cfg = configs[0]
@@ -184,8 +185,12 @@ def summary_rows(timeline: pd.DataFrame) -> list[dict[str, Any]]:
     rows: list[dict[str, Any]] = []
     if len(timeline) == 0:
         return rows
-    for (run, robot, ch), g in timeline.groupby(["run", "robot", "channel"], observed=True):
-        on = g[g["onset"]]
+    keys = ["run", "robot", "channel"]
+    detected = timeline.groupby(keys, observed=True)["detected"].sum()  # one pass, not per group
+    onsets = timeline[timeline["onset"]]
+    by_key = dict(iter(onsets.groupby(keys, observed=True)))
+    for (run, robot, ch), n_detected in detected.items():
+        on = by_key.get((run, robot, ch), onsets.iloc[:0])
         diag = on["diagnosis"].astype(object).dropna()
         rows.append(
             {
@@ -194,7 +199,7 @@ def summary_rows(timeline: pd.DataFrame) -> list[dict[str, Any]]:
                 "channel": str(ch),
                 "detections": len(on),
                 "first_onset_s": float(on["t_ns"].iloc[0]) / NS_PER_S if len(on) else None,
-                "time_detected_s": samples_to_s(g["detected"].sum()),
+                "time_detected_s": samples_to_s(n_detected),
                 "diagnosis": str(diag.mode().iloc[0]) if len(diag) else None,
             }
         )
