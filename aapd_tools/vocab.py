@@ -24,6 +24,7 @@ __all__ = [
     "Maintenance",
     "Matching",
     "Reduce",
+    "Scope",
     "choices",
     "parse",
 ]
@@ -89,6 +90,15 @@ class Reduce(StrEnum):
 
     mean = "mean"
     max = "max"
+
+
+class Scope(StrEnum):
+    """Whose W enters a robot's suppression sum: all others (the paper), those within
+    communication range, or the k nearest (labelled variants)."""
+
+    all = "all"
+    range = "range"
+    nearest = "nearest"
 
 
 class Engine(StrEnum):

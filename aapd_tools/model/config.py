@@ -8,6 +8,7 @@ config whose *encoding* (paratope length, normalisation, model version) is the s
 TOML layout (every key optional, unknown keys refused)::
 
     matching = "joint"            # or "per-dimension" (Eq. (1) as printed)
+    suppression_scope = "all"     # or "range" (comm_range_m) or "nearest" (k_nearest)
     u = 1.2
     F = 1.0
     [motor]
@@ -31,12 +32,13 @@ from typing import Any
 
 from aapd_tools.errors import ConfigError
 from aapd_tools.tomlfile import load_toml
-from aapd_tools.vocab import Channel, Matching, Reduce, choices, parse
+from aapd_tools.vocab import Channel, Matching, Reduce, Scope, choices, parse
 
 __all__ = [
     "MATCHING_READINGS",
     "MODEL_VERSION",
     "SIMILARITY_REDUCE",
+    "SUPPRESSION_SCOPES",
     "ChannelConfig",
     "MatchParams",
     "ModelConfig",
@@ -55,6 +57,12 @@ MATCHING_READINGS = choices(Matching)
 #: Eq. (1), or "max" (best offset), a labelled variant, off by default
 #: (docs/decisions.md, "u-test reduction").
 SIMILARITY_REDUCE = choices(Reduce)
+
+#: Whose W enters Eq. (2)'s suppression sum: "all" N − 1 others (the paper, global
+#: communication; the default), "range" (within ``comm_range_m`` metres) or "nearest"
+#: (the ``k_nearest`` closest), labelled variants for a swarm that talks locally
+#: (docs/decisions.md, "Local suppression scope").
+SUPPRESSION_SCOPES = choices(Scope)
 
 
 class ModelWarning(UserWarning):
@@ -153,6 +161,12 @@ class ModelConfig:
             ``min_moving_others`` others are moving; only moving robots' W suppress.
         min_moving_others: the "4 others" of the LPF rule.
         min_others: minimum number of other robots with a full W for any computation.
+        suppression_scope: whose W the suppression sum runs over (`Scope`): "all" N − 1
+            others (the paper), "range" or "nearest" (labelled variants; they need the
+            telemetry's x, y). k̂2's N_others is then the size of that set.
+        comm_range_m: "range": others within this distance (m; inf allowed) of the
+            robot at the computation sample.
+        k_nearest: "nearest": the k closest others at the computation sample.
     """
 
     motor: ChannelConfig = field(default_factory=ChannelConfig)
@@ -174,6 +188,9 @@ class ModelConfig:
     lpf: bool = False
     min_moving_others: int = 4
     min_others: int = 1
+    suppression_scope: str = Scope.all.value
+    comm_range_m: float = 3.0
+    k_nearest: int = 9
 
     def __post_init__(self) -> None:
         _check_pos("u", self.u)
@@ -191,6 +208,13 @@ class ModelConfig:
             _check_pos(name, getattr(self, name))
         _check_int("min_moving_others", self.min_moving_others, 1)
         _check_int("min_others", self.min_others, 1)
+        scope = parse(Scope, self.suppression_scope, "suppression_scope").value
+        object.__setattr__(self, "suppression_scope", scope)
+        rng = self.comm_range_m
+        if isinstance(rng, bool) or not isinstance(rng, int | float) or not rng > 0:
+            _fail(f"comm_range_m must be a number > 0 (m; inf allowed), got {rng!r}")
+        object.__setattr__(self, "comm_range_m", float(rng))
+        _check_int("k_nearest", self.k_nearest, 1)
         for name in ("clip", "lpf"):
             if not isinstance(getattr(self, name), bool):
                 _fail(f"{name} must be true or false")

@@ -30,7 +30,7 @@ from aapd_tools.model.paratopes import CHANNEL_COLUMNS, OPTIONAL_COLUMNS, fill_h
 from aapd_tools.model.repertoire import Candidate, Repertoire
 from aapd_tools.model.timeline import DETECTION_COLUMNS, empty_timeline
 from aapd_tools.telemetry import grid_index, grid_ns, validate
-from aapd_tools.vocab import Channel, Diagnosis, Engine
+from aapd_tools.vocab import Channel, Diagnosis, Engine, Scope
 
 __all__ = [
     "ChannelPlan",
@@ -185,6 +185,11 @@ def run_detection(
         vals[~present] = np.nan
         samples[col] = fill_hold(vals)
     samples["moving"] = table["moving"].to_numpy(dtype=bool)[safe] & present
+    if config.suppression_scope != Scope.all:  # a local scope needs the positions
+        for col in ("x", "y"):
+            vals = _col(table, col)[safe]
+            vals[~present] = np.nan
+            samples[col] = vals
     comps = monitor.feed(times, samples, present)
     timeline = _timeline(table, comps, plan.channels, run)
     cands = _candidates(table, comps, run) if candidates else []

@@ -27,6 +27,10 @@ Choices the paper does not make (written down here):
   fewer than ``min_others`` such robots (``min_moving_others`` in LPF mode, where the
   robot itself must also be moving) is deferred to the first later sample where the
   condition holds; it then uses the latest |W| samples and the schedule restarts there.
+- ``suppression_scope`` "range" / "nearest" (labelled variants, off by default) keep
+  of those others only the ones near the robot at the computation sample
+  (`aapd_tools.model.neighbours`; samples then need "x" and "y", held like the rest),
+  and the deferral rule counts those; k̂2's N_others is their number.
 - a sample value that is NaN is replaced by the robot's previous value (hold).
 - the strongest population above F names the detection (``population_id``, ``x``)
   and its best-matching ŷ gives the diagnosis.
@@ -44,10 +48,11 @@ from aapd_tools.errors import ModelError
 from aapd_tools.model import kernels
 from aapd_tools.model._channel import Above, Computation, _Channel
 from aapd_tools.model.config import ModelConfig
+from aapd_tools.model.neighbours import suppressors
 from aapd_tools.model.paratopes import CHANNEL_COLUMNS, normalise
 from aapd_tools.model.repertoire import Repertoire
 from aapd_tools.model.suppression import window_set
-from aapd_tools.vocab import Channel, Engine, Reduce, choices, parse
+from aapd_tools.vocab import Channel, Engine, Reduce, Scope, choices, parse
 
 __all__ = ["ENGINES", "Above", "Computation", "Monitor", "NextComputation", "Snapshot"]
 
@@ -142,7 +147,8 @@ class Monitor:
         }
         self._index = {r: i for i, r in enumerate(self.robots)}
         self._cols = sorted({col for d in self.dims.values() for col in d})
-        self._last = {col: np.full(len(self.robots), np.nan) for col in self._cols}
+        self._pos = () if self.config.suppression_scope == Scope.all else ("x", "y")
+        self._last = {col: np.full(len(self.robots), np.nan) for col in (*self._cols, *self._pos)}
 
     # -- public -----------------------------------------------------------------
     def step(
@@ -177,7 +183,8 @@ class Monitor:
         Args:
             t_ns: [T] sample times (ns), increasing.
             samples: raw values per column, each [T, robot] ("moving" bool, needed
-                only in LPF mode; default all moving).
+                only in LPF mode; default all moving; "x", "y" in metres, needed only
+                when ``suppression_scope`` is not "all").
             present: [T, robot] bool (default all present).
 
         Returns:
@@ -196,6 +203,15 @@ class Monitor:
             raw = np.array(samples[col], dtype=np.float64).reshape(n_t, n_r)
             raw = self._hold(col, raw, present)
             norm[col] = normalise(col, raw, self.config)
+        pos = []
+        for col in self._pos:
+            if col not in samples:
+                scope = self.config.suppression_scope
+                msg = f"sample has no {col!r} (needed by suppression_scope = {scope!r})"
+                raise ModelError(msg)
+            raw = np.array(samples[col], dtype=np.float64).reshape(n_t, n_r)
+            pos.append(self._hold(col, raw, present))
+        xy = np.stack(pos, axis=-1) if pos else None  # [T, robot, 2]
         enc = {
             name: np.stack([norm[c] for c in ch.dims], axis=-1)  # [T, robot, dim]
             for name, ch in self._channels.items()
@@ -214,7 +230,8 @@ class Monitor:
                     ch.append(vals, sel)
             t += c
             for ch in self._channels.values():
-                out.extend(self._boundary(ch, int(t_ns[t - 1]), rows, moving[t - 1]))
+                at = None if xy is None else xy[t - 1]
+                out.extend(self._boundary(ch, int(t_ns[t - 1]), rows, moving[t - 1], at))
         return out
 
     def repair(self, robot: str, channel: str | None = None) -> None:
@@ -334,7 +351,12 @@ class Monitor:
         return max(c, 1)
 
     def _boundary(
-        self, ch: _Channel, t_ns: int, rows: np.ndarray, moving: np.ndarray
+        self,
+        ch: _Channel,
+        t_ns: int,
+        rows: np.ndarray,
+        moving: np.ndarray,
+        xy: np.ndarray | None = None,
     ) -> list[Computation]:
         cfg = self.config
         sel = rows & ch.active
@@ -369,12 +391,12 @@ class Monitor:
         cwindows = kernels.prefix(windows)
         comp = due[moving[due]] if ch.moving_rule else due
         full_idx = np.flatnonzero(full)
-        n_oth = full_idx.size - full[comp]  # [comp] others per computing robot
-        comp = comp[n_oth >= need]
+        mask = suppressors(comp, full_idx, xy, cfg)  # [comp, full] whose W enters the sum
+        keep = mask.sum(axis=1) >= need  # others per computing robot
+        comp, mask = comp[keep], mask[keep]
         if comp.size == 0:
             return []
         others = np.broadcast_to(full_idx, (comp.size, full_idx.size))
-        mask = others != comp[:, None]  # [comp, full] every full W but its own
         optr = np.zeros(comp.size + 1, dtype=np.int64)
         np.cumsum(mask.sum(axis=1), out=optr[1:])
         oidx = others[mask].astype(np.int64)

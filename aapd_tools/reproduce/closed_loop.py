@@ -52,7 +52,7 @@ from aapd_tools.model.monitor import Computation, Monitor
 from aapd_tools.model.repertoire import Repertoire
 from aapd_tools.sim.policy import Recall, Sample, below_d0
 from aapd_tools.sim.scenario import Scenario
-from aapd_tools.vocab import Channel
+from aapd_tools.vocab import Channel, Scope
 
 __all__ = ["AapdPolicy", "AapdPolicyFactory", "RecallRecord"]
 
@@ -141,7 +141,8 @@ class AapdPolicy:
         # buffered samples, preallocated (a block never exceeds |W| samples)
         cap = self.config.window_len + 1
         self._t = np.zeros(cap, dtype=np.int64)  # [T] sample times (ns)
-        kinds = {c: bool if c == "moving" else np.float64 for c in _FED}
+        fed = _FED if self.config.suppression_scope == Scope.all else (*_FED, "x", "y")
+        kinds = {c: bool if c == "moving" else np.float64 for c in fed}
         self._cols = {c: np.zeros((cap, robots), dtype=t) for c, t in kinds.items()}  # [T, robot]
         self._present = np.zeros((cap, robots), dtype=bool)  # [T, robot]
         self._n = 0  # samples buffered
