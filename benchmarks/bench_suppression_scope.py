@@ -7,7 +7,7 @@ channels, ``--config`` TOML): ``all`` (the paper's N − 1 others, the baseline)
 ``range`` (others within ``comm_range_m``) and ``nearest`` (the ``k_nearest`` closest),
 at the config's defaults unless ``--range`` / ``--k`` say otherwise
 (docs/decisions.md, "Local suppression scope"). Printed per N, seed and variant: the
-motor channel's Ψ_T, Ψ_F, δ (mean over true-positive onsets), onset counts, and the
+motor channel's pooled Ψ_T, Ψ_F, δ (median over true-positive onsets), onset counts, and the
 detect process's CPU time with its ratio to ``all`` on the same recording.
 
 Run: ``python benchmarks/bench_suppression_scope.py [--sizes 50,100,200]
