@@ -162,7 +162,7 @@ class Monitor:
         Args:
             t_ns: sample time (ns).
             sample: raw telemetry values per column ("v", "omega", "power", "gamma",
-                "moving"), each [robot].
+                "moving"; "x", "y" for a local ``suppression_scope``), each [robot].
             present: [robot] bool, robots that have a sample now (default all).
 
         Returns:
