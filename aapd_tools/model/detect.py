@@ -35,7 +35,7 @@ from aapd_tools.model.paratopes import (
 from aapd_tools.model.repertoire import Candidate, Repertoire
 from aapd_tools.model.timeline import DETECTION_COLUMNS, empty_timeline
 from aapd_tools.telemetry import grid_index, grid_ns, validate
-from aapd_tools.vocab import Channel, Diagnosis, Engine
+from aapd_tools.vocab import Channel, Diagnosis, Engine, Scope
 
 __all__ = [
     "ChannelPlan",
@@ -153,6 +153,7 @@ def run_detection(
     run: str = "run",
     *,
     engine: str = Engine.numba,
+    candidates: bool = True,
 ) -> DetectionResult:
     """Run the AAPD monitor over a recorded telemetry table.
 
@@ -163,6 +164,8 @@ def run_detection(
         channels: channels to run ("motor", "sensor").
         run: recording id written in the ``run`` column.
         engine: "numba" (default) or "numpy" (reference).
+        candidates: also list the candidates (False: an empty list, for a caller that
+            only wants the timeline).
 
     Returns:
         The timeline, the candidates for Y_(order+1), the channel plan and the raw
@@ -196,9 +199,14 @@ def run_detection(
         vals[~present] = np.nan
         samples[col] = fill_hold(vals)
     samples["moving"] = table["moving"].to_numpy(dtype=bool)[safe] & present
+    if config.suppression_scope != Scope.all:  # a local scope needs the positions
+        for col in ("x", "y"):
+            vals = _col(table, col)[safe]
+            vals[~present] = np.nan
+            samples[col] = vals
     comps = monitor.feed(times, samples, present)
     timeline = _timeline(table, comps, plan.channels, run)
-    cands = _candidates(table, comps, run)
+    cands = _candidates(table, comps, run) if candidates else []
     return DetectionResult(timeline, cands, plan, comps)
 
 

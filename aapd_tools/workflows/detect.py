@@ -140,7 +140,7 @@ def detect_input(
     with log.capture(prefix=prefix):
         chans = _channels(rep, channel)
         try:
-            res = run_detection(item.table, item.config, rep, chans, item.run)
+            res = run_detection(item.table, item.config, rep, chans, item.run, candidates=False)
         except ModelError as err:
             raise ModelError(f"{item.run}: {err}") from None
     return res.timeline
@@ -261,10 +261,16 @@ def summary_rows(
     rows: list[dict[str, Any]] = []
     if len(timeline) == 0:
         return rows
-    for (run, robot, ch), g in timeline.groupby(["run", "robot", "channel"], observed=True):
-        on = g[g["onset"]]
+    keys = ["run", "robot", "channel"]
+    sums = timeline.groupby(keys, observed=True)[["detected", "computed"]].sum()  # one pass
+    onsets = timeline[timeline["onset"]]
+    by_key = dict(iter(onsets.groupby(keys, observed=True)))
+    for (run, robot, ch), n_detected, n_computed in zip(
+        sums.index, sums["detected"].to_numpy(), sums["computed"].to_numpy(), strict=True
+    ):
+        on = by_key.get((run, robot, ch), onsets.iloc[:0])
         diag = on["diagnosis"].astype(object).dropna()
-        n = int(g["computed"].sum())
+        n = int(n_computed)
         rows.append(
             {
                 "run": str(run),
@@ -275,7 +281,7 @@ def summary_rows(
                 "verdict": verdict(n, len(on), min_computations).value,
                 "detections": len(on),
                 "first_onset_s": float(on["t_ns"].iloc[0]) / NS_PER_S if len(on) else None,
-                "time_detected_s": samples_to_s(g["detected"].sum()),
+                "time_detected_s": samples_to_s(n_detected),
                 "diagnosis": str(diag.mode().iloc[0]) if len(diag) else None,
             }
         )
