@@ -130,10 +130,10 @@ def test_a_bug_in_one_run_is_reported_with_its_traceback(bags, tmp_path, monkeyp
 
     real = wdetect.run_detection
 
-    def flaky(table, config, rep, chans, run):
+    def flaky(table, config, rep, chans, run, **kw):
         if run == "motor":
             raise KeyError("a bug")
-        return real(table, config, rep, chans, run)
+        return real(table, config, rep, chans, run, **kw)
 
     monkeypatch.setattr(wdetect, "run_detection", flaky)
     res = batch.detect_many([bags / "motor.mcap", bags / "complete-h1-ros1.bag"],
