@@ -27,6 +27,10 @@ Choices the paper does not make (written down here):
   fewer than ``min_others`` such robots (``min_moving_others`` in LPF mode, where the
   robot itself must also be moving) is deferred to the first later sample where the
   condition holds; it then uses the latest |W| samples and the schedule restarts there.
+- ``suppression_scope`` "range" / "nearest" (labelled variants, off by default) keep
+  of those others only the ones near the robot at the computation sample
+  (`aapd_tools.model.neighbours`; samples then need "x" and "y", held like the rest),
+  and the deferral rule counts those; k̂2's N_others is their number.
 - a sample value that is NaN is replaced by the robot's previous value (hold).
 - the strongest population above F names the detection (``population_id``, ``x``)
   and its best-matching ŷ gives the diagnosis.
@@ -42,42 +46,19 @@ import numpy as np
 
 from aapd_tools.errors import ModelError
 from aapd_tools.model import kernels
-from aapd_tools.model._channel import _Channel
+from aapd_tools.model._channel import Above, Computation, _Channel
 from aapd_tools.model.config import ModelConfig
+from aapd_tools.model.neighbours import suppressors
 from aapd_tools.model.paratopes import CHANNEL_COLUMNS, normalise
 from aapd_tools.model.repertoire import Repertoire
-from aapd_tools.vocab import Channel, Diagnosis, Engine, Label, Reduce, choices, parse
+from aapd_tools.model.suppression import window_set
+from aapd_tools.vocab import Channel, Engine, Reduce, Scope, choices, parse
 
 __all__ = ["ENGINES", "Above", "Computation", "Monitor", "NextComputation", "Snapshot"]
 
 #: "numba": compiled kernels with exact pruning (default); "numpy": the vectorised
 #: reference without pruning (slow; for checking the kernels).
 ENGINES = choices(Engine)
-
-
-class Above(NamedTuple):
-    """A population above F at a computation."""
-
-    population_id: int
-    x: float
-    paratope: np.ndarray  # [dim, l] normalised
-    y_best: int  # index of the best-matching ŷ, -1 if none has m > 0
-    y_max: float
-
-
-class Computation(NamedTuple):
-    """The outcome of one Eq. (2) computation for one robot and channel."""
-
-    t_ns: int
-    robot: str
-    channel: str
-    detected: bool
-    onset: bool
-    n_populations: int
-    population_id: int  # strongest population > F, -1 if none
-    x: float  # its population, NaN if none
-    diagnosis: str | None  # left/right/both/false-positive/undiagnosed/sensor, None if clear
-    above: tuple[Above, ...]
 
 
 class NextComputation(NamedTuple):
@@ -166,7 +147,8 @@ class Monitor:
         }
         self._index = {r: i for i, r in enumerate(self.robots)}
         self._cols = sorted({col for d in self.dims.values() for col in d})
-        self._last = {col: np.full(len(self.robots), np.nan) for col in self._cols}
+        self._pos = () if self.config.suppression_scope == Scope.all else ("x", "y")
+        self._last = {col: np.full(len(self.robots), np.nan) for col in (*self._cols, *self._pos)}
 
     # -- public -----------------------------------------------------------------
     def step(
@@ -180,7 +162,7 @@ class Monitor:
         Args:
             t_ns: sample time (ns).
             sample: raw telemetry values per column ("v", "omega", "power", "gamma",
-                "moving"), each [robot].
+                "moving"; "x", "y" for a local ``suppression_scope``), each [robot].
             present: [robot] bool, robots that have a sample now (default all).
 
         Returns:
@@ -201,7 +183,8 @@ class Monitor:
         Args:
             t_ns: [T] sample times (ns), increasing.
             samples: raw values per column, each [T, robot] ("moving" bool, needed
-                only in LPF mode; default all moving).
+                only in LPF mode; default all moving; "x", "y" in metres, needed only
+                when ``suppression_scope`` is not "all").
             present: [T, robot] bool (default all present).
 
         Returns:
@@ -220,6 +203,15 @@ class Monitor:
             raw = np.array(samples[col], dtype=np.float64).reshape(n_t, n_r)
             raw = self._hold(col, raw, present)
             norm[col] = normalise(col, raw, self.config)
+        pos = []
+        for col in self._pos:
+            if col not in samples:
+                scope = self.config.suppression_scope
+                msg = f"sample has no {col!r} (needed by suppression_scope = {scope!r})"
+                raise ModelError(msg)
+            raw = np.array(samples[col], dtype=np.float64).reshape(n_t, n_r)
+            pos.append(self._hold(col, raw, present))
+        xy = np.stack(pos, axis=-1) if pos else None  # [T, robot, 2]
         enc = {
             name: np.stack([norm[c] for c in ch.dims], axis=-1)  # [T, robot, dim]
             for name, ch in self._channels.items()
@@ -238,7 +230,8 @@ class Monitor:
                     ch.append(vals, sel)
             t += c
             for ch in self._channels.values():
-                out.extend(self._boundary(ch, int(t_ns[t - 1]), rows, moving[t - 1]))
+                at = None if xy is None else xy[t - 1]
+                out.extend(self._boundary(ch, int(t_ns[t - 1]), rows, moving[t - 1], at))
         return out
 
     def repair(self, robot: str, channel: str | None = None) -> None:
@@ -358,7 +351,12 @@ class Monitor:
         return max(c, 1)
 
     def _boundary(
-        self, ch: _Channel, t_ns: int, rows: np.ndarray, moving: np.ndarray
+        self,
+        ch: _Channel,
+        t_ns: int,
+        rows: np.ndarray,
+        moving: np.ndarray,
+        xy: np.ndarray | None = None,
     ) -> list[Computation]:
         cfg = self.config
         sel = rows & ch.active
@@ -391,74 +389,29 @@ class Monitor:
             pos = int(ch.pos[r])
             windows[r] = ch.buf[r, :, pos - big : pos]
         cwindows = kernels.prefix(windows)
-        out = []
-        for r in due:
-            if ch.moving_rule and not moving[r]:
-                continue
-            others = np.flatnonzero(full)
-            others = others[others != r]
-            if others.size < need:
-                continue
-            out.append(self._compute(ch, int(r), t_ns, windows, cwindows, others))
-            ch.since[r] = 0
-        return out
-
-    def _compute(
-        self,
-        ch: _Channel,
-        r: int,
-        t_ns: int,
-        windows: np.ndarray,
-        cwindows: np.ndarray,
-        others: np.ndarray,
-    ) -> Computation:
-        cfg = self.config
+        comp = due[moving[due]] if ch.moving_rule else due
+        full_idx = np.flatnonzero(full)
+        mask = suppressors(comp, full_idx, xy, cfg)  # [comp, full] whose W enters the sum
+        keep = mask.sum(axis=1) >= need  # others per computing robot
+        comp, mask = comp[keep], mask[keep]
+        if comp.size == 0:
+            return []
+        others = np.broadcast_to(full_idx, (comp.size, full_idx.size))
+        optr = np.zeros(comp.size + 1, dtype=np.int64)
+        np.cumsum(mask.sum(axis=1), out=optr[1:])
+        oidx = others[mask].astype(np.int64)
         cc = ch.cfg
-        n = int(ch.count[r])
-        k2hat = cc.k2 * cfg.k2_reference / others.size
-        y_best = np.full(max(n, 1), -1, dtype=np.int64)
-        y_max = np.zeros(max(n, 1))
+        k2hats = cc.k2 * cfg.k2_reference / np.diff(optr)
         if self.engine == Engine.numba:
-            keep = kernels.update(
-                ch.pops[r], ch.cpops[r], ch.xs[r], n, windows, cwindows, r,
-                others.astype(np.int64), ch.yt, ch.n_y,
-                cc.window.s, cc.window.g, cc.window.k,
-                cc.repertoire.s, cc.repertoire.g, cc.repertoire.k,
-                cc.k1, k2hat, cc.k3, cfg.joint, True, ch.y_known[r], ch.y_arg[r],
-                ch.y_val[r], y_best, y_max,
+            ws = window_set(windows, cwindows, cfg.l, cc.window.g)
+            w, y = cc.window, cc.repertoire
+            kernels.update_robots(
+                comp.astype(np.int64), k2hats, optr, oidx, ch.pops, ch.cpops, ch.xs, ch.ids,
+                ch.count, ch.y_known, ch.y_arg, ch.y_val, windows, cwindows, ws.dev, ws.sums,
+                ch.yt, ch.n_y, w.s, w.g, w.k, y.s, y.g, y.k, cc.k1, cc.k3, cfg.joint,
             )  # fmt: skip
         else:
-            keep = ch.update_numpy(r, windows, others, k2hat, y_best, y_max)
-        idx = np.flatnonzero(keep)
-        m = idx.size
-        ch.pops[r, :m] = ch.pops[r, idx]
-        ch.cpops[r, :m] = ch.cpops[r, idx]
-        ch.ids[r, :m] = ch.ids[r, idx]
-        ch.y_arg[r, :m] = y_best[:m]
-        ch.y_val[r, :m] = y_max[:m]
-        ch.y_known[r, :m] = True
-        ch.y_known[r, m:] = False
-        ch.count[r] = m
-        xs = ch.xs[r, :m]
-        above_idx = np.flatnonzero(xs > cfg.F)
-        yb, ym = y_best[:m], y_max[:m]
-        above = tuple(
-            Above(int(ch.ids[r, i]), float(xs[i]), ch.pops[r, i].copy(), int(yb[i]), float(ym[i]))
-            for i in above_idx
-        )
-        detected = above_idx.size > 0
-        onset = detected and not ch.detected[r]
-        ch.detected[r] = detected
-        if detected:
-            best = above_idx[np.argmax(xs[above_idx])]
-            pid, xv = int(ch.ids[r, best]), float(xs[best])
-            if ch.name == Channel.sensor:
-                diag = Diagnosis.sensor.value
-            elif yb[best] >= 0 and ym[best] > 0.0:
-                lab = str(ch.y_labels[yb[best]])
-                diag = lab if lab != Label.unlabelled else Diagnosis.undiagnosed.value
-            else:
-                diag = Diagnosis.undiagnosed.value
-        else:
-            pid, xv, diag = -1, float("nan"), None
-        return Computation(t_ns, self.robots[r], ch.name, detected, onset, m, pid, xv, diag, above)
+            for i, r in enumerate(comp):
+                ch.step_numpy(int(r), windows, oidx[optr[i] : optr[i + 1]], float(k2hats[i]))
+        ch.since[comp] = 0
+        return [ch.outcome(int(r), t_ns, self.robots[r]) for r in comp]

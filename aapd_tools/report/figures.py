@@ -19,21 +19,19 @@ from __future__ import annotations
 import re
 import textwrap
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pandas as pd
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
-from matplotlib.lines import Line2D
-from matplotlib.patches import Patch
-from matplotlib.ticker import MaxNLocator
 
 from aapd_tools.model.timeline import CHANNELS
 from aapd_tools.report.collect import ReportData
 from aapd_tools.report.inputs import DetectionsInput, order_name
 from aapd_tools.units import NS_PER_S, SAMPLE_PERIOD_S
 from aapd_tools.vocab import Channel
+
+if TYPE_CHECKING:  # matplotlib loads on the first figure (`aapd detect` never draws)
+    from matplotlib.figure import Figure
 
 __all__ = [
     "CHANNEL_NAMES",
@@ -53,6 +51,9 @@ MAX_COLUMNS = 12
 
 
 def _new(width: float, height: float) -> Figure:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
     fig = Figure(figsize=(width, height), dpi=DPI)
     FigureCanvasAgg(fig)
     return fig
@@ -148,6 +149,9 @@ __all__ += ["orders_left_out"]
 def draw_orders(data: ReportData, path: Path) -> Path | None:
     """Fig. 6 style: row i Ψ_T (red) and Ψ_F (blue), row ii δ of TP (red) and all
     (grey) onsets, boxes per model order; one column per (channel, scenario)."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
     cols = _columns(data)
     if not cols or orders_left_out(data):
         return None
@@ -233,6 +237,8 @@ __all__ += ["groups_left_out"]
 def draw_groups(data: ReportData, path: Path) -> Path | None:
     """Figs. 7-8 style: per order (rows) and channel, δ at onsets (boxes) and the TP
     (red) / FP (blue) onset counts summed over runs, against the grouping variable."""
+    from matplotlib.ticker import MaxNLocator
+
     if groups_left_out(data):
         return None
     name, xval = grouping_variable(data)

@@ -153,10 +153,12 @@ def detect_input(
         chans = _channels(rep, channel)
         try:
             if detector is None:
-                tl = run_detection(item.table, item.config, rep, chans, item.run).timeline
-            elif isinstance(detector, AapdDetector):
                 tl = run_detection(item.table, item.config, rep, chans, item.run,
-                                   engine=detector.params.engine).timeline  # fmt: skip
+                                   candidates=False).timeline  # fmt: skip
+            elif isinstance(detector, AapdDetector):
+                eng = detector.params.engine
+                tl = run_detection(item.table, item.config, rep, chans, item.run, engine=eng,
+                                   candidates=False).timeline  # fmt: skip
             else:
                 tl = detector.detect(item.table, run=item.run, channels=chans)
         except ModelError as err:
@@ -319,10 +321,16 @@ def summary_rows(
     rows: list[dict[str, Any]] = []
     if len(timeline) == 0:
         return rows
-    for (run, robot, ch), g in timeline.groupby(["run", "robot", "channel"], observed=True):
-        on = g[g["onset"]]
+    keys = ["run", "robot", "channel"]
+    sums = timeline.groupby(keys, observed=True)[["detected", "computed"]].sum()  # one pass
+    onsets = timeline[timeline["onset"]]
+    by_key = dict(iter(onsets.groupby(keys, observed=True)))
+    for (run, robot, ch), n_detected, n_computed in zip(
+        sums.index, sums["detected"].to_numpy(), sums["computed"].to_numpy(), strict=True
+    ):
+        on = by_key.get((run, robot, ch), onsets.iloc[:0])
         diag = on["diagnosis"].astype(object).dropna()
-        n = int(g["computed"].sum())
+        n = int(n_computed)
         rows.append(
             {
                 "run": str(run),
@@ -333,7 +341,7 @@ def summary_rows(
                 "verdict": verdict(n, len(on), min_computations).value,
                 "detections": len(on),
                 "first_onset_s": float(on["t_ns"].iloc[0]) / NS_PER_S if len(on) else None,
-                "time_detected_s": samples_to_s(g["detected"].sum()),
+                "time_detected_s": samples_to_s(n_detected),
                 "diagnosis": str(diag.mode().iloc[0]) if len(diag) else None,
             }
         )
