@@ -7,7 +7,8 @@ in order, each once:
 - a rosbag2 folder (it holds ``metadata.yaml``) is one recording;
 - any other folder stands for the recordings directly inside it (files with a
   recording suffix, rosbag2 sub-folders), sorted by name; names starting with ``.`` or
-  ``_`` are skipped (temporary files, our own ``_summary.json``). Sub-folders that are
+  ``_`` are skipped (temporary files, our own ``_summary.json``), and so are the
+  simulator's ``*.events.parquet`` tables beside its telemetry. Sub-folders that are
   not bags are not searched: pass ``'DIR/**/*.mcap'`` to reach deeper;
 - an argument with ``*``, ``?`` or ``[`` is a glob pattern (``**`` crosses folders),
   expanded here so a quoted pattern works in any shell; its matches are sorted.
@@ -47,8 +48,12 @@ def _is_bag_dir(p: Path) -> bool:
     return (p / "metadata.yaml").is_file()
 
 
+#: The simulator's events tables, written beside its telemetry: not recordings.
+EVENTS_SUFFIX = ".events.parquet"
+
+
 def _hidden(p: Path) -> bool:
-    return p.name.startswith((".", "_"))
+    return p.name.startswith((".", "_")) or p.name.endswith(EVENTS_SUFFIX)
 
 
 def _in_folder(folder: Path, suffixes: Sequence[str]) -> list[Path]:
@@ -67,6 +72,7 @@ def _one(arg: str, suffixes: Sequence[str]) -> list[Path]:
     if _GLOB & set(arg):
         hits = [Path(h) for h in sorted(glob.glob(arg, recursive=True))]
         hits = [h for h in hits if (h.is_dir() and _is_bag_dir(h)) or h.is_file()]
+        hits = [h for h in hits if not h.name.endswith(EVENTS_SUFFIX)]
         if not hits:
             msg = f"{arg}: no recordings match"
             raise ModelError(msg)

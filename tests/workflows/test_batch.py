@@ -68,6 +68,15 @@ def test_expand_recordings(bags, tmp_path):
         expand_recordings([bags, tmp_path / "a"])
 
 
+def test_the_simulators_events_tables_are_not_recordings(tmp_path):
+    sim = tmp_path / "sim"
+    sim.mkdir()
+    for name in ("a.parquet", "a.events.parquet", "b.parquet", "b.events.parquet"):
+        (sim / name).write_bytes(b"x")
+    assert [r.run for r in expand_recordings([sim])] == ["a", "b"]
+    assert [r.run for r in expand_recordings([f"{sim}/*.parquet"])] == ["a", "b"]
+
+
 def test_a_bad_bag_is_skipped_and_the_others_kept(detected):
     out, r = detected
     assert r.exit_code == 1, r.output
