@@ -67,16 +67,14 @@ def detect(
                 "matching": res.matching,
                 "robots": res.robots,
                 "metrics": res.metrics,
-                "rows": len(res.timeline),
+                "rows": res.rows,
             }
         )
         return
     out_console.print(detections_table(res.robots))
     for line in metrics_lines(res.metrics or {}):
         out_console.print(line)
-    err_console.print(
-        f"wrote {out} ({len(res.timeline)} rows, order {res.order}, {res.matching} matching)"
-    )
+    err_console.print(f"wrote {out} ({res.rows} rows, order {res.order}, {res.matching} matching)")
 
 
 def register(app: typer.Typer) -> None:

@@ -11,9 +11,28 @@ from aapd_tools.ingest.core import ingest
 from aapd_tools.ingest.topic_map import TopicMap
 from aapd_tools.telemetry import read_table
 
-__all__ = ["load_input"]
+__all__ = ["is_telemetry_file", "load_input"]
 
 PARQUET_MAGIC = b"PAR1"
+
+
+def is_telemetry_file(path: Path | str) -> bool:
+    """Whether `load_input` reads ``path`` as telemetry Parquet (not as a bag): a file
+    starting with the Parquet magic or named ``*.parquet``.
+
+    Raises:
+        IngestError: the file cannot be opened.
+    """
+    path = Path(path)
+    if not path.is_file():
+        return False
+    try:
+        with path.open("rb") as f:
+            head = f.read(4)
+    except OSError as err:
+        msg = f"{path}: cannot open ({err.strerror})"
+        raise IngestError(msg) from err
+    return head == PARQUET_MAGIC or path.suffix == ".parquet"
 
 
 def load_input(
@@ -32,15 +51,8 @@ def load_input(
         IngestError: the bag cannot be read; TelemetryError: a bad Parquet table.
     """
     path = Path(path)
-    if path.is_file():
-        try:
-            with path.open("rb") as f:
-                head = f.read(4)
-        except OSError as err:
-            msg = f"{path}: cannot open ({err.strerror})"
-            raise IngestError(msg) from err
-        if head == PARQUET_MAGIC or path.suffix == ".parquet":
-            return read_table(path)
+    if is_telemetry_file(path):
+        return read_table(path)
     result = ingest([path], topic_map=topic_map)
     meta = dict(result.meta)
     if result.report.warnings:

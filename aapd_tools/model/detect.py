@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import itertools
 import warnings
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import NamedTuple
 
 import numpy as np
@@ -70,17 +70,37 @@ def plan_channels(table: pd.DataFrame, channels: Sequence[str]) -> ChannelPlan:
     Raises:
         ModelError: no requested channel can run, or an unknown channel.
     """
+    robots = table["robot"].to_numpy(dtype=object)
+    names = sorted({str(r) for r in robots})
+    has: dict[str, np.ndarray] = {}
+    for cols in CHANNEL_COLUMNS.values():
+        for col in cols:
+            if col in table.columns:
+                ok = pd.Series(np.isfinite(_col(table, col))).groupby(robots).any()
+                has[col] = ok.reindex(names, fill_value=False).to_numpy(dtype=bool)
+    return plan_from_data(names, has, channels)
+
+
+def plan_from_data(
+    robots: Sequence[str], has_data: Mapping[str, np.ndarray], channels: Sequence[str]
+) -> ChannelPlan:
+    """`plan_channels` from per-robot facts: ``has_data[column][robot]`` (any finite value;
+    a missing column has none). The streaming pass gathers them in its first read.
+
+    Raises:
+        ModelError: no requested channel can run, or an unknown channel.
+    """
     for c in channels:
         if c not in CHANNEL_COLUMNS:
             msg = f"unknown channel {c!r} (motor or sensor)"
             raise ModelError(msg)
     channels = [str(c) for c in channels]  # plain words (a Channel member is one)
-    robots = table["robot"].to_numpy(dtype=object)
+    names = np.asarray(robots, dtype=object)
     run, dims, excluded, notes, why = [], {}, {}, [], []
     for ch in channels:
         use, missing = [], []
         for col in CHANNEL_COLUMNS[ch]:
-            if col in table.columns and np.isfinite(_col(table, col)).any():
+            if col in has_data and np.asarray(has_data[col]).any():
                 use.append(col)
             else:
                 missing.append(col)
@@ -94,9 +114,7 @@ def plan_channels(table: pd.DataFrame, channels: Sequence[str]) -> ChannelPlan:
             )
         out: list[str] = []
         for col in use:
-            vals = _col(table, col)
-            ok = pd.Series(np.isfinite(vals)).groupby(robots).any()
-            out.extend(str(r) for r in ok.index[~ok.to_numpy()])
+            out.extend(str(r) for r in names[~np.asarray(has_data[col], dtype=bool)])
         if out:
             out = sorted(set(out))
             notes.append(f"{ch} channel leaves out {', '.join(out)}: no data in {tuple(use)}")
@@ -109,15 +127,19 @@ def plan_channels(table: pd.DataFrame, channels: Sequence[str]) -> ChannelPlan:
     return ChannelPlan(tuple(run), dims, excluded, tuple(why + notes))
 
 
-def _dense(table: pd.DataFrame, robots: list[str]):
-    """Place the table on the grid: times [T], present [T, robot], row index [T, robot]."""
+def _dense(table: pd.DataFrame, robots: list[str], k_range: tuple[int, int] | None = None):
+    """Place the table on the grid: times [T], present [T, robot], row index [T, robot].
+
+    The grid runs over ``k_range`` = [k_start, k_stop) (default: the table's own span).
+    """
     cats = np.asarray(table["robot"].cat.categories, dtype=object)
     remap = np.array([robots.index(str(c)) if str(c) in robots else -1 for c in cats])
     codes = remap[table["robot"].cat.codes.to_numpy()]
     t = table["t_ns"].to_numpy()
     k = grid_index(t)
-    k0 = int(k.min())
-    n_t = int(k.max()) - k0 + 1
+    if k_range is None:
+        k_range = (int(k.min()), int(k.max()) + 1)
+    k0, n_t = k_range[0], k_range[1] - k_range[0]
     rowidx = np.full((n_t, len(robots)), -1, dtype=np.int64)
     if np.any(np.abs(grid_ns(k) - t) > 2_000_000):
         msg = "telemetry is not on the 6 Hz grid (resample it with aapd ingest)"
@@ -129,6 +151,36 @@ def _dense(table: pd.DataFrame, robots: list[str]):
         raise ModelError(msg)
     rowidx.reshape(-1)[flat] = np.arange(len(table))
     return grid_ns(np.arange(k0, k0 + n_t)), rowidx >= 0, rowidx
+
+
+def _samples(
+    table: pd.DataFrame,
+    robots: list[str],
+    k_range: tuple[int, int] | None = None,
+    carry: dict[str, np.ndarray] | None = None,
+):
+    """The monitor's input for the table's grid: times, samples [T, robot], present.
+
+    A missing value (or an absent sample) holds the robot's previous one, and before
+    its first the first that comes (`fill_hold`). ``carry`` (column -> [robot]) streams
+    that hold across chunks: it enters as the value before the chunk (the previous
+    chunk's last, or the recording's first finite value) and is updated in place.
+    """
+    times, present, rowidx = _dense(table, robots, k_range)
+    safe = np.where(present, rowidx, 0)
+    samples = {}
+    for col in ("v", "omega", "power", "gamma"):
+        vals = _col(table, col)[safe] if len(table) else np.zeros(safe.shape)  # [T, robot]
+        vals[~present] = np.nan
+        if carry is None:
+            samples[col] = fill_hold(vals)
+        else:
+            filled = fill_hold(np.concatenate([carry[col][None, :], vals]))
+            carry[col] = filled[-1].copy()
+            samples[col] = filled[1:]
+    moving = table["moving"].to_numpy(dtype=bool)
+    samples["moving"] = (moving[safe] if len(table) else safe > 0) & present
+    return times, samples, present
 
 
 def run_detection(
@@ -177,15 +229,7 @@ def run_detection(
     for ch, out in plan.excluded.items():
         for r in out:
             monitor.exclude(r, ch)
-    times, present, rowidx = _dense(table, robots)
-    safe = np.where(present, rowidx, 0)
-    samples = {}
-    for col in ("v", "omega", "power", "gamma"):
-        vals = _col(table, col)[safe]  # [T, robot]
-        vals[~present] = np.nan
-        samples[col] = fill_hold(vals)
-    samples["moving"] = table["moving"].to_numpy(dtype=bool)[safe] & present
-    comps = monitor.feed(times, samples, present)
+    comps = monitor.feed(*_samples(table, robots))
     timeline = _timeline(table, comps, plan.channels, run)
     cands = _candidates(table, comps, run) if candidates else []
     return DetectionResult(timeline, cands, plan, comps)
@@ -249,29 +293,51 @@ def _timeline(
     table: pd.DataFrame, comps: list[Computation], channels: Sequence[str], run: str
 ) -> pd.DataFrame:
     """Expand computations to one row per robot, channel and sample (state held)."""
+    names = sorted(str(r) for r in table["robot"].cat.remove_unused_categories().cat.categories)
+    parts = timeline_parts(table, comps, channels, names)
+    return assemble_timeline(parts, run, names, channels)
+
+
+def timeline_parts(
+    table: pd.DataFrame,
+    comps: list[Computation],
+    channels: Sequence[str],
+    names: Sequence[str],
+    held: dict[tuple[str, str], Computation] | None = None,
+) -> dict[str, list[np.ndarray]]:
+    """The timeline's columns for ``table``'s rows, per robot and channel (code arrays).
+
+    ``held`` (robot, channel) -> the latest computation before the table (streaming:
+    its state holds into the table's first rows); updated in place.
+    """
     robots_col = table["robot"].to_numpy(dtype=object)
     t_all = table["t_ns"].to_numpy()
     truth = _truth(table)
-    names = sorted(str(r) for r in table["robot"].cat.remove_unused_categories().cat.categories)
+    names = list(names)
     chan_cats = sorted(channels)
     bounds = np.flatnonzero(np.r_[True, robots_col[1:] != robots_col[:-1], True])
     by_key: dict[tuple[str, str], list[Computation]] = {}
     for comp in comps:
         by_key.setdefault((comp.robot, comp.channel), []).append(comp)
     parts: dict[str, list[np.ndarray]] = {c.name: [] for c in DETECTION_COLUMNS}
-    diag_parts: list[np.ndarray] = []
-    for lo, hi in itertools.pairwise(bounds):
+    parts["_diag"] = []
+    for lo, hi in itertools.pairwise(bounds) if len(table) else ():
         robot = str(robots_col[lo])
         t = t_all[lo:hi]
         n = hi - lo
         for ch in channels:
-            cs = by_key.get((robot, ch), [])
-            rows = np.searchsorted(t, np.array([c.t_ns for c in cs], dtype=np.int64))
-            last = np.searchsorted(rows, np.arange(n), side="right") - 1  # [n] comp idx
+            new = by_key.get((robot, ch), [])
+            rows = np.searchsorted(t, np.array([c.t_ns for c in new], dtype=np.int64))
+            prev = held.get((robot, ch)) if held is not None else None
+            cs = new if prev is None else [prev, *new]
+            at = rows if prev is None else np.r_[-1, rows]
+            if held is not None and new:
+                held[(robot, ch)] = new[-1]
+            last = np.searchsorted(at, np.arange(n), side="right") - 1  # [n] comp idx
             has = last >= 0
             li = np.where(has, last, 0)
 
-            def held(values, default, dtype, li=li, has=has, n=n):
+            def held_col(values, default, dtype, li=li, has=has, n=n):
                 arr = np.asarray(values, dtype=dtype)
                 if arr.size == 0:
                     return np.full(n, default, dtype=dtype)
@@ -280,18 +346,18 @@ def _timeline(
             computed = np.zeros(n, dtype=bool)
             computed[rows] = True
             onset = np.zeros(n, dtype=bool)
-            onset[rows] = [c.onset for c in cs]
+            onset[rows] = [c.onset for c in new]
             parts["computed"].append(computed)
             parts["onset"].append(onset)
-            parts["detected"].append(held([c.detected for c in cs], False, bool))
-            parts["n_populations"].append(held([c.n_populations for c in cs], 0, np.int64))
-            parts["population_id"].append(held([c.population_id for c in cs], -1, np.int64))
-            parts["x"].append(held([c.x for c in cs], np.nan, np.float64))
+            parts["detected"].append(held_col([c.detected for c in cs], False, bool))
+            parts["n_populations"].append(held_col([c.n_populations for c in cs], 0, np.int64))
+            parts["population_id"].append(held_col([c.population_id for c in cs], -1, np.int64))
+            parts["x"].append(held_col([c.x for c in cs], np.nan, np.float64))
             dg = np.array(
                 [-1 if c.diagnosis is None else _DIAG.get(c.diagnosis, -1) for c in cs] + [-1],
                 dtype=np.int32,
             )
-            diag_parts.append(np.where(has, dg[li], -1))
+            parts["_diag"].append(np.where(has, dg[li], -1))
             parts["t_ns"].append(t)
             parts["robot"].append(np.full(n, names.index(robot), dtype=np.int32))
             parts["channel"].append(np.full(n, chan_cats.index(ch), dtype=np.int32))
@@ -303,20 +369,28 @@ def _timeline(
             parts["d_l"].append(dl)
             parts["d_r"].append(dr)
             parts["d_s"].append(ds)
+    return parts
+
+
+def assemble_timeline(
+    parts: dict[str, list[np.ndarray]], run: str, names: Sequence[str], channels: Sequence[str]
+) -> pd.DataFrame:
+    """The detections table of `timeline_parts` (sorted by robot, channel, t_ns)."""
     if not parts["t_ns"]:
         return empty_timeline()
     n_all = sum(len(a) for a in parts["t_ns"])
+    chan_cats = sorted(channels)
 
     def cat(codes, cats):
         return pd.Categorical.from_codes(codes, categories=pd.Index(cats, dtype=object))
 
-    diag = np.concatenate(diag_parts)
+    diag = np.concatenate(parts["_diag"])
     used = sorted({int(c) for c in np.unique(diag) if c >= 0})
     remap = np.full(len(_DIAG_NAMES) + 1, -1, dtype=np.int32)
     remap[used] = np.arange(len(used))
     data = {
         "run": cat(np.zeros(n_all, dtype=np.int32), [run]),
-        "robot": cat(np.concatenate(parts["robot"]), names),
+        "robot": cat(np.concatenate(parts["robot"]), list(names)),
         "channel": cat(np.concatenate(parts["channel"]), chan_cats),
         "t_ns": np.concatenate(parts["t_ns"]).astype(np.int64),
     }

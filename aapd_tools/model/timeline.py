@@ -19,17 +19,23 @@ Parquet metadata: ``aapd.config`` (model config JSON), ``aapd.order``,
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
 import pandas as pd
 
+from aapd_tools.atomic import atomic_file
 from aapd_tools.errors import TelemetryError
 from aapd_tools.telemetry import (
     Column,
     _check_columns,
     _empty,
+    _meta_bytes,
     _read,
+    _schema,
+    _to_arrow,
     _write,
 )
 from aapd_tools.vocab import Channel, choices
@@ -39,6 +45,7 @@ __all__ = [
     "DETECTION_COLUMNS",
     "empty_timeline",
     "read_timeline",
+    "timeline_writer",
     "validate_timeline",
     "write_timeline",
 ]
@@ -95,3 +102,26 @@ def read_timeline(path: Path | str) -> tuple[pd.DataFrame, dict[str, str]]:
     df, meta = _read(path, DETECTION_COLUMNS, "detections", renamed={"severity": "d_true"})
     validate_timeline(df)
     return df, meta
+
+
+@contextmanager
+def timeline_writer(
+    path: Path | str, *, meta: dict[str, Any] | None = None, force: bool = False
+) -> Iterator[Any]:
+    """Write a detections table piece by piece (each piece validated, one row group or
+    more); the file appears atomically when the block ends without error.
+
+    Yields a function taking one piece (a detections table); the pieces in the order
+    written are the file's rows, so they must come in (run, robot, channel, t_ns) order.
+    """
+    import pyarrow.parquet as pq
+
+    schema = _schema(DETECTION_COLUMNS).with_metadata(_meta_bytes(meta))
+    with atomic_file(path, force=force) as tmp:
+        with pq.ParquetWriter(tmp, schema, compression="zstd", write_statistics=True) as w:
+
+            def put(df: pd.DataFrame) -> None:
+                validate_timeline(df)
+                w.write_table(_to_arrow(df, DETECTION_COLUMNS, meta))
+
+            yield put

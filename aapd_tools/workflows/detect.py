@@ -4,6 +4,12 @@
 order is the model's), runs the model over every input (`aapd_tools.workflows.inputs`),
 writes the joined timeline with the merged metadata and, when asked, an annotated MCAP
 copy of the input. `summary_rows` and `metrics_summary` shape what the command prints.
+
+Telemetry Parquet inputs (without ``--annotate``) stream: each is read in time chunks
+(`aapd_tools.telemetry_chunks`), detected chunk by chunk (`aapd_tools.model.stream`) and
+written one robot at a time, the summaries gathered per robot; the file is identical
+to the in-memory pass, and memory does not grow with the duration
+(docs/decisions.md, "Streaming long recordings"). Bags are read whole.
 """
 
 from __future__ import annotations
@@ -17,15 +23,31 @@ from typing import Any, NamedTuple
 import pandas as pd
 
 from aapd_tools.atomic import check_writable
-from aapd_tools.errors import ModelError
+from aapd_tools.errors import ModelError, TelemetryError
+from aapd_tools.ingest.load import is_telemetry_file
 from aapd_tools.model.config import ModelConfig, ModelWarning
 from aapd_tools.model.detect import concat_timelines, run_detection
-from aapd_tools.model.metrics import compute_metrics, has_ground_truth, jsonable
+from aapd_tools.model.metrics import (
+    MetricsConfig,
+    compute_metrics,
+    has_ground_truth,
+    jsonable,
+    summarise,
+)
 from aapd_tools.model.repertoire import Repertoire
-from aapd_tools.model.timeline import write_timeline
+from aapd_tools.model.stream import stream_detection
+from aapd_tools.model.timeline import timeline_writer, write_timeline
+from aapd_tools.telemetry import read_meta
+from aapd_tools.telemetry_chunks import TelemetryChunks
 from aapd_tools.units import NS_PER_S, samples_to_s
 from aapd_tools.vocab import ChannelSelection
-from aapd_tools.workflows.inputs import Progress, iter_runs, model_warnings
+from aapd_tools.workflows.inputs import (
+    Progress,
+    iter_runs,
+    load_config,
+    model_warnings,
+    run_names,
+)
 
 __all__ = [
     "DetectResult",
@@ -47,7 +69,8 @@ class DetectResult(NamedTuple):
         out: the detections file.
         order: the model order (the repertoire's, 0 without one).
         matching: the reading of Eq. (1) the model used.
-        timeline: the detections table written.
+        timeline: the detections table written (None when the inputs streamed).
+        rows: its number of rows.
         meta: its ``aapd.*`` metadata.
         robots: `summary_rows` of the timeline.
         metrics: `metrics_summary` of the timeline (None without ground truth).
@@ -57,11 +80,12 @@ class DetectResult(NamedTuple):
     out: Path
     order: int
     matching: str
-    timeline: pd.DataFrame
+    timeline: pd.DataFrame | None
     meta: dict[str, str]
     robots: list[dict[str, Any]]
     metrics: dict[str, Any] | None
     warnings: list[str]
+    rows: int
 
 
 def open_repertoire(path: Path | None, order: int | None) -> tuple[Repertoire | None, int]:
@@ -157,6 +181,10 @@ def detect_files(
     """
     check_writable(out, force=force)
     rep, want = open_repertoire(repertoire, order)
+    if annotate is None and all(is_telemetry_file(p) for p in inputs):
+        return _detect_streamed(
+            inputs, out, rep, want, channel, config, force, on_warning, progress
+        )
     said: list[str] = []
     timelines: list[pd.DataFrame] = []
     configs: list[ModelConfig] = []
@@ -177,7 +205,81 @@ def detect_files(
 
         annotate_detections(inputs, timeline, annotate, meta=meta, force=force)
     rows, metrics = summary_rows(timeline), metrics_summary(timeline)
-    return DetectResult(out, want, cfg.matching, timeline, meta, rows, metrics, said)
+    return DetectResult(out, want, cfg.matching, timeline, meta, rows, metrics, said, len(timeline))
+
+
+def _detect_streamed(
+    inputs: Sequence[Path],
+    out: Path,
+    rep: Repertoire | None,
+    want: int,
+    channel: ChannelSelection,
+    config: Path | None,
+    force: bool,
+    on_warning: Callable[[str], None] | None,
+    progress: Progress | None,
+) -> DetectResult:
+    """`detect_files` over telemetry Parquet files, streaming (module docstring)."""
+    pairs: Any = list(zip(inputs, run_names(inputs), strict=True))
+    metas = [_read_meta(p) for p, _ in pairs]
+    configs = [load_config(config, m) for m in metas]
+    meta = detections_meta(metas, configs[0], want, rep, inputs)
+    tally = _Tally()
+    said: list[str] = []
+    items: Any = zip(pairs, configs, strict=True)
+    if progress is not None:
+        items = progress(items, len(inputs))
+    with model_warnings(on_warning, said), timeline_writer(out, meta=meta, force=force) as put:
+        for (path, run), cfg in items:
+            chans = _channels(rep, channel)
+
+            def write(df: pd.DataFrame, put: Callable[[pd.DataFrame], None] = put) -> None:
+                put(df)
+                tally.add(df)
+
+            with TelemetryChunks.open(path) as src:
+                stream_detection(src, write, cfg, rep, chans, run)
+    cfg = configs[0]
+    rows = sorted(tally.robots, key=lambda r: (r["run"], r["robot"], r["channel"]))
+    return DetectResult(
+        out, want, cfg.matching, None, meta, rows, tally.metrics(), said, tally.n_rows
+    )
+
+
+def _read_meta(path: Path) -> dict[str, str]:
+    try:
+        return read_meta(path)
+    except (OSError, ValueError) as err:  # pyarrow's errors are both
+        msg = f"{path}: not a readable Parquet file ({err})"
+        raise TelemetryError(msg) from err
+
+
+class _Tally:
+    """`summary_rows` and `metrics_summary` of a timeline seen one piece at a time."""
+
+    def __init__(self) -> None:
+        self.robots: list[dict[str, Any]] = []
+        self.rows: list[pd.DataFrame] = []
+        self.onsets: list[pd.DataFrame] = []
+        self.truth = False
+        self.n_rows = 0
+        self.config: MetricsConfig | None = None
+
+    def add(self, df: pd.DataFrame) -> None:
+        self.n_rows += len(df)
+        self.robots.extend(summary_rows(df))
+        self.truth = self.truth or has_ground_truth(df)
+        m = compute_metrics(df)
+        self.rows.append(m.rows)
+        self.onsets.append(m.onsets)
+        self.config = m.config
+
+    def metrics(self) -> dict[str, Any] | None:
+        if not self.truth or self.config is None:
+            return None
+        rows = pd.concat(self.rows, ignore_index=True)
+        onsets = pd.concat(self.onsets, ignore_index=True)
+        return _metrics_json(summarise(rows, onsets, self.config))
 
 
 def summary_rows(timeline: pd.DataFrame) -> list[dict[str, Any]]:
@@ -210,8 +312,12 @@ def metrics_summary(timeline: pd.DataFrame) -> dict[str, Any] | None:
     """Pooled Ψ_T, Ψ_F and median δ per channel (JSON-able), when there is ground truth."""
     if not has_ground_truth(timeline):
         return None
+    return _metrics_json(compute_metrics(timeline).summary)
+
+
+def _metrics_json(summary: dict[str, dict[str, Any]]) -> dict[str, Any]:
     out = {}
-    for ch, s in compute_metrics(timeline).summary.items():
+    for ch, s in summary.items():
         pooled = s.get("pooled", {})
         out[ch] = {
             "psi_t": pooled.get("psi_t"),

@@ -1,0 +1,157 @@
+"""The offline pass over a long recording, in time chunks: memory bounded by the swarm.
+
+`stream_detection` is `aapd_tools.model.detect.run_detection` (without candidates) fed
+chunk by chunk from a `ChunkSource` (`aapd_tools.telemetry_chunks.TelemetryChunks` reads
+a telemetry Parquet file so). The detections table it produces is identical, row for
+row, to the in-memory pass (tests/model/test_stream.py):
+
+- the channel plan comes from the source's whole-recording facts (which columns hold
+  data per robot), the same decision `plan_channels` makes on the whole table;
+- each chunk is placed on the 6 Hz grid over its own grid range (gaps included), and
+  the value hold carries over: the value before a chunk is the previous chunk's last
+  (before a robot's first finite value: that value, as `fill_hold` back-fills);
+- one `Monitor` consumes the chunks through `Monitor.feed` (a block split anywhere
+  gives the same computations);
+- the timeline rows of a chunk hold the latest earlier computation of each robot and
+  channel until the chunk's first; they are spilled per robot to Arrow IPC streams in
+  a temporary folder, and at the end each robot's rows (both channels) are assembled,
+  sorted (robot, channel, t_ns) and handed to ``write`` one robot at a time.
+
+Peak memory: one chunk of telemetry and its computations, the monitor, and one robot's
+timeline at the end (docs/decisions.md, "Streaming long recordings").
+"""
+
+from __future__ import annotations
+
+import shutil
+import tempfile
+import warnings
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from pathlib import Path
+from typing import Protocol
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+
+from aapd_tools.errors import ModelError
+from aapd_tools.model.config import ModelConfig, ModelWarning
+from aapd_tools.model.detect import (
+    ChannelPlan,
+    _samples,
+    assemble_timeline,
+    plan_from_data,
+    timeline_parts,
+)
+from aapd_tools.model.monitor import Computation, Monitor
+from aapd_tools.model.repertoire import Repertoire
+from aapd_tools.vocab import Channel, Engine
+
+__all__ = ["ChunkSource", "stream_detection"]
+
+
+class ChunkSource(Protocol):
+    """A recording in time chunks (see `aapd_tools.telemetry_chunks.TelemetryChunks`)."""
+
+    robots: list[str]
+    has_data: dict[str, np.ndarray]
+    first: dict[str, np.ndarray]
+    n_rows: int
+
+    def chunks(self) -> Iterable[tuple[int, int, pd.DataFrame]]: ...
+
+
+#: Spilled columns of one robot's timeline rows (everything but ``run``).
+_SPILL = (
+    "robot", "channel", "t_ns", "computed", "detected", "onset", "n_populations",
+    "population_id", "x", "_diag", "d_true", "d_l", "d_r", "d_s",
+)  # fmt: skip
+
+
+def stream_detection(
+    source: ChunkSource,
+    write: Callable[[pd.DataFrame], None],
+    config: ModelConfig | None = None,
+    repertoire: Repertoire | None = None,
+    channels: Sequence[str] = (Channel.motor.value, Channel.sensor.value),
+    run: str = "run",
+    *,
+    engine: str = Engine.numba,
+) -> ChannelPlan:
+    """Run the monitor over ``source`` chunk by chunk; ``write`` each robot's timeline.
+
+    Args:
+        source: the recording (validated telemetry, robots sorted).
+        write: called once per robot, in robot order, with its detections rows (both
+            channels); their concatenation is `run_detection`'s timeline.
+        config, repertoire, channels, run, engine: as `run_detection`.
+
+    Returns:
+        The channel plan.
+
+    Raises:
+        ModelError: as `run_detection` (an empty recording, fewer than 2 robots, no
+            channel can run, off-grid samples).
+    """
+    config = config or ModelConfig()
+    if source.n_rows == 0:
+        msg = "telemetry table is empty"
+        raise ModelError(msg)
+    robots = list(source.robots)
+    plan = plan_from_data(robots, source.has_data, channels)
+    for note in plan.notes:
+        warnings.warn(note, ModelWarning, stacklevel=2)
+    monitor = Monitor(
+        robots, config=config, repertoire=repertoire, channels=plan.channels,
+        dims=plan.dims, engine=engine,
+    )  # fmt: skip
+    for ch, out in plan.excluded.items():
+        for r in out:
+            monitor.exclude(r, ch)
+    carry = {c: np.array(v, dtype=np.float64) for c, v in source.first.items()}
+    held: dict[tuple[str, str], Computation] = {}
+    folder = Path(tempfile.mkdtemp(prefix="aapd-timeline-"))
+    try:
+        spill = _Spill(folder, len(robots))
+        try:
+            for k_start, k_stop, table in source.chunks():
+                comps = monitor.feed(*_samples(table, robots, (k_start, k_stop), carry))
+                spill.add(timeline_parts(table, comps, plan.channels, robots, held))
+        finally:
+            spill.close()
+        for i in range(len(robots)):
+            write(assemble_timeline(spill.read(i), run, robots, plan.channels))
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+    return plan
+
+
+class _Spill:
+    """One Arrow IPC stream per robot of its timeline rows, in time order."""
+
+    def __init__(self, folder: Path, n_robots: int) -> None:
+        self.paths = [folder / f"{i}.arrows" for i in range(n_robots)]
+        self.writers: dict[int, pa.ipc.RecordBatchStreamWriter] = {}
+
+    def add(self, parts: Mapping[str, list[np.ndarray]]) -> None:
+        by_robot: dict[int, list[int]] = {}
+        for j, codes in enumerate(parts["robot"]):
+            if len(codes):
+                by_robot.setdefault(int(codes[0]), []).append(j)
+        for i, js in by_robot.items():
+            tbl = pa.table({c: np.concatenate([parts[c][j] for j in js]) for c in _SPILL})
+            if i not in self.writers:
+                self.writers[i] = pa.ipc.new_stream(str(self.paths[i]), tbl.schema)
+            self.writers[i].write_table(tbl)
+
+    def close(self) -> None:
+        for w in self.writers.values():
+            w.close()
+
+    def read(self, i: int) -> dict[str, list[np.ndarray]]:
+        """Robot ``i``'s rows as `timeline_parts` (one array per column; none: empty)."""
+        if i not in self.writers:
+            return {c: [] for c in _SPILL}
+        with pa.OSFile(str(self.paths[i]), "rb") as src:
+            tbl = pa.ipc.open_stream(src).read_all()
+        return {c: [tbl.column(c).to_numpy()] for c in _SPILL}

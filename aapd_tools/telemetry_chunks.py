@@ -1,0 +1,224 @@
+"""A telemetry Parquet file read in time chunks, in memory bounded by the swarm size.
+
+The file is sorted by (robot, t_ns) (`aapd_tools.telemetry`), so one time slice of the
+swarm is spread over the whole file. `TelemetryChunks.open` reads it once in record
+batches (pyarrow ``iter_batches``): it checks each batch against the telemetry contract
+(and the order across batches), gathers what decisions over the whole recording need
+(the robots, the 6 Hz grid range, per robot which value columns hold data and the first
+finite value of each) and spills the rows into one Arrow IPC stream per time chunk of
+``chunk_samples`` grid points (a temporary folder, removed on close). `chunks` then
+yields the chunks in time order, each a table sorted by (robot, t_ns). Peak memory: one
+batch plus one chunk (N robots × chunk length), whatever the recording's duration
+(docs/decisions.md, "Streaming long recordings").
+"""
+
+from __future__ import annotations
+
+import shutil
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+from types import TracebackType
+from typing import NamedTuple
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from aapd_tools.errors import TelemetryError
+from aapd_tools.telemetry import COLUMNS, _from_arrow, grid_index, validate
+
+__all__ = ["CHUNK_SAMPLES", "VALUE_COLUMNS", "Chunk", "TelemetryChunks"]
+
+#: Grid points per chunk (10 minutes at 6 Hz); results do not depend on it.
+CHUNK_SAMPLES = 3600
+#: Rows per record batch of the first pass.
+BATCH_ROWS = 65_536
+#: The value columns whose per-robot data the model's decisions need.
+VALUE_COLUMNS: tuple[str, ...] = ("v", "omega", "power", "gamma")
+#: The columns kept per chunk (what the model reads).
+KEPT: tuple[str, ...] = ("t_ns", *VALUE_COLUMNS, "moving", "d_l", "d_r", "d_s")
+
+
+class Chunk(NamedTuple):
+    """Grid points [k_start, k_stop) and the rows on them, sorted by (robot, t_ns)."""
+
+    k_start: int
+    k_stop: int
+    table: pd.DataFrame  # robot (categorical over all robots) + KEPT columns
+
+
+class TelemetryChunks:
+    """A telemetry Parquet file, validated and spilled into time chunks (module docstring).
+
+    Attributes:
+        path: the file.
+        meta: its ``aapd.*`` metadata.
+        robots: robot ids, sorted (the file's order).
+        k_first, k_last: the first and last grid index of any row.
+        has_data: column -> [robot] bool, any finite value.
+        first: column -> [robot] the first finite value (NaN if none).
+        n_rows: rows in the file.
+    """
+
+    def __init__(self, path: Path, chunk_samples: int) -> None:
+        self.path = path
+        self.chunk_samples = int(chunk_samples)
+        self.meta: dict[str, str] = {}
+        self.robots: list[str] = []
+        self.k_first = 0
+        self.k_last = -1
+        self.has_data: dict[str, np.ndarray] = {}
+        self.first: dict[str, np.ndarray] = {}
+        self.n_rows = 0
+        self._dir = Path(tempfile.mkdtemp(prefix="aapd-chunks-"))
+        self._files: dict[int, Path] = {}
+
+    @classmethod
+    def open(cls, path: Path | str, *, chunk_samples: int = CHUNK_SAMPLES) -> TelemetryChunks:
+        """Read and spill ``path`` (module docstring); close it (or use ``with``) after.
+
+        Raises:
+            TelemetryError: not a readable Parquet file, or it breaks the contract.
+        """
+        self = cls(Path(path), chunk_samples)
+        try:
+            self._spill()
+        except BaseException:
+            self.close()
+            raise
+        return self
+
+    def __enter__(self) -> TelemetryChunks:
+        return self
+
+    def __exit__(
+        self, kind: type[BaseException] | None, err: BaseException | None, tb: TracebackType | None
+    ) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Remove the spilled chunks."""
+        shutil.rmtree(self._dir, ignore_errors=True)
+
+    def _spill(self) -> None:
+        try:
+            pf = pq.ParquetFile(self.path)
+            md = pf.schema_arrow.metadata or {}
+            batches = pf.iter_batches(batch_size=BATCH_ROWS)
+            self.meta = {k.decode(): v.decode() for k, v in md.items() if k.startswith(b"aapd.")}
+            writers: dict[int, pa.ipc.RecordBatchStreamWriter] = {}
+            try:
+                for batch in batches:
+                    self._take(pa.Table.from_batches([batch]), writers)
+            finally:
+                for w in writers.values():
+                    w.close()
+        except (OSError, pa.ArrowException) as err:
+            msg = f"{self.path}: not a readable Parquet file ({err})"
+            raise TelemetryError(msg) from err
+        if self.n_rows:
+            self.k_first, self.k_last = int(self._kmin), int(self._kmax)
+        for col in VALUE_COLUMNS:
+            n = len(self.robots)
+            self.has_data[col] = np.array(self._has.get(col, [False] * n)[:n], dtype=bool)
+            self.first[col] = np.array(self._first.get(col, [np.nan] * n)[:n], dtype=np.float64)
+
+    _has: dict[str, list[bool]]
+    _first: dict[str, list[float]]
+    _kmin: int
+    _kmax: int
+    _last: tuple[str, int] | None
+
+    def _take(self, table: pa.Table, writers: dict[int, pa.ipc.RecordBatchStreamWriter]) -> None:
+        """Check one batch, update the whole-recording facts, spill its rows by chunk."""
+        try:
+            df = _from_arrow(table, COLUMNS)
+            validate(df)
+        except TelemetryError as err:
+            msg = f"{self.path}: not a telemetry table: {err}"
+            raise TelemetryError(msg) from err
+        if len(df) == 0:
+            return
+        if self.n_rows == 0:
+            self._has, self._first, self._last = {}, {}, None
+            self._kmin, self._kmax = np.iinfo(np.int64).max, np.iinfo(np.int64).min
+        names = np.asarray(df["robot"].cat.categories, dtype=object)[df["robot"].cat.codes]
+        t = df["t_ns"].to_numpy()
+        self._check_order(str(names[0]), int(t[0]))
+        self._last = (str(names[-1]), int(t[-1]))
+        starts = np.flatnonzero(np.r_[True, names[1:] != names[:-1]])
+        for s in starts:
+            if not self.robots or self.robots[-1] != names[s]:
+                self.robots.append(str(names[s]))
+        index = {r: i for i, r in enumerate(self.robots)}
+        codes = np.array([index[str(n)] for n in names[starts]], dtype=np.int32)
+        codes = np.repeat(codes, np.diff(np.r_[starts, len(df)]))
+        for col in VALUE_COLUMNS:
+            has, first = self._has.setdefault(col, []), self._first.setdefault(col, [])
+            while len(has) < len(self.robots):
+                has.append(False)
+                first.append(np.nan)
+            vals = df[col].to_numpy(dtype=np.float64, na_value=np.nan)
+            ok = np.isfinite(vals)
+            for i in np.unique(codes[ok]):
+                if not has[i]:
+                    has[i] = True
+                    first[i] = float(vals[ok & (codes == i)][0])
+        k = grid_index(t)
+        self._kmin, self._kmax = min(self._kmin, int(k.min())), max(self._kmax, int(k.max()))
+        self.n_rows += len(df)
+        cols = {"robot": pa.array(codes)} | {
+            c: pa.array(df[c].to_numpy(dtype=np.float64, na_value=np.nan))
+            if c not in ("t_ns", "moving")
+            else pa.array(df[c].to_numpy())
+            for c in KEPT
+        }
+        part = pa.table(cols)
+        bucket = k // self.chunk_samples
+        for b in np.unique(bucket):
+            b = int(b)
+            if b not in writers:
+                self._files[b] = self._dir / f"{b}.arrows"
+                writers[b] = pa.ipc.new_stream(str(self._files[b]), part.schema)
+            writers[b].write_table(part.filter(pa.array(bucket == b)))
+
+    def _check_order(self, robot: str, t_ns: int) -> None:
+        """The rows continue the previous batch's order (robot, then strictly later t)."""
+        if self._last is None:
+            return
+        last_robot, last_t = self._last
+        if robot == last_robot and t_ns <= last_t:
+            msg = "telemetry: column 't_ns' must increase strictly within each robot"
+        elif robot != last_robot and (robot < last_robot or robot in self.robots):
+            msg = "telemetry: column 'robot' must be sorted (rows ordered by robot, then t_ns)"
+        else:
+            return
+        msg = f"{self.path}: not a telemetry table: {msg}"
+        raise TelemetryError(msg)
+
+    def chunks(self) -> Iterator[Chunk]:
+        """The chunks from the first grid point to the last, in time order (none empty of
+        grid points; a chunk inside a gap has no rows)."""
+        if self.n_rows == 0:
+            return
+        c = self.chunk_samples
+        cats = pd.Index(self.robots, dtype=object)
+        for b in range(self.k_first // c, self.k_last // c + 1):
+            lo, hi = max(b * c, self.k_first), min((b + 1) * c, self.k_last + 1)
+            f = self._files.get(b)
+            if f is None:
+                data = {"robot": np.empty(0, dtype=np.int32)} | {
+                    k: np.empty(0, dtype=np.int64 if k == "t_ns" else bool if k == "moving"
+                                else np.float64)
+                    for k in KEPT
+                }  # fmt: skip
+            else:
+                with pa.OSFile(str(f), "rb") as src:
+                    tbl = pa.ipc.open_stream(src).read_all()
+                data = {k: tbl.column(k).to_numpy() for k in tbl.column_names}
+            order = np.lexsort((data["t_ns"], data["robot"]))
+            out = {k: v[order] for k, v in data.items()}
+            out["robot"] = pd.Categorical.from_codes(out["robot"], categories=cats)
+            yield Chunk(lo, hi, pd.DataFrame(out))
