@@ -58,6 +58,10 @@ __all__ = [
     "summary_rows",
 ]
 
+#: Streamed timeline rows gathered (whole robots) before they are written and summarised:
+#: fewer, larger pieces cost less per row (~30 MB in memory; an 8-h robot is 345,600).
+FLUSH_ROWS = 300_000
+
 #: Input metadata that describes the file, not the recording (not carried over).
 _FILE_KEYS = {"aapd.schema_version", "aapd.sample_rate_hz"}
 
@@ -161,6 +165,7 @@ def detect_files(
     force: bool = False,
     on_warning: Callable[[str], None] | None = None,
     progress: Progress | None = None,
+    stream: bool = True,
 ) -> DetectResult:
     """Run the model over recordings and write the detections timeline (module docstring).
 
@@ -175,13 +180,15 @@ def detect_files(
         force: replace existing outputs.
         on_warning: called with each model warning once the inputs have run.
         progress: wraps the iteration over the inputs.
+        stream: stream telemetry Parquet inputs (module docstring; False: read each
+            whole, as bags are; the same file either way).
 
     Raises:
         AapdError: an output exists, an input or the repertoire cannot be used.
     """
     check_writable(out, force=force)
     rep, want = open_repertoire(repertoire, order)
-    if annotate is None and all(is_telemetry_file(p) for p in inputs):
+    if stream and annotate is None and all(is_telemetry_file(p) for p in inputs):
         return _detect_streamed(
             inputs, out, rep, want, channel, config, force, on_warning, progress
         )
@@ -232,13 +239,23 @@ def _detect_streamed(
     with model_warnings(on_warning, said), timeline_writer(out, meta=meta, force=force) as put:
         for (path, run), cfg in items:
             chans = _channels(rep, channel)
+            pieces: list[pd.DataFrame] = []
 
-            def write(df: pd.DataFrame, put: Callable[[pd.DataFrame], None] = put) -> None:
-                put(df)
-                tally.add(df)
+            def flush(put: Callable[[pd.DataFrame], None] = put, pieces=pieces) -> None:
+                if pieces:
+                    df = concat_timelines(pieces)
+                    pieces.clear()
+                    put(df)
+                    tally.add(df)
+
+            def write(df: pd.DataFrame, flush=flush, pieces=pieces) -> None:
+                pieces.append(df)  # robots gathered up to FLUSH_ROWS rows, then written
+                if sum(len(p) for p in pieces) >= FLUSH_ROWS:
+                    flush()
 
             with TelemetryChunks.open(path) as src:
                 stream_detection(src, write, cfg, rep, chans, run)
+            flush()
     cfg = configs[0]
     rows = sorted(tally.robots, key=lambda r: (r["run"], r["robot"], r["channel"]))
     return DetectResult(

@@ -16,10 +16,11 @@ from aapd_tools.model.config import ModelConfig
 from aapd_tools.model.detect import concat_timelines, run_detection
 from aapd_tools.model.repertoire import build_repertoire
 from aapd_tools.model.stream import stream_detection
-from aapd_tools.model.timeline import read_timeline, write_timeline
+from aapd_tools.model.timeline import read_timeline
 from aapd_tools.telemetry import COLUMNS, _to_arrow, write_table
 from aapd_tools.telemetry_chunks import TelemetryChunks
-from aapd_tools.workflows.detect import detect_files, metrics_summary, summary_rows
+from aapd_tools.workflows import detect as wdetect
+from aapd_tools.workflows.detect import detect_files
 
 
 def _ragged(seed: int) -> pd.DataFrame:
@@ -74,20 +75,26 @@ def test_streamed_lpf_order1_equals_in_memory(ragged):
     pd.testing.assert_frame_equal(concat_timelines(pieces), ref)
 
 
-def test_detect_files_streams_to_the_same_file_and_summary(ragged, tmp_path):
-    tables, paths = ragged
+def test_detect_files_streams_to_the_same_file_and_summary(ragged, tmp_path, monkeypatch):
+    _, paths = ragged
     inputs = [paths[8], paths[3]]  # not in run order: the file keeps the input order
     res = detect_files(inputs, tmp_path / "det.parquet")
     assert res.timeline is None
+    ref = detect_files(inputs, tmp_path / "ref.parquet", stream=False)
+    assert ref.timeline is not None
     got, meta = read_timeline(tmp_path / "det.parquet")
-    ref = concat_timelines([run_detection(tables[s], run=f"rec{s}").timeline for s in (8, 3)])
-    write_timeline(ref, tmp_path / "ref.parquet", meta=meta)
-    want, _ = read_timeline(tmp_path / "ref.parquet")
+    want, ref_meta = read_timeline(tmp_path / "ref.parquet")
     pd.testing.assert_frame_equal(got, want)
-    assert res.rows == len(want)
-    assert res.robots == summary_rows(ref)
-    assert res.metrics == metrics_summary(ref)
-    assert pq.ParquetFile(tmp_path / "det.parquet").metadata.num_row_groups == 12
+    assert meta == ref_meta
+    assert res.rows == ref.rows == len(want)
+    assert res.robots == ref.robots and res.metrics == ref.metrics
+    assert res.metrics is not None and res.metrics["motor"]["tp_onsets"] > 0
+    assert pq.ParquetFile(tmp_path / "det.parquet").metadata.num_row_groups == 2  # one per run
+    monkeypatch.setattr(wdetect, "FLUSH_ROWS", 1)  # every robot written (and summed) alone
+    each = detect_files(inputs, tmp_path / "each.parquet")
+    assert pq.ParquetFile(tmp_path / "each.parquet").metadata.num_row_groups == 12
+    pd.testing.assert_frame_equal(read_timeline(tmp_path / "each.parquet")[0], want)
+    assert each.robots == ref.robots and each.metrics == ref.metrics
 
 
 def test_batches_out_of_order_across_batches_are_refused(ragged, tmp_path, monkeypatch):
