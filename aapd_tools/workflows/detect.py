@@ -7,7 +7,7 @@ copy of the input. `summary_rows` and `metrics_summary` shape what the command p
 
 Telemetry Parquet inputs (without ``--annotate``) stream: each is read in time chunks
 (`aapd_tools.telemetry_chunks`), detected chunk by chunk (`aapd_tools.model.stream`) and
-written one robot at a time, the summaries gathered per robot; the file is identical
+written in pieces of whole robots, the summaries gathered per piece; the file is identical
 to the in-memory pass, and memory does not grow with the duration
 (docs/decisions.md, "Streaming long recordings"). Bags are read whole.
 """
