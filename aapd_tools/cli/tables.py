@@ -86,7 +86,7 @@ def print_detect(res: Any) -> None:
     elif len(judged) < len(res.robots):
         say(f"{len(res.robots) - len(judged)} of {len(res.robots)} robot × channel pairs "
             "were not judged (too few computations).")  # fmt: skip
-    say(f"wrote {res.out} ({len(res.timeline)} rows, order {res.order}, "
+    say(f"wrote {res.out} ({res.rows} rows, order {res.order}, "
         f"{res.matching} matching)")  # fmt: skip
     if res.annotated is not None:
         a = res.annotated

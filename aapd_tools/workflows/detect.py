@@ -9,6 +9,12 @@ channel's computations and verdict, `aapd_tools.model.judged`) and `metrics_summ
 shape what the command prints. `detect_input` (one input through the model, its
 warnings logged, an error naming it), `span_s` and `judgement` are shared with the
 many-input form, which runs each input as its own job (`aapd_tools.workflows.batch`).
+
+Telemetry Parquet inputs (without ``--annotate``) stream
+(`aapd_tools.workflows.stream_detect`): each is read in time chunks, detected chunk by
+chunk and written in pieces of whole robots, the summaries gathered per piece; the file
+is identical to the in-memory pass, and memory does not grow with the duration
+(docs/decisions.md, "Streaming long recordings"). Bags are read whole.
 """
 
 from __future__ import annotations
@@ -24,6 +30,7 @@ import pandas as pd
 from aapd_tools.atomic import check_outputs
 from aapd_tools.errors import ModelError, OutputError
 from aapd_tools.ingest import load_topic_map
+from aapd_tools.ingest.load import is_telemetry_file
 from aapd_tools.model.config import ModelConfig, ModelWarning
 from aapd_tools.model.detect import concat_timelines, run_detection
 from aapd_tools.model.judged import judgement_lines, verdict
@@ -39,6 +46,7 @@ from aapd_tools.units import NS_PER_S, SAMPLE_PERIOD_S, samples_to_s
 from aapd_tools.vocab import ChannelSelection
 from aapd_tools.warnlog import LEGACY_KEYS, META_KEY, WarningLog
 from aapd_tools.workflows.inputs import InputRun, Progress, iter_runs
+from aapd_tools.workflows.stream_detect import Hooks, stream_files
 
 if TYPE_CHECKING:
     from aapd_tools.annotate import AnnotateResult
@@ -67,25 +75,27 @@ class DetectResult(NamedTuple):
         out: the detections file.
         order: the model order (the repertoire's, 0 without one).
         matching: the reading of Eq. (1) the model used.
-        timeline: the detections table written.
+        timeline: the detections table written (None when streamed: read the file).
         meta: its ``aapd.*`` metadata.
         robots: `summary_rows` of the timeline.
         metrics: `metrics_summary` of the timeline (None without ground truth).
         warnings: every warning of the run (reading, model, judgement, annotate), once each.
         judged: every robot × channel had enough computations to judge.
         annotated: what ``--annotate`` wrote (None without it).
+        rows: the rows written.
     """
 
     out: Path
     order: int
     matching: str
-    timeline: pd.DataFrame
+    timeline: pd.DataFrame | None
     meta: dict[str, str]
     robots: list[dict[str, Any]]
     metrics: dict[str, Any] | None
     warnings: list[str]
     judged: bool
     annotated: AnnotateResult | None
+    rows: int
 
 
 def open_repertoire(path: Path | None, order: int | None) -> tuple[Repertoire | None, int]:
@@ -196,6 +206,7 @@ def detect_files(
     force: bool = False,
     log: WarningLog | None = None,
     progress: Progress | None = None,
+    stream: bool = True,
 ) -> DetectResult:
     """Run the model over recordings and write the detections timeline (module docstring).
 
@@ -212,6 +223,8 @@ def detect_files(
         log: collects every warning (reading, model, judgement, annotate); a new one
             when None.
         progress: wraps the iteration over the inputs.
+        stream: stream telemetry Parquet inputs (module docstring; False: read each
+            whole, as bags are; the same file either way).
 
     Raises:
         AapdError: an output is refused, an input or the repertoire cannot be used.
@@ -224,6 +237,15 @@ def detect_files(
     tmap = load_topic_map(topic_map) if topic_map is not None else None
     rep, want = open_repertoire(repertoire, order)
     log = log if log is not None else WarningLog()
+    if stream and annotate is None and all(is_telemetry_file(p) for p in inputs):
+        hooks = Hooks(lambda metas, cfg: detections_meta(metas, cfg, want, rep, inputs),
+                      lambda: _channels(rep, channel), summary_rows, judgement)  # fmt: skip
+        got = stream_files(inputs, out, config, rep, log, hooks, force=force, progress=progress)
+        return DetectResult(
+            out, want, got.config.matching, None, got.meta, got.robots,
+            shape_metrics(got.summary) if got.summary is not None else None, log.lines,
+            all(r["judged"] for r in got.robots) and bool(got.robots), None, got.n_rows,
+        )  # fmt: skip
     timelines: list[pd.DataFrame] = []
     configs: list[ModelConfig] = []
     metas: list[dict[str, str]] = []
@@ -249,7 +271,7 @@ def detect_files(
     write_timeline(timeline, out, meta=meta | log.meta(), force=force)
     return DetectResult(
         out, want, cfg.matching, timeline, meta, rows, metrics_summary(timeline), log.lines,
-        all(r["judged"] for r in rows) and bool(rows), annotated,
+        all(r["judged"] for r in rows) and bool(rows), annotated, len(timeline),
     )  # fmt: skip
 
 

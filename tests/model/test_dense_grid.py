@@ -22,8 +22,9 @@ from aapd_tools.telemetry import grid_index, grid_ns
 det = sys.modules[run_detection.__module__]  # the module (the package re-exports `detect`)
 
 
-def _full_grid(table: pd.DataFrame, robots: list[str]):
+def _full_grid(table: pd.DataFrame, robots: list[str], k_range: tuple[int, int] | None = None):
     """The dense grid over every point from the first to the last row (the old one)."""
+    assert k_range is None  # the in-memory pass places the whole table
     codes = np.array([robots.index(str(r)) for r in table["robot"].astype(object)])
     k = grid_index(table["t_ns"].to_numpy())
     k0 = int(k.min())
