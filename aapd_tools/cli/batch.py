@@ -135,6 +135,7 @@ def detect_file_command(
     ``opts``: the model's and the detector's options (`detect_files`' keywords)."""
     from aapd_tools.atomic import check_outputs
     from aapd_tools.cli.tables import print_detect
+    from aapd_tools.model.timeline import read_timeline
     from aapd_tools.workflows.detect import detect_files
     from aapd_tools.workflows.golden import records, settings_of
 
@@ -148,13 +149,14 @@ def detect_file_command(
         print_detect(res)
     gpart: dict[str, Any] = {}
     if gold.golden is not None or gold.write is not None:
-        gpart = finish_golden(records(res.timeline), settings_of(res.meta), gold, loaded, log,
+        tl = res.timeline if res.timeline is not None else read_timeline(out)[0]  # streamed
+        gpart = finish_golden(records(tl), settings_of(res.meta), gold, loaded, log,
                               force=force, json_out=json_out)  # fmt: skip
     print_warnings(log)
     if json_out:
         print_json({"out": str(out), "detector": res.detector, "order": res.order,
                     "matching": res.matching,
-                    "robots": res.robots, "metrics": res.metrics, "rows": len(res.timeline),
+                    "robots": res.robots, "metrics": res.metrics, "rows": res.rows,
                     "judged": res.judged,
                     "annotate": res.annotated.to_dict() if res.annotated else None,
                     "warnings": log.lines, **gpart})  # fmt: skip

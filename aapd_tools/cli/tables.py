@@ -88,7 +88,7 @@ def print_detect(res: Any) -> None:
             "were not judged (too few computations).")  # fmt: skip
     how = (f"order {res.order}, {res.matching} matching" if res.detector == "aapd"
            else f"detector {res.detector}")  # fmt: skip
-    say(f"wrote {res.out} ({len(res.timeline)} rows, {how})")
+    say(f"wrote {res.out} ({res.rows} rows, {how})")
     if res.annotated is not None:
         a = res.annotated
         topics = len(a.to_dict()["detection_topics"])

@@ -12,6 +12,12 @@ training fingerprint (`aapd_tools.workflows.detectors.detector_meta`). `summary_
 `metrics_summary` shape what the command prints. `detect_input` (one input through the model, its
 warnings logged, an error naming it), `span_s` and `judgement` are shared with the
 many-input form, which runs each input as its own job (`aapd_tools.workflows.batch`).
+
+Telemetry Parquet inputs (without ``--annotate``) stream
+(`aapd_tools.workflows.stream_detect`): each is read in time chunks, detected chunk by
+chunk and written in pieces of whole robots, the summaries gathered per piece; the file
+is identical to the in-memory pass, and memory does not grow with the duration
+(docs/decisions.md, "Streaming long recordings"). Bags are read whole.
 """
 
 from __future__ import annotations
@@ -27,6 +33,7 @@ import pandas as pd
 from aapd_tools.atomic import check_outputs
 from aapd_tools.errors import ModelError, OutputError
 from aapd_tools.ingest import load_topic_map
+from aapd_tools.ingest.load import is_telemetry_file
 from aapd_tools.model.config import ModelConfig, ModelWarning
 from aapd_tools.model.detect import concat_timelines, run_detection
 from aapd_tools.model.detectors.aapd import AapdDetector
@@ -44,6 +51,7 @@ from aapd_tools.vocab import ChannelSelection, DetectorName
 from aapd_tools.warnlog import LEGACY_KEYS, META_KEY, WarningLog
 from aapd_tools.workflows.detectors import detector_meta, resolve_detector
 from aapd_tools.workflows.inputs import InputRun, Progress, iter_runs
+from aapd_tools.workflows.stream_detect import Hooks, stream_files
 
 if TYPE_CHECKING:
     from aapd_tools.annotate import AnnotateResult
@@ -75,26 +83,28 @@ class DetectResult(NamedTuple):
         out: the detections file.
         order: the model order (the repertoire's, 0 without one).
         matching: the reading of Eq. (1) the model used.
-        timeline: the detections table written.
+        timeline: the detections table written (None when streamed: read the file).
         meta: its ``aapd.*`` metadata.
         robots: `summary_rows` of the timeline.
         metrics: `metrics_summary` of the timeline (None without ground truth).
         warnings: every warning of the run (reading, model, judgement, annotate), once each.
         judged: every robot × channel had enough computations to judge.
         annotated: what ``--annotate`` wrote (None without it).
+        rows: the rows written.
         detector: the detector's name (aapd or a peer, `aapd_tools.model.detectors`).
     """
 
     out: Path
     order: int
     matching: str
-    timeline: pd.DataFrame
+    timeline: pd.DataFrame | None
     meta: dict[str, str]
     robots: list[dict[str, Any]]
     metrics: dict[str, Any] | None
     warnings: list[str]
     judged: bool
     annotated: AnnotateResult | None
+    rows: int
     detector: str = DetectorName.aapd.value
 
 
@@ -220,6 +230,7 @@ def detect_files(
     train: Sequence[Path] = (),
     model: Path | None = None,
     params: dict[str, Any] | None = None,
+    stream: bool = True,
 ) -> DetectResult:
     """Run the model over recordings and write the detections timeline (module docstring).
 
@@ -240,6 +251,8 @@ def detect_files(
         train: recordings to fit it on first (read with ``topic_map``).
         model: a fitted model file instead.
         params: the detector's parameters (``--set``; not with ``model``).
+        stream: stream telemetry Parquet inputs through the paper's model (module
+            docstring; False: read each whole, as bags are; the same file either way).
 
     Raises:
         AapdError: an output is refused, an input, the repertoire or the detector
@@ -256,6 +269,16 @@ def detect_files(
     det, rep, want = pick_detector(detector, train=train, model=model, rep=rep, want=want,
                                    order=order, config=config, params=params,
                                    topic_map=tmap, log=log)  # fmt: skip
+    if stream and det is None and annotate is None and all(map(is_telemetry_file, inputs)):
+        hooks = Hooks(lambda metas, cfg: detections_meta(metas, cfg, want, rep, inputs)
+                      | detector_meta(AapdDetector(config=cfg, repertoire=rep)),
+                      lambda: _channels(rep, channel), summary_rows, judgement)  # fmt: skip
+        got = stream_files(inputs, out, config, rep, log, hooks, force=force, progress=progress)
+        return DetectResult(
+            out, want, got.config.matching, None, got.meta, got.robots,
+            shape_metrics(got.summary) if got.summary is not None else None, log.lines,
+            all(r["judged"] for r in got.robots) and bool(got.robots), None, got.n_rows,
+        )  # fmt: skip
     timelines: list[pd.DataFrame] = []
     configs: list[ModelConfig] = []
     metas: list[dict[str, str]] = []
@@ -283,7 +306,7 @@ def detect_files(
     write_timeline(timeline, out, meta=meta | log.meta(), force=force)
     return DetectResult(
         out, want, cfg.matching, timeline, meta, rows, metrics_summary(timeline), log.lines,
-        all(r["judged"] for r in rows) and bool(rows), annotated,
+        all(r["judged"] for r in rows) and bool(rows), annotated, len(timeline),
         det.name if det is not None else DetectorName.aapd.value,
     )  # fmt: skip
 
