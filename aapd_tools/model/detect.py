@@ -185,6 +185,8 @@ def timeline_of(
 ) -> pd.DataFrame:
     """The detections table of ``comps`` over ``table`` (state held between computations)."""
     return _timeline(table, comps, channels, run)
+
+
 def _samples(
     table: pd.DataFrame,
     robots: list[str],
