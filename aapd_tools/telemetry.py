@@ -352,8 +352,11 @@ def _read(
     columns: tuple[Column, ...],
     what: str,
     renamed: dict[str, str] | None = None,
+    optional: tuple[str, ...] = (),
 ):
-    """Read a table file; ``renamed`` maps an old column name to its present one."""
+    """Read a table file; ``renamed`` maps an old column name to its present one.
+
+    ``optional``: nullable float columns a file may lack (read as null)."""
     path = Path(path)
     try:
         table = pq.read_table(path)
@@ -365,6 +368,9 @@ def _read(
         if old in names and new not in names:
             table = table.rename_columns([new if n == old else n for n in names])
             names = table.column_names
+    for name in optional:
+        if name not in names:
+            table = table.append_column(name, pa.nulls(table.num_rows, pa.float64()))
     try:
         df = _from_arrow(table, columns)
     except TelemetryError as err:

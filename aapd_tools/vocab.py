@@ -91,6 +91,13 @@ class Reduce(StrEnum):
     max = "max"
 
 
+class Residual(StrEnum):
+    """How Eq. (1)'s residual sums the differences in the Y admission u test."""
+
+    absolute = "absolute"  # Σ|p − q| (the default everywhere; docs/design.md §5)
+    signed = "signed"  # Σ(p − q), as Eq. (1) is printed (labelled variant, Y admission only)
+
+
 class Engine(StrEnum):
     """Compute engines: compiled numba kernels (default) or the numpy reference."""
 

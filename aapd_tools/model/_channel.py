@@ -13,6 +13,7 @@ import numpy as np
 from aapd_tools.model import kernels
 from aapd_tools.model.config import ModelConfig
 from aapd_tools.model.matching import specificity_batch
+from aapd_tools.model.paratopes import CHANNEL_COLUMNS
 from aapd_tools.model.repertoire import Repertoire
 from aapd_tools.vocab import Channel
 
@@ -61,8 +62,17 @@ class _Channel:
         else:
             self.y = np.zeros((1, self.dim, config.l))
             self.y_labels = np.array([], dtype=object)
+        # ΔP weighting variant: samples and Y are pre-scaled per dimension, so Eq. (1)'s
+        # residuals are weighted and the kernels stay unchanged; None = the paper's
+        self.w = self.cfg.dim_weights(tuple(dims), CHANNEL_COLUMNS.get(name, tuple(dims)))
+        if self.w is not None:
+            self.y = np.ascontiguousarray(self.y * self.w[:, None])
         self.yt = kernels.rows_layout(self.y)  # [dim, l, n_y] for kernels.spec_rows
         self.n_y = n_y
+
+    def unweigh(self, p: np.ndarray) -> np.ndarray:
+        """A copy of paratope(s) ``p`` [..., dim, l] in unweighted normalised units."""
+        return p.copy() if self.w is None else p / self.w[:, None]
 
     def reset(self, r: int) -> None:
         self.pos[r] = self.n[r] = self.since[r] = 0

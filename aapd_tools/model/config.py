@@ -17,6 +17,14 @@ TOML layout (every key optional, unknown keys refused)::
     window = { s = 5.0, g = 5, k = 0 }
     [similarity]
     s = 1.5
+
+Labelled variants beyond the paper (off by default; an option at its default is left
+out of `ModelConfig.to_dict`, so the paper's config, its hashes and every output's
+metadata stay exactly what they were)::
+
+    y_residual = "signed"         # Y admission u test with Eq. (1)'s signed sum
+    [motor]
+    weights = [1.0, 1.0, 2.0]     # per-dimension weights of (v, ω, ΔP) in Eq. (1)
 """
 
 from __future__ import annotations
@@ -29,9 +37,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from aapd_tools.errors import ConfigError
 from aapd_tools.tomlfile import load_toml
-from aapd_tools.vocab import Channel, Matching, Reduce, choices, parse
+from aapd_tools.vocab import Channel, Matching, Reduce, Residual, choices, parse
 
 __all__ = [
     "MATCHING_READINGS",
@@ -108,6 +118,10 @@ class ChannelConfig:
         k2: suppression gain, scaled to k̂2 = k2·9/N_others (§Multiple Degrading Robots
             & Varying Swarm Size).
         k3: constant decay per computation.
+        weights: per-dimension weights of Eq. (1)'s matching, in the channel's column
+            order (motor: v, ω, ΔP); empty (default) = unweighted, the paper's. A labelled
+            variant (§Degradation in a Single Robot: ΔP "may need greater weighting");
+            scaled to mean 1 so s keeps its meaning (docs/decisions.md, "ΔP weighting").
     """
 
     window: MatchParams = field(default_factory=lambda: MatchParams(4.0, 5, 0))
@@ -115,11 +129,35 @@ class ChannelConfig:
     k1: float = 0.24
     k2: float = 0.3
     k3: float = 1.2
+    weights: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
         _check_pos("k1", self.k1, strict=False)
         _check_pos("k2", self.k2, strict=False)
         _check_pos("k3", self.k3, strict=False)
+        if not isinstance(self.weights, list | tuple):
+            _fail(f"weights must be a list of numbers, got {self.weights!r}")
+        for w in self.weights:
+            _check_pos("weights", w)
+        object.__setattr__(self, "weights", tuple(float(w) for w in self.weights))
+
+    def dim_weights(
+        self, columns: tuple[str, ...], all_columns: tuple[str, ...]
+    ) -> np.ndarray | None:
+        """Weights [len(columns)] scaled to mean 1, or None when unweighted.
+
+        ``all_columns`` is the channel's full column order (the order of ``weights``);
+        a channel running on fewer columns (motor without power) keeps their weights.
+        """
+        if not self.weights:
+            return None
+        if len(self.weights) != len(all_columns):
+            _fail(f"weights has {len(self.weights)} values, the channel has "
+                  f"{len(all_columns)} dimensions {all_columns}")  # fmt: skip
+        w = np.array([self.weights[all_columns.index(c)] for c in columns], dtype=np.float64)
+        if np.all(w == w[0]):
+            return None  # equal weights scale to 1: the paper's matching
+        return w / w.mean()
         if not isinstance(self.window, MatchParams) or not isinstance(self.repertoire, MatchParams):
             _fail("window and repertoire must be MatchParams")
 
@@ -143,6 +181,9 @@ class ModelConfig:
         sample_rate_hz: f_s.
         matching: "joint" (default) or "per-dimension" reading of Eq. (1) (`Matching`).
         similarity_reduce: "mean" (Eq. (1)) or "max" over offsets, u test only (`Reduce`).
+        y_residual: "absolute" (default) or "signed" residuals in the u test of the Y
+            admission only (`Residual`; a labelled variant: docs/decisions.md,
+            "Signed Y admission").
         v_max: maximum linear speed (m/s), normalises v.
         axle_m: wheel separation a (m); ω_max = 2·v_max/a.
         dp_max: ΔP_max (fraction of P_max per s), normalises ΔP.
@@ -165,6 +206,7 @@ class ModelConfig:
     sample_rate_hz: int = 6
     matching: str = Matching.joint.value
     similarity_reduce: str = Reduce.mean.value
+    y_residual: str = Residual.absolute.value
     v_max: float = 0.22
     axle_m: float = 0.16
     dp_max: float = 1.0 / 300.0
@@ -187,6 +229,8 @@ class ModelConfig:
         object.__setattr__(self, "matching", parse(Matching, self.matching, "matching").value)
         reduce = parse(Reduce, self.similarity_reduce, "similarity_reduce").value
         object.__setattr__(self, "similarity_reduce", reduce)
+        resid = parse(Residual, self.y_residual, "y_residual").value
+        object.__setattr__(self, "y_residual", resid)
         for name in ("v_max", "axle_m", "dp_max", "r_max", "k2_reference"):
             _check_pos(name, getattr(self, name))
         _check_int("min_moving_others", self.min_moving_others, 1)
@@ -215,8 +259,20 @@ class ModelConfig:
         return self.motor if name == Channel.motor else self.sensor
 
     def to_dict(self) -> dict[str, Any]:
-        """Nested plain dict (the TOML layout); `from_dict` inverts it."""
-        return dataclasses.asdict(self)
+        """Nested plain dict (the TOML layout); `from_dict` inverts it.
+
+        Variant options at their default (off) are left out, so the paper's config
+        gives the same dict, JSON and hashes as before the variants existed.
+        """
+        out = dataclasses.asdict(self)
+        for key, off in _VARIANT_OFF.items():
+            if out.get(key) == off:
+                del out[key]
+        for ch in choices(Channel):
+            out[ch]["weights"] = list(out[ch]["weights"])
+            if not out[ch]["weights"]:
+                del out[ch]["weights"]
+        return out
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> ModelConfig:
@@ -269,6 +325,10 @@ class ModelConfig:
             "sample_rate_hz": self.sample_rate_hz,
         }
         return hashlib.sha256(json.dumps(enc, sort_keys=True).encode()).hexdigest()[:12]
+
+
+#: Top-level variant options and their "off" value (left out of `ModelConfig.to_dict`).
+_VARIANT_OFF: dict[str, Any] = {"y_residual": Residual.absolute.value}
 
 
 def _match_from(where: str, value: Any, base: MatchParams) -> MatchParams:

@@ -28,6 +28,7 @@ from aapd_tools.model.config import ModelConfig, ModelWarning
 from aapd_tools.model.monitor import Computation, Monitor
 from aapd_tools.model.paratopes import CHANNEL_COLUMNS, OPTIONAL_COLUMNS, fill_hold
 from aapd_tools.model.repertoire import Candidate, Repertoire
+from aapd_tools.model.severity import severity_of
 from aapd_tools.model.timeline import DETECTION_COLUMNS, empty_timeline
 from aapd_tools.telemetry import grid_index, grid_ns, validate
 from aapd_tools.vocab import Channel, Diagnosis, Engine
@@ -183,7 +184,8 @@ def run_detection(
         samples[col] = fill_hold(vals)
     samples["moving"] = table["moving"].to_numpy(dtype=bool)[safe] & present
     comps = monitor.feed(times, samples, present)
-    timeline = _timeline(table, comps, plan.channels, run)
+    d_est = severity_of(comps, monitor.robots, times, samples, present, config)
+    timeline = _timeline(table, comps, plan.channels, run, d_est)
     cands = _candidates(table, comps, run)
     return DetectionResult(timeline, cands, plan, comps)
 
@@ -243,7 +245,11 @@ def _candidates(table: pd.DataFrame, comps: list[Computation], run: str) -> list
 
 
 def _timeline(
-    table: pd.DataFrame, comps: list[Computation], channels: Sequence[str], run: str
+    table: pd.DataFrame,
+    comps: list[Computation],
+    channels: Sequence[str],
+    run: str,
+    d_est: dict[tuple[str, str, int], float] | None = None,
 ) -> pd.DataFrame:
     """Expand computations to one row per robot, channel and sample (state held)."""
     robots_col = table["robot"].to_numpy(dtype=object)
@@ -284,6 +290,8 @@ def _timeline(
             parts["n_populations"].append(held([c.n_populations for c in cs], 0, np.int64))
             parts["population_id"].append(held([c.population_id for c in cs], -1, np.int64))
             parts["x"].append(held([c.x for c in cs], np.nan, np.float64))
+            est = [(d_est or {}).get((robot, ch, c.t_ns), np.nan) for c in cs]
+            parts["d_est"].append(held(est, np.nan, np.float64))
             dg = np.array(
                 [-1 if c.diagnosis is None else _DIAG.get(c.diagnosis, -1) for c in cs] + [-1],
                 dtype=np.int32,
@@ -322,6 +330,7 @@ def _timeline(
     for c in ("n_populations", "population_id"):
         data[c] = np.concatenate(parts[c]).astype(np.int64)
     data["x"] = np.concatenate(parts["x"]).astype(np.float64)
+    data["d_est"] = np.concatenate(parts["d_est"]).astype(np.float64)
     data["diagnosis"] = cat(remap[diag], [_DIAG_NAMES[i] for i in used])
     for c in ("d_true", "d_l", "d_r", "d_s"):
         data[c] = np.concatenate(parts[c]).astype(np.float64)
@@ -340,6 +349,9 @@ def concat_timelines(frames: Sequence[pd.DataFrame]) -> pd.DataFrame:
             u = union_categoricals([f[col.name].array for f in frames], sort_categories=True)
             cats = pd.Index(np.asarray(u.categories, dtype=object), dtype=object)
             data[col.name] = pd.Categorical.from_codes(u.codes, categories=cats)
-        else:
-            data[col.name] = np.concatenate([f[col.name].to_numpy() for f in frames])
+        else:  # a table without an optional column (another detector's) gives nulls
+            data[col.name] = np.concatenate(
+                [f[col.name].to_numpy() if col.name in f else np.full(len(f), np.nan)
+                 for f in frames]
+            )  # fmt: skip
     return pd.DataFrame(data)

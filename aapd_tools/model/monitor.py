@@ -224,6 +224,9 @@ class Monitor:
             name: np.stack([norm[c] for c in ch.dims], axis=-1)  # [T, robot, dim]
             for name, ch in self._channels.items()
         }
+        for name, ch in self._channels.items():
+            if ch.w is not None:  # ΔP weighting variant (`ChannelConfig.weights`)
+                enc[name] = enc[name] * ch.w
         out: list[Computation] = []
         all_present = bool(present.all())
         t = 0
@@ -303,7 +306,7 @@ class Monitor:
             _frozen(ch.count),
             tuple(_frozen(ch.ids[r, :k]) for r, k in enumerate(n)),
             tuple(_frozen(ch.xs[r, :k]) for r, k in enumerate(n)),
-            tuple(_frozen(ch.pops[r, :k]) for r, k in enumerate(n)),
+            tuple(_frozen(ch.unweigh(ch.pops[r, :k])) for r, k in enumerate(n)),
         )
 
     def exclude(self, robot: str, channel: str) -> None:
@@ -443,7 +446,9 @@ class Monitor:
         above_idx = np.flatnonzero(xs > cfg.F)
         yb, ym = y_best[:m], y_max[:m]
         above = tuple(
-            Above(int(ch.ids[r, i]), float(xs[i]), ch.pops[r, i].copy(), int(yb[i]), float(ym[i]))
+            Above(
+                int(ch.ids[r, i]), float(xs[i]), ch.unweigh(ch.pops[r, i]), int(yb[i]), float(ym[i])
+            )
             for i in above_idx
         )
         detected = above_idx.size > 0

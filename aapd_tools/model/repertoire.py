@@ -45,7 +45,9 @@ from aapd_tools.errors import ModelError
 from aapd_tools.model import kernels
 from aapd_tools.model.config import MODEL_VERSION, ModelConfig
 from aapd_tools.model.diagnosis import label_from_truth
-from aapd_tools.vocab import Reduce
+from aapd_tools.model.paratopes import CHANNEL_COLUMNS
+from aapd_tools.model.signed import signed_admits
+from aapd_tools.vocab import Reduce, Residual
 
 __all__ = ["Candidate", "Repertoire", "build_repertoire", "leave_one_out"]
 
@@ -282,7 +284,6 @@ def build_repertoire(
         raise ModelError(msg)
     excluded = set(exclude_runs)
     channels = tuple(str(c) for c in channels)  # plain words (a Channel member is one)
-    sim = config.similarity
     use_max = config.similarity_reduce == Reduce.max
     accepted: dict[str, list[Candidate]] = {c: [] for c in channels}
     arrays: dict[str, np.ndarray] = {}
@@ -298,8 +299,7 @@ def build_repertoire(
             cums[ch] = np.zeros((16, p.shape[0], p.shape[1] + 1))
         cp = kernels.prefix(p)
         n = counts[ch]
-        if not kernels.admit(p, cp, arrays[ch], cums[ch], n, sim.s, sim.g, sim.k, config.u,
-                             config.joint, use_max):  # fmt: skip
+        if not _admits(p, cp, arrays[ch], cums[ch], n, config, ch, dims[ch], use_max):
             continue
         if n == arrays[ch].shape[0]:
             arrays[ch] = np.concatenate([arrays[ch], np.zeros_like(arrays[ch])])
@@ -339,6 +339,27 @@ def build_repertoire(
         encoding_hash=config.encoding_hash(),
         config=config.to_dict(),
     )
+
+
+def _admits(p, cp, members, cmembers, n, config, channel, dims, use_max) -> bool:
+    """The Y admission u test (Eq. (1), A = p) with the config's variants.
+
+    ΔP weighting (`ChannelConfig.weights`) scales both sides as the monitor does, so Y
+    keeps the unweighted paratopes; ``y_residual = "signed"`` sums signed differences
+    (`aapd_tools.model.signed`). Neither set: the paper's test, `kernels.admit`.
+    """
+    sim = config.similarity
+    w = config.channel(channel).dim_weights(tuple(dims), CHANNEL_COLUMNS[channel])
+    if config.y_residual == Residual.signed:
+        pw, mw = (p, members[:n]) if w is None else (p * w[:, None], members[:n] * w[:, None])
+        return signed_admits(pw, mw, s=sim.s, g=sim.g, k=sim.k, u=config.u, joint=config.joint,
+                             use_max=use_max)  # fmt: skip
+    if w is not None:
+        p = np.ascontiguousarray(p * w[:, None])
+        members = np.ascontiguousarray(members[:n] * w[:, None])
+        cp, cmembers = kernels.prefix(p), kernels.prefix(members)
+    return bool(kernels.admit(p, cp, members, cmembers, n, sim.s, sim.g, sim.k, config.u,
+                              config.joint, use_max))  # fmt: skip
 
 
 def leave_one_out(

@@ -10,8 +10,10 @@ of ``detected``); ``population_id`` and ``x`` name the strongest population abov
 Ground truth (``d_l``, ``d_r``, ``d_s`` and ``d_true`` = min(d_l, d_r) for motor, d_s
 for sensor: how much of the hardware is left, 1 = healthy) is copied from the telemetry
 so metrics and figures need only this file; it is null for real bags without ground
-truth. Files written before the column was named ``d_true`` call it ``severity``;
-`read_timeline` reads them under the new name.
+truth. ``d_est`` is the model's own estimate of that coefficient at detected computations
+(`aapd_tools.model.severity`), null while not detected. Files written before the
+column was named ``d_true`` call it ``severity``; `read_timeline` reads them under the
+new name (and files without ``d_est`` with it null).
 
 Parquet metadata: ``aapd.config`` (model config JSON), ``aapd.order``,
 ``aapd.repertoire`` (provenance JSON or ""), plus the input's ``aapd.*`` metadata.
@@ -58,6 +60,7 @@ DETECTION_COLUMNS: tuple[Column, ...] = (
     Column("population_id", "int64", False, "", "id of the strongest population > F, -1 if none"),
     Column("x", "float64", True, "", "population of that antibody (null if none)"),
     Column("diagnosis", "category", True, "", "left/right/both/false-positive/undiagnosed/sensor"),
+    Column("d_est", "float64", True, "", "estimated coefficient of the detected channel (held)"),
     Column(
         "d_true", "float64", True, "", "true coefficient: min(d_l, d_r) (motor) or d_s (sensor)"
     ),
@@ -65,6 +68,10 @@ DETECTION_COLUMNS: tuple[Column, ...] = (
     Column("d_r", "float64", True, "", "ground-truth right motor degradation"),
     Column("d_s", "float64", True, "", "ground-truth sensor degradation"),
 )
+
+
+#: Columns a file (or another detector's table) may lack: read as null.
+OPTIONAL_COLUMNS: tuple[str, ...] = ("d_est",)
 
 
 def empty_timeline() -> pd.DataFrame:
@@ -92,6 +99,7 @@ def write_timeline(
 
 def read_timeline(path: Path | str) -> tuple[pd.DataFrame, dict[str, str]]:
     """Read and validate a detections Parquet file; return (table, ``aapd.*`` metadata)."""
-    df, meta = _read(path, DETECTION_COLUMNS, "detections", renamed={"severity": "d_true"})
+    df, meta = _read(path, DETECTION_COLUMNS, "detections", renamed={"severity": "d_true"},
+                     optional=OPTIONAL_COLUMNS)  # fmt: skip
     validate_timeline(df)
     return df, meta

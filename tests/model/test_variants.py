@@ -1,0 +1,195 @@
+"""Labelled variants beyond the paper: ΔP weighting, signed Y admission, severity d_est."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from aapd_tools.errors import ConfigError
+from aapd_tools.model.config import ModelConfig
+from aapd_tools.model.detect import run_detection
+from aapd_tools.model.matching import specificity
+from aapd_tools.model.repertoire import build_repertoire
+from aapd_tools.model.severity import (
+    _F1,
+    motor_d_est,
+    sensor_d_est,
+    spearman_at_onsets,
+)
+from aapd_tools.model.signed import signed_admits
+from tests.model.synth import synthetic_table
+
+DIMS = {"motor": ("v", "omega", "power"), "sensor": ("gamma",)}
+
+
+# -- config -----------------------------------------------------------------------
+def test_paper_config_is_unchanged_by_the_variant_options():
+    cfg = ModelConfig()
+    assert cfg.config_hash() == "79cef2b93011"  # the hash before the variants existed
+    assert "y_residual" not in cfg.to_dict()
+    assert "weights" not in cfg.to_dict()["motor"]
+    assert cfg.motor.dim_weights(DIMS["motor"], DIMS["motor"]) is None
+
+
+def test_variant_options_round_trip_and_are_validated():
+    cfg = ModelConfig.from_dict({"motor": {"weights": [1, 1, 2]}, "y_residual": "signed"})
+    assert ModelConfig.from_dict(cfg.to_dict()) == cfg
+    assert cfg.config_hash() != ModelConfig().config_hash()
+    w = cfg.motor.dim_weights(DIMS["motor"], DIMS["motor"])
+    assert w is not None
+    np.testing.assert_allclose(w, [0.75, 0.75, 1.5])
+    # the motor channel without power keeps the weights of v and ω (equal: unweighted)
+    assert cfg.motor.dim_weights(("v", "omega"), DIMS["motor"]) is None
+    for bad in ({"motor": {"weights": [1, -1, 2]}}, {"motor": {"weights": "2"}},
+                {"y_residual": "sign"}):  # fmt: skip
+        with pytest.raises(ConfigError):
+            ModelConfig.from_dict(bad)
+    with pytest.raises(ConfigError, match="dimensions"):
+        ModelConfig.from_dict({"motor": {"weights": [1, 2]}}).motor.dim_weights(
+            DIMS["motor"], DIMS["motor"]
+        )
+
+
+# -- ΔP weighting -------------------------------------------------------------------
+def test_prescaled_matching_is_the_weighted_residual():
+    rng = np.random.default_rng(3)
+    p, q = rng.random((3, 30)), rng.random((3, 30))
+    w = np.array([0.75, 0.75, 1.5])
+    got = specificity(p * w[:, None], q * w[:, None], s=1.5, g=1, k=10, joint=True)
+    want = []
+    for o in range(11):
+        r = (w[:, None] * np.abs(p[:, o:] - q[:, : 30 - o])).sum(axis=1)  # [dim]
+        want.append(max(1.5 - r.mean(), 0.0))
+    assert got == pytest.approx(float(np.mean(want)), abs=1e-12)
+
+
+def test_weighted_detection_moves_and_keeps_unweighted_paratopes():
+    table = synthetic_table(seed=4, seconds=400)
+    base = run_detection(table, channels=("motor",))
+    cfg = ModelConfig.from_dict({"motor": {"weights": [1, 1, 3]}})
+    det = run_detection(table, cfg, channels=("motor",))
+    xs0 = [c.x for c in base.computations]
+    xs1 = [c.x for c in det.computations]
+    assert len(xs0) == len(xs1)
+    assert not np.allclose(np.nan_to_num(xs0), np.nan_to_num(xs1))
+    # candidates (for Y) are stored in the unweighted normalised units of the telemetry
+    assert det.candidates
+    c = det.candidates[0]
+    rows = table[table["robot"] == c.robot].reset_index(drop=True)
+    end = int(np.flatnonzero(rows["t_ns"].to_numpy() == c.t_ns)[0]) + 1
+    power = rows["power"].to_numpy()
+    hit = [np.allclose(c.paratope[2], power[e - 30 : e] / cfg.dp_max) for e in range(30, end + 1)]
+    assert any(hit)
+
+
+# -- signed Y admission -------------------------------------------------------------
+def _signed_m_loop(p, q, s, k, joint):
+    vals = []
+    for o in range(k + 1):
+        r = (p[:, o:] - q[:, : p.shape[1] - o]).sum(axis=1)
+        vals.append(max(s - r.mean(), 0.0) if joint else np.maximum(s - r, 0.0))
+    return float(np.mean(vals)) if joint else float(np.mean(np.mean(vals, axis=0)))
+
+
+@pytest.mark.parametrize("joint", [True, False])
+def test_signed_admission_matches_the_printed_sum(joint):
+    rng = np.random.default_rng(5)
+    p = rng.random((3, 30))
+    members = rng.random((6, 3, 30)) * 0.2 + p[None] * 0.8
+    ms = [_signed_m_loop(p, q, 1.5, 10, joint) for q in members]
+    for u in (min(ms) - 1e-6, max(ms) + 1e-6):
+        want = not any(m > u for m in ms)
+        got = signed_admits(p, members, s=1.5, g=1, k=10, u=u, joint=joint, use_max=False)
+        assert got == want
+    assert signed_admits(p, members[:0], s=1.5, g=1, k=10, u=0.1, joint=joint, use_max=False)
+
+
+def test_signed_y_admission_builds_a_smaller_y():
+    from aapd_tools.model.repertoire import Candidate
+
+    rng = np.random.default_rng(6)
+    base = rng.random((3, 30)) * 0.3 + 0.4
+    cands = [
+        Candidate(
+            "r",
+            "tb3_0",
+            "motor",
+            i,
+            i,
+            2.0,
+            base + 0.05 * rng.standard_normal((3, 30)),
+            0.5,
+            0.5,
+            1.0,
+        )
+        for i in range(40)
+    ]
+    kw = {"order": 1, "channels": ("motor",), "dims": {"motor": DIMS["motor"]}}
+    n_abs = build_repertoire(cands, config=ModelConfig(), **kw).size("motor")
+    signed = ModelConfig.from_dict({"y_residual": "signed"})
+    n_sig = build_repertoire(cands, config=signed, **kw).size("motor")
+    assert 1 <= n_sig < n_abs
+
+
+# -- severity ---------------------------------------------------------------------------
+def _speed(d):
+    return 1.0 / (1.0 + math.exp(-5.0 * (2.0 * d - 1.0))) / _F1
+
+
+@pytest.mark.parametrize("d", [0.2, 0.5, 0.7, 0.9, 1.0])
+def test_motor_d_est_inverts_the_wheel_speed(d):
+    cfg = ModelConfig()
+    rng = np.random.default_rng(7)
+    v = 0.2 + 0.01 * rng.standard_normal((300, 10))
+    omega = 0.05 * rng.standard_normal((300, 10))
+    v[:, 0] *= _speed(d)
+    omega[:, 0] *= _speed(d)
+    est = motor_d_est(v, omega, np.ones((300, 10), bool), 0, np.arange(1, 10), cfg)
+    assert est == pytest.approx(d, abs=0.05)
+    assert 0.0 <= est <= 1.0
+
+
+def test_sensor_d_est_from_gamma():
+    cfg = ModelConfig()
+    g = np.full(300, cfg.r_max)
+    assert sensor_d_est(g, cfg) == 1.0
+    g[40] = cfg.r_max * math.sqrt(0.6) * 1.01
+    assert sensor_d_est(g, cfg) == pytest.approx(0.6, abs=0.02)
+
+
+def test_d_est_is_in_the_detections_table_only_when_detected():
+    table = synthetic_table(seed=8, seconds=400)
+    tl = run_detection(table).timeline
+    det = tl["detected"].to_numpy()
+    est = tl["d_est"].to_numpy()
+    assert det.any()
+    assert np.isnan(est[~det]).all()
+    assert np.isfinite(est[det]).all()
+    assert ((est[det] >= 0) & (est[det] <= 1)).all()
+    # the crawling robot (d = 0.3 from 60 s) is estimated low on the motor channel
+    mot = tl[(tl["channel"] == "motor") & tl["detected"] & (tl["robot"] == "tb3_00")]
+    assert mot["d_est"].median() < 0.5
+
+
+def test_spearman_floor_on_seeded_runs():
+    """ρ(d_est, d_true) over TP onsets; seed 31 (not used to design the estimator)."""
+    from aapd_tools import sim
+    from aapd_tools.model.detect import concat_timelines
+
+    tls = []
+    for ch in ("motor", "sensor"):
+        res = sim.simulate("single-degrading", seed=31, replicates=6,
+                           overrides={"channel": ch})  # fmt: skip
+        tls += [run_detection(r.telemetry, channels=(ch,), run=f"{ch}{k}").timeline
+                for k, r in enumerate(res)]  # fmt: skip
+    tl = concat_timelines(tls)
+    rho = spearman_at_onsets(tl)
+    n = rho["n_motor"] + rho["n_sensor"]
+    assert n >= 4, rho
+    on = tl[tl["onset"] & (tl["d_true"] <= 0.75)]
+    assert on["d_est"].notna().all()
+    pooled = on["d_est"].rank().corr(on["d_true"].rank())
+    assert pooled >= 0.5, (rho, pooled)
+    assert (on["d_est"] - on["d_true"]).abs().median() <= 0.15
