@@ -30,7 +30,10 @@ FORBIDDEN = {
     "sim": ("model", "ingest", "annotate", "report", "reproduce", "workflows", "cli"),
     "ingest": ("sim", "model", "annotate", "report", "reproduce", "workflows", "cli"),
     "report": ("sim", "ingest", "rosio", "reproduce", "workflows", "cli"),
+    "tune": ("rosio", "ingest", "annotate", "workflows", "cli"),
 }
+for _low in ("rosio", "annotate", "model", "sim", "ingest", "report"):
+    FORBIDDEN[_low] += ("tune",)  # nothing below the tuner imports it
 OUTSIDE = re.compile(r"DESIGN\.md|aapd-paper\.tex|equ:[a-z_]|table:[A-Za-z0-9_]|fig:\d|alg_fo")
 
 FILES = sorted(PKG.rglob("*.py"))

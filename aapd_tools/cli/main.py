@@ -14,7 +14,16 @@ import sys
 import typer
 
 from aapd_tools import __version__
-from aapd_tools.cli import demo, detect, ingest, repertoire, report, reproduce, simulate
+from aapd_tools.cli import (
+    demo,
+    detect,
+    ingest,
+    repertoire,
+    report,
+    reproduce,
+    simulate,
+    tune,
+)
 
 __all__ = ["app", "main"]
 
@@ -27,7 +36,7 @@ app = typer.Typer(
 )
 
 #: Command modules, in the order they appear in --help.
-COMMAND_MODULES = (simulate, ingest, detect, repertoire, report, demo, reproduce)
+COMMAND_MODULES = (simulate, ingest, detect, repertoire, report, demo, reproduce, tune)
 
 
 def _version(value: bool) -> None:

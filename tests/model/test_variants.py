@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from synth import synthetic_table
 
 from aapd_tools.errors import ConfigError
 from aapd_tools.model.config import ModelConfig
@@ -19,7 +20,6 @@ from aapd_tools.model.severity import (
     spearman_at_onsets,
 )
 from aapd_tools.model.signed import signed_admits
-from tests.model.synth import synthetic_table
 
 DIMS = {"motor": ("v", "omega", "power"), "sensor": ("gamma",)}
 
