@@ -10,6 +10,7 @@ import typer
 from aapd_tools.cli.common import (
     bar,
     err_console,
+    fail,
     handle_errors,
     out_console,
     print_json,
@@ -35,6 +36,10 @@ def detect(
     ] = None,
     channel: Channels = ChannelSelection.both,
     config: Config = None,
+    profile: Annotated[
+        str,
+        typer.Option("--profile", help="paper (Table 1, default) or tuned (aapd tune)."),
+    ] = "paper",
     force: Force = False,
     json_out: Json = False,
     annotate: Annotated[
@@ -53,7 +58,12 @@ def detect(
     input it also prints Ψ_T, Ψ_F and δ.
     """
     from aapd_tools.cli.tables import detections_table, metrics_lines
+    from aapd_tools.model.profiles import profile_path
     from aapd_tools.workflows.detect import detect_files
+
+    if config is not None and profile != "paper":
+        raise fail("give --config or --profile, not both")
+    config = config if config is not None else profile_path(profile)
 
     res = detect_files(
         inputs, out, repertoire=repertoire, order=order, channel=channel, config=config,

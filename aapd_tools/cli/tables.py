@@ -36,12 +36,13 @@ def detections_table(rows: Iterable[Mapping[str, Any]]) -> Table:
     """``aapd detect``'s per run, robot and channel summary."""
     table = Table(title="detections")
     for col in ("run", "robot", "channel", "detections", "first onset (s)", "detected (s)",
-                "diagnosis"):  # fmt: skip
+                "diagnosis", "lowest d_est"):  # fmt: skip
         table.add_column(col)
     for r in rows:
         table.add_row(
             r["run"], r["robot"], r["channel"], str(r["detections"]),
             num(r["first_onset_s"], 1), num(r["time_detected_s"], 1), r["diagnosis"] or MISSING,
+            num(r.get("d_est"), 2),
         )  # fmt: skip
     return table
 
@@ -52,6 +53,7 @@ def metrics_lines(metrics: Mapping[str, Mapping[str, Any]]) -> list[str]:
         f"{ch}: Ψ_T {num(m['psi_t'])}  Ψ_F {num(m['psi_f'])}  "
         f"δ (TP onsets) {num(m['delta_tp'])}  δ (all) {num(m['delta_all'])}"
         "  (Ψ pooled over robots and runs, δ medians)"
+        + (f"  ρ(d_est, d_true) {num(m['d_est_rho'])}" if m.get("d_est_rho") is not None else "")
         for ch, m in metrics.items()
     ]
 

@@ -21,6 +21,7 @@ from aapd_tools.model.metrics import FIRST_COMPUTATION, MetricsConfig, jsonable
 from aapd_tools.report import figures, tables
 from aapd_tools.report.collect import ReportData, collect, metrics_document
 from aapd_tools.report.inputs import DetectionsInput, load_detections
+from aapd_tools.report.severity import severity_lines
 
 __all__ = ["MAX_TIMELINES", "ReportResult", "render_markdown", "summary_json", "write_report"]
 
@@ -144,6 +145,7 @@ def render_markdown(data: ReportData, figure_names: Sequence[str], timeline_note
         "",
         tables.robots_table(data),
         "",
+        *severity_lines(data.inputs, cfg.d0),
         "## Detections (onsets)",
         "",
         tables.onsets_table(data),

@@ -14,6 +14,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, NamedTuple
 
+import numpy as np
 import pandas as pd
 
 from aapd_tools.atomic import check_writable
@@ -22,6 +23,7 @@ from aapd_tools.model.config import ModelConfig, ModelWarning
 from aapd_tools.model.detect import concat_timelines, run_detection
 from aapd_tools.model.metrics import compute_metrics, has_ground_truth, jsonable
 from aapd_tools.model.repertoire import Repertoire
+from aapd_tools.model.severity import spearman_at_onsets
 from aapd_tools.model.timeline import write_timeline
 from aapd_tools.units import NS_PER_S, samples_to_s
 from aapd_tools.vocab import ChannelSelection
@@ -196,9 +198,19 @@ def summary_rows(timeline: pd.DataFrame) -> list[dict[str, Any]]:
                 "first_onset_s": float(on["t_ns"].iloc[0]) / NS_PER_S if len(on) else None,
                 "time_detected_s": samples_to_s(g["detected"].sum()),
                 "diagnosis": str(diag.mode().iloc[0]) if len(diag) else None,
+                "d_est": _lowest(g),
             }
         )
     return rows
+
+
+def _lowest(g: pd.DataFrame) -> float | None:
+    """The lowest severity estimate d_est over a group's detected rows (None if none)."""
+    if "d_est" not in g:
+        return None
+    est = g.loc[g["detected"].to_numpy(dtype=bool), "d_est"].to_numpy(dtype=np.float64)
+    est = est[np.isfinite(est)]
+    return float(est.min()) if est.size else None
 
 
 def metrics_summary(timeline: pd.DataFrame) -> dict[str, Any] | None:
@@ -206,6 +218,7 @@ def metrics_summary(timeline: pd.DataFrame) -> dict[str, Any] | None:
     if not has_ground_truth(timeline):
         return None
     out = {}
+    rho = spearman_at_onsets(timeline)  # severity: ρ(d_est, d_true) over TP onsets
     for ch, s in compute_metrics(timeline).summary.items():
         pooled = s.get("pooled", {})
         out[ch] = {
@@ -217,5 +230,6 @@ def metrics_summary(timeline: pd.DataFrame) -> dict[str, Any] | None:
             "delta_all": s.get("delta_all"),
             "tp_onsets": s.get("tp_onsets"),
             "fp_onsets": s.get("fp_onsets"),
+            "d_est_rho": rho.get(str(ch)),
         }
     return jsonable(out)

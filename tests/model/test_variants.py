@@ -193,3 +193,33 @@ def test_spearman_floor_on_seeded_runs():
     pooled = on["d_est"].rank().corr(on["d_true"].rank())
     assert pooled >= 0.5, (rho, pooled)
     assert (on["d_est"] - on["d_true"]).abs().median() <= 0.15
+
+
+def test_detect_profile_and_d_est_in_the_per_robot_table(tmp_path):
+    import json
+
+    from typer.testing import CliRunner
+
+    from aapd_tools.cli.main import app
+    from aapd_tools.telemetry import write_table
+
+    path = write_table(synthetic_table(seed=8, seconds=400), tmp_path / "run.parquet")
+    runner = CliRunner()
+    out = {}
+    for profile in ("paper", "tuned"):
+        r = runner.invoke(app, ["detect", str(path), "--out", str(tmp_path / f"{profile}.parquet"),
+                                "--profile", profile, "--json"])  # fmt: skip
+        assert r.exit_code == 0, r.stderr
+        out[profile] = json.loads(r.stdout)
+        assert all("d_est" in row for row in out[profile]["robots"])
+    est = [row["d_est"] for row in out["paper"]["robots"] if row["detections"]]
+    assert est and all(0.0 <= e <= 1.0 for e in est)
+    args = ["--profile", "tuned", "--config", str(tmp_path / "c.toml")]
+    bad = runner.invoke(app, ["detect", str(path), "--out", str(tmp_path / "x.parquet"), *args])
+    assert bad.exit_code == 2 and bad.stderr.startswith("error:")
+    from aapd_tools.report.inputs import load_detections
+    from aapd_tools.report.severity import severity_lines
+
+    lines = severity_lines(load_detections([tmp_path / "paper.parquet"]))
+    assert lines[0] == "## Severity (d_est)"
+    assert any(line.startswith("Spearman") for line in lines)

@@ -106,3 +106,17 @@ def test_cli_bad_objective_is_one_line(tmp_path):
     res = CliRunner().invoke(app, ["tune", "--objective", "speed", "--out", str(tmp_path / "t")])
     assert res.exit_code == 2
     assert res.stderr.strip().startswith("error:") and len(res.stderr.strip().splitlines()) == 1
+
+
+def test_profiles_paper_is_the_default_and_tuned_is_a_committed_config():
+    from aapd_tools.model.profiles import PROFILES, profile_config, profile_path
+
+    assert PROFILES == ("paper", "tuned")
+    assert profile_path("paper") is None
+    assert profile_config("paper") == ModelConfig()
+    tuned = profile_config("tuned")
+    assert tuned != ModelConfig()
+    text = profile_path("tuned").read_text(encoding="utf-8")
+    assert "aapd tune" in text and "held-out seed" in text  # provenance in its header
+    with pytest.raises(ConfigError, match="profile"):
+        profile_path("fast")

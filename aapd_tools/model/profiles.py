@@ -1,0 +1,34 @@
+"""Named parameter profiles of ``aapd detect --profile``: ``paper`` (default) and ``tuned``.
+
+``paper`` is Table 1's parameters (`ModelConfig()`); ``tuned`` is the committed config
+``aapd_tools/data/tuned.toml``, written by a real ``aapd tune`` run whose command, seeds
+and scores are in its header and in docs/design.md §5 ("Profiles").
+"""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+
+from aapd_tools.errors import ConfigError
+from aapd_tools.model.config import ModelConfig
+
+__all__ = ["PROFILES", "profile_config", "profile_path"]
+
+PROFILES = ("paper", "tuned")
+
+
+def profile_path(name: str) -> Path | None:
+    """The TOML of profile ``name`` (None for ``paper``: the defaults)."""
+    if name not in PROFILES:
+        msg = f"unknown profile {name!r} (choose from {', '.join(PROFILES)})"
+        raise ConfigError(msg)
+    if name == "paper":
+        return None
+    return Path(str(resources.files("aapd_tools") / "data" / f"{name}.toml"))
+
+
+def profile_config(name: str) -> ModelConfig:
+    """The `ModelConfig` of profile ``name``."""
+    path = profile_path(name)
+    return ModelConfig() if path is None else ModelConfig.from_toml(path)
