@@ -7,7 +7,6 @@ and scores are in its header and in docs/design.md §5 ("Profiles").
 
 from __future__ import annotations
 
-from importlib import resources
 from pathlib import Path
 
 from aapd_tools.errors import ConfigError
@@ -25,7 +24,7 @@ def profile_path(name: str) -> Path | None:
         raise ConfigError(msg)
     if name == "paper":
         return None
-    return Path(str(resources.files("aapd_tools") / "data" / f"{name}.toml"))
+    return Path(__file__).resolve().parents[1] / "data" / f"{name}.toml"  # package data
 
 
 def profile_config(name: str) -> ModelConfig:

@@ -94,6 +94,7 @@ def synthetic_timeline(
                 parts["n_populations"].append(np.where(k >= first_computation, 3, 0))
                 parts["population_id"].append(np.where(det, 7, -1))
                 parts["x"].append(np.where(det, 1.5, np.nan))
+                parts["d_est"].append(np.where(det, sev, np.nan))  # a perfect severity estimate
                 parts["diagnosis"].append(lab)
                 parts["d_true"].append(sev)
                 parts["d_l"].append(dl[ri, bi])
