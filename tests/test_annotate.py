@@ -56,7 +56,7 @@ def _expected(tl: pd.DataFrame, start: int) -> list[tuple]:
     for r in rows.itertuples(index=False):
         diag = "" if pd.isna(r.diagnosis) else str(r.diagnosis)
         out.append((f"/{r.robot}/aapd/detection", int(r.t_ns) + start, str(r.channel),
-                    bool(r.detected), bool(r.onset), float(r.x), diag))  # fmt: skip
+                    bool(r.detected), bool(r.onset), float(r.x), diag, float(r.d_est)))  # fmt: skip
     return sorted(out, key=lambda e: (e[0], e[1], e[2]))
 
 
@@ -69,7 +69,7 @@ def _decoded_detections(path: Path) -> list[tuple]:
         if topic.endswith("/aapd/detection"):
             stamp = d.header.stamp.sec * 1_000_000_000 + d.header.stamp.nanosec
             assert stamp == t
-            out.append((topic, t, d.channel, d.detected, d.onset, d.x, d.diagnosis))
+            out.append((topic, t, d.channel, d.detected, d.onset, d.x, d.diagnosis, d.d_est))
     return sorted(out, key=lambda e: (e[0], e[1], e[2]))
 
 
@@ -78,6 +78,7 @@ def _same(a: list[tuple], b: list[tuple]) -> None:
     for x, y in zip(a, b, strict=True):
         assert x[:5] == y[:5] and x[6] == y[6]
         assert (np.isnan(x[5]) and np.isnan(y[5])) or x[5] == y[5]
+        assert (np.isnan(x[7]) and np.isnan(y[7])) or x[7] == y[7]  # the severity estimate
 
 
 def test_mcap_input_copied_as_is_plus_detections(tmp_path, motor):

@@ -3,7 +3,8 @@
 One message per computation sample (the rows with ``computed``; every onset is one of
 them) of each (robot, channel) of one run, on ``/<robot>/aapd/detection``
 (`aapd_tools.rosio.well_known.DETECTION_SUFFIX`): ``channel`` (motor/sensor), ``detected``,
-``onset``, ``x`` (population of the strongest antibody above F; NaN when none) and
+``onset``, ``x`` (population of the strongest antibody above F; NaN when none), ``d_est``
+(the severity estimate, `aapd_tools.model.severity`; NaN when none) and
 ``diagnosis`` ("" when none), ``header.frame_id = "<robot>/base_footprint"`` (as the
 simulator's per-robot topics). Stamps (log time = publish time = ``header.stamp``) are
 ``start_ns + t_ns``: the bag's own clock, so the detections line up with the recorded
@@ -84,6 +85,10 @@ def detection_blocks(timeline: pd.DataFrame, start_ns: int) -> list[DetectionBlo
     detected = rows["detected"].to_numpy(dtype=bool)
     onset = rows["onset"].to_numpy(dtype=bool)
     x = rows["x"].to_numpy(dtype=np.float64, na_value=np.nan)
+    if "d_est" in rows:
+        d_est = rows["d_est"].to_numpy(dtype=np.float64, na_value=np.nan)
+    else:  # another detector's table without a severity estimate
+        d_est = np.full(len(rows), np.nan)
     key = pd.DataFrame({"r": robot, "c": channel, "d": diag})
     blocks = []
     for (r, c, d), idx in key.groupby(["r", "c", "d"], sort=True).indices.items():
@@ -93,7 +98,7 @@ def detection_blocks(timeline: pd.DataFrame, start_ns: int) -> list[DetectionBlo
             "cdr",
             {"header.frame_id": f"{r}/base_footprint", "channel": str(c), "diagnosis": str(d)},
         )
-        values = {"detected": detected[sel], "onset": onset[sel], "x": x[sel]}
+        values = {"detected": detected[sel], "onset": onset[sel], "x": x[sel], "d_est": d_est[sel]}
         data = lay.encode(sel.size, values, stamp_ns=t[sel])
         blocks.append(DetectionBlock(robot_topic(str(r), DETECTION_SUFFIX), t[sel], data))
     return blocks

@@ -104,6 +104,7 @@ AAPD_MSG_DEFS: dict[str, str] = {
         "bool detected\n"
         "bool onset\n"
         "float64 x\n"
+        "float64 d_est\n"
         "string diagnosis\n"
     ),
 }
