@@ -40,7 +40,10 @@ FORBIDDEN = {
     "report": ("sim", "ingest", "rosio", "reproduce", "workflows", "cli"),
     # executors run tasks; they warm the model and simulator kernels, and know no job
     "execute": ("ingest", "rosio", "annotate", "report", "reproduce", "workflows", "cli"),
+    "tune": ("rosio", "ingest", "annotate", "workflows", "cli"),
 }
+for _low in ("rosio", "annotate", "model", "sim", "ingest", "report", "execute"):
+    FORBIDDEN[_low] += ("tune",)  # nothing below the tuner imports it
 OUTSIDE = re.compile(r"DESIGN\.md|aapd-paper\.tex|equ:[a-z_]|table:[A-Za-z0-9_]|fig:\d|alg_fo")
 
 FILES = sorted(PKG.rglob("*.py"))

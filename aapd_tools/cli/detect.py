@@ -19,7 +19,7 @@ from aapd_tools.cli.options import (
     Recordings,
     TopicMapOption,
 )
-from aapd_tools.vocab import ChannelSelection
+from aapd_tools.vocab import ChannelSelection, Profile
 
 __all__ = ["detect", "register"]
 
@@ -49,6 +49,7 @@ def detect(
     ] = None,
     channel: Channels = ChannelSelection.both,
     config: Config = None,
+    profile: opt.ProfileOpt = Profile.paper,
     topic_map: TopicMapOption = None,
     force: Force = False,
     json_out: Json = False,
@@ -78,9 +79,16 @@ def detect(
     folder) each recording (files, folders of them, glob patterns) is its own run, in
     parallel, and DIR a Parquet dataset partitioned by run; a bad input is skipped (exit
     status 1). --golden exits 1 when a run's onsets or metrics moved from the golden file.
+    --profile tuned runs the committed aapd tune parameters instead of the paper's.
     """
     from aapd_tools.cli import batch
 
+    if config is not None and profile is not Profile.paper:
+        raise fail("give --config or --profile, not both")
+    if config is None:
+        from aapd_tools.model.profiles import profile_path
+
+        config = profile_path(profile)
     par = batch.Parallel(workers, executor, scheduler)
     gold = batch.GoldenOptions(golden, write_golden, golden_tolerance)
     model = {"repertoire": repertoire, "order": order, "channel": channel, "config": config,

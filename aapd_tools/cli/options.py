@@ -14,7 +14,7 @@ from typing import Annotated
 
 import typer
 
-from aapd_tools.vocab import ChannelSelection, ExecutorKind
+from aapd_tools.vocab import ChannelSelection, ExecutorKind, Profile
 
 __all__ = [
     "Bags",
@@ -29,6 +29,7 @@ __all__ = [
     "OutDir",
     "OutFile",
     "OutFileOrDir",
+    "ProfileOpt",
     "Recordings",
     "Scheduler",
     "TopicMapOption",
@@ -55,6 +56,17 @@ Config = Annotated[
     Path | None,
     typer.Option(
         "--config", metavar="AAPD.toml", help="Model parameters (TOML); default: the paper's."
+    ),
+]
+
+#: ``--profile``: a named parameter set (`aapd_tools.model.profiles`) when no ``--config``.
+ProfileOpt = Annotated[
+    Profile,
+    typer.Option(
+        "--profile",
+        metavar="paper|tuned",
+        help="Model parameters when no --config: paper (Table 1) or tuned (the committed "
+        "aapd tune result; docs/decisions.md, 'Tuned profile').",
     ),
 ]
 

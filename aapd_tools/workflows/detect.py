@@ -19,6 +19,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NamedTuple
 
+import numpy as np
 import pandas as pd
 
 from aapd_tools.atomic import check_outputs
@@ -34,6 +35,7 @@ from aapd_tools.model.metrics import (
     jsonable,
 )
 from aapd_tools.model.repertoire import Repertoire
+from aapd_tools.model.severity import spearman_at_onsets
 from aapd_tools.model.timeline import write_timeline
 from aapd_tools.units import NS_PER_S, SAMPLE_PERIOD_S, samples_to_s
 from aapd_tools.vocab import ChannelSelection
@@ -277,9 +279,19 @@ def summary_rows(
                 "first_onset_s": float(on["t_ns"].iloc[0]) / NS_PER_S if len(on) else None,
                 "time_detected_s": samples_to_s(g["detected"].sum()),
                 "diagnosis": str(diag.mode().iloc[0]) if len(diag) else None,
+                "d_est": _lowest(g),
             }
         )
     return rows
+
+
+def _lowest(g: pd.DataFrame) -> float | None:
+    """The lowest severity estimate d_est over a group's detected rows (None if none)."""
+    if "d_est" not in g:
+        return None
+    est = g.loc[g["detected"].to_numpy(dtype=bool), "d_est"].to_numpy(dtype=np.float64)
+    est = est[np.isfinite(est)]
+    return float(est.min()) if est.size else None
 
 
 def metrics_summary(timeline: pd.DataFrame) -> dict[str, Any] | None:
@@ -287,11 +299,14 @@ def metrics_summary(timeline: pd.DataFrame) -> dict[str, Any] | None:
     there is ground truth."""
     if not has_ground_truth(timeline):
         return None
-    return shape_metrics(compute_metrics(timeline).summary)
+    return shape_metrics(compute_metrics(timeline).summary, spearman_at_onsets(timeline))
 
 
-def shape_metrics(summary: dict[str, Any]) -> dict[str, Any]:
-    """`metrics_summary`'s shape of an `aapd_tools.model.metrics.summarise` result."""
+def shape_metrics(summary: dict[str, Any], rho: dict[str, float] | None = None) -> dict[str, Any]:
+    """`metrics_summary`'s shape of an `aapd_tools.model.metrics.summarise` result;
+    ``rho``: the severity figure ρ(d_est, d_true) over TP onsets per channel
+    (`aapd_tools.model.severity.spearman_at_onsets`)."""
+    rho = rho or {}
     out = {}
     for ch, s in summary.items():
         pooled = s.get("pooled", {})
@@ -306,5 +321,6 @@ def shape_metrics(summary: dict[str, Any]) -> dict[str, Any]:
             "fp_onsets": s.get("fp_onsets"),
             "psi_t_limit": s.get("psi_t_limit"),
             "psi_t_limit_curve": s.get("psi_t_limit_curve"),
+            "d_est_rho": rho.get(str(ch)),
         }
     return jsonable(out)
