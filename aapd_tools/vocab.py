@@ -25,7 +25,10 @@ __all__ = [
     "Label",
     "Maintenance",
     "Matching",
+    "Objective",
+    "Profile",
     "Reduce",
+    "Residual",
     "Scope",
     "choices",
     "parse",
@@ -113,6 +116,13 @@ class Scope(StrEnum):
     nearest = "nearest"
 
 
+class Residual(StrEnum):
+    """How Eq. (1)'s residual sums the differences in the Y admission u test."""
+
+    absolute = "absolute"  # Σ|p − q| (the default everywhere; docs/design.md §5)
+    signed = "signed"  # Σ(p − q), as Eq. (1) is printed (labelled variant, Y admission only)
+
+
 class Engine(StrEnum):
     """Compute engines: compiled numba kernels (default) or the numpy reference."""
 
@@ -125,6 +135,21 @@ class ExecutorKind(StrEnum):
 
     process = "process"  # a process pool on this machine (serial for one worker)
     dask = "dask"  # Dask distributed: a LocalCluster, or the cluster of --scheduler
+
+
+class Profile(StrEnum):
+    """Named parameter sets of ``aapd detect --profile`` (`aapd_tools.model.profiles`)."""
+
+    paper = "paper"  # Table 1 (the defaults)
+    tuned = "tuned"  # the committed `aapd tune` result (aapd_tools/data/tuned.toml)
+
+
+class Objective(StrEnum):
+    """What ``aapd tune`` maximises (`aapd_tools.tune.search.objective_value`)."""
+
+    delta = "delta"  # median δ_TP s.t. pooled Ψ_F ≤ 0.01 and median Ψ_T ≥ 0.8
+    fbeta = "fbeta"  # pooled F_β s.t. Ψ_F ≤ 0.01
+    latency = "latency"  # minus median latency s.t. Ψ_F ≤ 0.01
 
 
 class Fault(StrEnum):

@@ -49,7 +49,8 @@ def test_version_and_bare_help(capsys):
 def test_every_command_is_registered(capsys):
     code, out, _ = run(capsys, "--help")
     assert code == 0
-    for name in ("simulate", "ingest", "detect", "train-repertoire", "report", "demo", "reproduce"):
+    for name in ("simulate", "ingest", "detect", "train-repertoire", "report", "demo", "reproduce",
+                 "tune"):  # fmt: skip
         assert name in out
 
 

@@ -19,7 +19,7 @@ from aapd_tools.cli.options import (
     Recordings,
     TopicMapOption,
 )
-from aapd_tools.vocab import ChannelSelection, DetectorName
+from aapd_tools.vocab import ChannelSelection, DetectorName, Profile
 
 __all__ = ["detect", "register"]
 
@@ -49,6 +49,7 @@ def detect(
     ] = None,
     channel: Channels = ChannelSelection.both,
     config: Config = None,
+    profile: opt.ProfileOpt = Profile.paper,
     topic_map: TopicMapOption = None,
     force: Force = False,
     json_out: Json = False,
@@ -84,10 +85,12 @@ def detect(
     status 1). --golden exits 1 when a run's onsets or metrics moved from the golden file.
     --detector runs one of AAPD's peers instead, fitted once on --train recordings or
     loaded from --model (aapd fit); --set sets its parameters (not with --model).
+    --profile tuned runs the committed aapd tune parameters instead of the paper's.
     """
     from aapd_tools.cli import batch
     from aapd_tools.workflows.detectors import parse_settings
 
+    config = batch.profile_config_path(config, profile)
     par = batch.Parallel(workers, executor, scheduler)
     gold = batch.GoldenOptions(golden, write_golden, golden_tolerance)
     opts = {"repertoire": repertoire, "order": order, "channel": channel, "config": config,

@@ -45,7 +45,9 @@ DETECT_FOOTER = (
     "was flagged (held from one computation to the next; '–' where the model never "
     "ran); diagnosis: the sub-class of the matching learned paratope (left, right, both "
     "motors), 'undiagnosed' when the "
-    f"repertoire has none that matches, '{MISSING}' without detections or at order 0."
+    f"repertoire has none that matches, '{MISSING}' without detections or at order 0; "
+    "lowest d_est: the model's lowest estimate of how much of the motor or sensor is left "
+    f"(1 = healthy) while detected, '{MISSING}' when never detected."
 )
 
 
@@ -54,14 +56,14 @@ def detections_table(rows: Iterable[Mapping[str, Any]], min_computations: int = 
     table = Table(title="detections", caption=DETECT_FOOTER.format(min=min_computations),
                   caption_justify="left")  # fmt: skip
     for col in ("run", "robot", "channel", "computations", "verdict", "detections",
-                "first onset (s)", "detected (s)", "diagnosis"):  # fmt: skip
+                "first onset (s)", "detected (s)", "diagnosis", "lowest d_est"):  # fmt: skip
         table.add_column(col)
     for r in rows:
         table.add_row(
             r["run"], r["robot"], r["channel"], str(r["computations"]), r["verdict"],
             str(r["detections"]), num(r["first_onset_s"], 1),
             num(r["time_detected_s"] if r["computations"] else None, 1),  # never ran: –
-            r["diagnosis"] or MISSING,
+            r["diagnosis"] or MISSING, num(r.get("d_est"), 2),
         )  # fmt: skip
     return table
 
@@ -107,6 +109,7 @@ def metrics_lines(metrics: Mapping[str, Mapping[str, Any]]) -> list[str]:
         f"δ (TP onsets) {num(m['delta_tp'])}  δ (all) {num(m['delta_all'])}"
         "  (Ψ pooled over robots and runs, δ medians); earliness limit at δ_TP "
         f"{num(m.get('psi_t_limit'))} (median Ψ_T {num(m.get('psi_t_median'))})"
+        + (f"; ρ(d_est, d_true) {num(m['d_est_rho'])}" if m.get("d_est_rho") is not None else "")
         for ch, m in metrics.items()
     ]
 

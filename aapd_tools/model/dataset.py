@@ -33,7 +33,7 @@ import pyarrow.dataset as pads
 
 from aapd_tools.atomic import atomic_dir
 from aapd_tools.errors import TelemetryError
-from aapd_tools.model.timeline import DETECTION_COLUMNS, validate_timeline
+from aapd_tools.model.timeline import DETECTION_COLUMNS, OPTIONAL_COLUMNS, validate_timeline
 from aapd_tools.telemetry import _from_arrow, _read, _write
 
 __all__ = [
@@ -130,7 +130,7 @@ def read_dataset(root: Path) -> tuple[Any, list[dict[str, str]], list[str]]:
         raise TelemetryError(msg)
     tables, metas = [], []
     for part in parts:
-        df, meta = _read(part.path, _PART_COLUMNS, "detections")
+        df, meta = _read(part.path, _PART_COLUMNS, "detections", optional=OPTIONAL_COLUMNS)
         table = pa.Table.from_pandas(df, preserve_index=False)
         run = pa.DictionaryArray.from_arrays(
             pa.array([0] * len(df), type=pa.int32()), pa.array([part.run], type=pa.string())

@@ -22,6 +22,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NamedTuple
 
+import numpy as np
 import pandas as pd
 
 from aapd_tools.atomic import check_outputs
@@ -38,6 +39,7 @@ from aapd_tools.model.metrics import (
     jsonable,
 )
 from aapd_tools.model.repertoire import Repertoire
+from aapd_tools.model.severity import spearman_at_onsets
 from aapd_tools.model.timeline import write_timeline
 from aapd_tools.units import NS_PER_S, SAMPLE_PERIOD_S, samples_to_s
 from aapd_tools.vocab import ChannelSelection, DetectorName
@@ -325,6 +327,7 @@ def summary_rows(
     sums = timeline.groupby(keys, observed=True)[["detected", "computed"]].sum()  # one pass
     onsets = timeline[timeline["onset"]]
     by_key = dict(iter(onsets.groupby(keys, observed=True)))
+    low = _lowest(timeline, keys)
     for (run, robot, ch), n_detected, n_computed in zip(
         sums.index, sums["detected"].to_numpy(), sums["computed"].to_numpy(), strict=True
     ):
@@ -343,9 +346,19 @@ def summary_rows(
                 "first_onset_s": float(on["t_ns"].iloc[0]) / NS_PER_S if len(on) else None,
                 "time_detected_s": samples_to_s(n_detected),
                 "diagnosis": str(diag.mode().iloc[0]) if len(diag) else None,
+                "d_est": low.get((run, robot, ch)),
             }
         )
     return rows
+
+
+def _lowest(timeline: pd.DataFrame, keys: list[str]) -> dict[tuple, float | None]:
+    """The lowest severity estimate d_est over each group's detected rows (None if none)."""
+    if "d_est" not in timeline:
+        return {}
+    det = timeline[timeline["detected"].to_numpy(dtype=bool)]
+    low = det.groupby(keys, observed=True)["d_est"].min()  # NaN when none is finite
+    return {k: (float(v) if np.isfinite(v) else None) for k, v in low.items()}
 
 
 def metrics_summary(timeline: pd.DataFrame) -> dict[str, Any] | None:
@@ -353,11 +366,14 @@ def metrics_summary(timeline: pd.DataFrame) -> dict[str, Any] | None:
     there is ground truth."""
     if not has_ground_truth(timeline):
         return None
-    return shape_metrics(compute_metrics(timeline).summary)
+    return shape_metrics(compute_metrics(timeline).summary, spearman_at_onsets(timeline))
 
 
-def shape_metrics(summary: dict[str, Any]) -> dict[str, Any]:
-    """`metrics_summary`'s shape of an `aapd_tools.model.metrics.summarise` result."""
+def shape_metrics(summary: dict[str, Any], rho: dict[str, float] | None = None) -> dict[str, Any]:
+    """`metrics_summary`'s shape of an `aapd_tools.model.metrics.summarise` result;
+    ``rho``: the severity figure ρ(d_est, d_true) over TP onsets per channel
+    (`aapd_tools.model.severity.spearman_at_onsets`)."""
+    rho = rho or {}
     out = {}
     for ch, s in summary.items():
         pooled = s.get("pooled", {})
@@ -372,6 +388,7 @@ def shape_metrics(summary: dict[str, Any]) -> dict[str, Any]:
             "fp_onsets": s.get("fp_onsets"),
             "psi_t_limit": s.get("psi_t_limit"),
             "psi_t_limit_curve": s.get("psi_t_limit_curve"),
+            "d_est_rho": rho.get(str(ch)),
             **comparison_metrics(s),
         }
     return jsonable(out)

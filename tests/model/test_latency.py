@@ -24,6 +24,7 @@ def _timeline(d_true, detected, computed_every=300):
         "onset": onset, "n_populations": np.zeros(n, np.int64),
         "population_id": np.full(n, -1, np.int64), "x": np.full(n, np.nan),
         "diagnosis": pd.Categorical([None] * n, categories=["undiagnosed"]),
+        "d_est": np.full(n, np.nan),
         "d_true": np.asarray(d_true, float), "d_l": np.asarray(d_true, float),
         "d_r": np.asarray(d_true, float), "d_s": np.full(n, np.nan),
     }  # fmt: skip

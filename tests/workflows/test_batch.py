@@ -218,3 +218,27 @@ def test_a_peer_is_fitted_once_and_every_run_detected_with_it(bags, tmp_path):
     r3 = runner.invoke(app, ["detect", good[0], *peer, "--out", str(bags / "sensor-rosbag2")])
     assert r3.exit_code == 2 and "input" in r3.stderr, r3.output
     assert not (tmp_path / "new").exists()
+
+
+def test_profile_and_d_est_reach_the_dataset(bags, tmp_path):
+    from aapd_tools.model.profiles import profile_config
+
+    out = tmp_path / "det"
+    args = ["detect", str(bags / "motor.mcap"), "--out", str(out), "--workers", "1", "--json"]
+    r = runner.invoke(app, [*args, "--profile", "tuned"])
+    assert r.exit_code == 0, r.output
+    doc = json.loads(r.stdout)
+    summary = json.loads((out / "_summary.json").read_text(encoding="utf-8"))
+    assert summary["settings"]["config_hash"] == profile_config("tuned").config_hash()
+    robots = pd.read_csv(out / "_robots.csv")
+    hit = robots[robots["detections"] > 0]
+    assert len(hit) and hit["d_est"].between(0.0, 1.0).all()
+    assert robots.loc[robots["detections"] == 0, "d_est"].isna().all()
+    got = [row["d_est"] for row in doc["robots"]]
+    assert [g is None for g in got] == list(robots["d_est"].isna())
+    assert [g for g in got if g is not None] == pytest.approx(list(hit["d_est"]))
+    joined, _, _ = read_dataset(out)
+    assert joined["d_est"].notna().any()
+    assert all("d_est_rho" in m for m in doc["metrics"].values())
+    bad = runner.invoke(app, [*args, "--force", "--profile", "tuned", "--config", "c.toml"])
+    assert bad.exit_code == 2 and bad.stderr.startswith("error: ")

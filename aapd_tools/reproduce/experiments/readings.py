@@ -103,12 +103,15 @@ def robot_timeline(timeline: pd.DataFrame, label: str) -> pd.DataFrame:
     ``label``.
     """
     tl = timeline.sort_values(["run", "robot", "t_ns"], kind="stable")
+    if "d_est" not in tl:  # another detector's table: no severity estimate
+        tl = tl.assign(d_est=np.nan)
     keys = ["run", "robot", "t_ns"]
     g = tl.groupby(keys, observed=True, sort=True)
     m = g.agg(computed=("computed", "any"), detected=("detected", "any"), x=("x", "max"),
               d_l=("d_l", "first"), d_r=("d_r", "first"), d_s=("d_s", "first"),
               n_populations=("n_populations", "sum"),
-              population_id=("population_id", "max")).reset_index()  # fmt: skip
+              population_id=("population_id", "max"),
+              d_est=("d_est", "min")).reset_index()  # fmt: skip
     det = m["detected"].to_numpy(dtype=bool)
     same = (m["run"].to_numpy() == np.roll(m["run"].to_numpy(), 1)) & (
         m["robot"].to_numpy() == np.roll(m["robot"].to_numpy(), 1)
@@ -130,6 +133,7 @@ def robot_timeline(timeline: pd.DataFrame, label: str) -> pd.DataFrame:
             "population_id": m["population_id"].to_numpy(dtype=np.int64),
             "x": m["x"].to_numpy(dtype=float),
             "diagnosis": pd.Categorical([None] * len(m), categories=["undiagnosed"]),
+            "d_est": m["d_est"].to_numpy(dtype=float),  # the lowest of the channels'
             "d_true": low,
             "d_l": m["d_l"].to_numpy(dtype=float),
             "d_r": m["d_r"].to_numpy(dtype=float),

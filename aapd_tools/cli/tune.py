@@ -1,0 +1,110 @@
+"""``aapd tune``: search the model's parameters on training seeds (Optuna), write a config."""
+
+from __future__ import annotations
+
+import shlex
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from aapd_tools.cli.common import (
+    err_console,
+    fail,
+    handle_errors,
+    new_log,
+    out_console,
+    print_json,
+    print_warnings,
+)
+from aapd_tools.cli.manpage import AapdCommand
+from aapd_tools.cli.options import ExecutorOpt, Json, Scheduler, Workers
+from aapd_tools.vocab import Objective, choices
+
+__all__ = ["register"]
+
+
+@handle_errors
+def tune_command(
+    out: Annotated[
+        Path,
+        typer.Option(
+            "--out",
+            metavar="DIR",
+            help="The tune folder: new, empty, or one a tune wrote (resumed); a folder of "
+            "other things is refused.",
+        ),
+    ] = ...,  # type: ignore[assignment]
+    trials: Annotated[
+        int, typer.Option("--trials", metavar="N", help="Total trials (a rerun resumes).")
+    ] = 20,
+    objective: Annotated[
+        Objective,
+        typer.Option(
+            "--objective",
+            metavar="|".join(choices(Objective)),
+            help="delta: median δ_TP s.t. pooled Ψ_F ≤ 0.01 and median Ψ_T ≥ 0.8; fbeta: "
+            "pooled F_β s.t. Ψ_F ≤ 0.01; latency: median latency s.t. Ψ_F ≤ 0.01.",
+        ),
+    ] = Objective.delta,
+    quick: Annotated[
+        bool, typer.Option("--quick", help="4 training / 8 held-out replicates per channel.")
+    ] = False,
+    workers: Workers = None,
+    executor: ExecutorOpt = None,
+    scheduler: Scheduler = None,
+    seed: Annotated[int, typer.Option("--seed", metavar="S", help="TPE sampler seed.")] = 0,
+    train_seed: Annotated[
+        int, typer.Option("--train-seed", metavar="S", help="Training seed of the trials.")
+    ] = 1000,
+    held_out_seed: Annotated[
+        int, typer.Option("--held-out-seed", metavar="S", help="Held-out seed of the winner.")
+    ] = 9000,
+    json_out: Json = False,
+) -> None:
+    """Tune the AAPD parameters (the paper's granularity) on training seeds; write
+    DIR/tuned.toml (for aapd detect --config).
+
+    Also DIR/tuning.md (trials, best vs paper, train vs held-out, importances), figures,
+    tune.json and DIR/journal.log: rerun with the same --out to resume or extend (a
+    folder of other things is refused). The winner is scored once on the held-out seed.
+    """
+    from aapd_tools.execute import make_executor
+    from aapd_tools.tune.run import check_tune, tune
+
+    if workers is not None and workers < 1:
+        raise fail(f"--workers must be ≥ 1, got {workers}")
+    # every refusal before any work (the executor not started yet)
+    check_tune(out, trials=trials, objective=objective.value, quick=quick,
+               train_seed=train_seed, held_out_seed=held_out_seed, make=False)  # fmt: skip
+
+    def tick(number: int, value: float, feasible: bool) -> None:
+        err_console.print(f"trial {number}: {value:.3f}{' feasible' if feasible else ''}")
+
+    cmd = "aapd " + shlex.join(sys.argv[1:]) if sys.argv[1:] else "aapd tune"
+    log = new_log()
+    ex = make_executor(workers, kind=executor, scheduler=scheduler)
+    try:
+        summary = tune(out, trials=trials, objective=objective.value, quick=quick,
+                       executor=ex, seed=seed, train_seed=train_seed,
+                       held_out_seed=held_out_seed, advance=None if json_out else tick,
+                       command=cmd, log=log)  # fmt: skip
+    finally:
+        ex.close()
+    print_warnings(log)
+    if json_out:
+        print_json(summary)
+        return
+    out_console.print(
+        f"wrote {out / 'tuned.toml'} and {out / 'tuning.md'} (best: trial "
+        f"{summary['best_trial']} of {summary['trials']})",
+        markup=False, highlight=False,
+    )  # fmt: skip
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``aapd tune`` to the application."""
+    app.command(
+        "tune", cls=AapdCommand, short_help="Search the model's parameters (Optuna, held out)."
+    )(tune_command)
