@@ -32,6 +32,7 @@ __all__ = [
     "exit_on_drift",
     "finish_golden",
     "ingest_many_command",
+    "profile_config_path",
     "wants_dataset",
 ]
 
@@ -44,6 +45,17 @@ def _skipped(run: dict[str, Any]) -> str:
     """``skipped INPUT: why`` (the input named once)."""
     why = str(run["error"])
     return f"skipped {why}" if why.startswith(run["input"]) else f"skipped {run['input']}: {why}"
+
+
+def profile_config_path(config: Path | None, profile: str) -> Path | None:
+    """``--config`` or else ``--profile``'s TOML (None: the paper's); both given refused."""
+    if config is not None and profile != "paper":
+        raise fail("give --config or --profile, not both")
+    if config is not None:
+        return config
+    from aapd_tools.model.profiles import profile_path
+
+    return profile_path(profile)
 
 
 def wants_dataset(out: Path) -> bool:

@@ -17,7 +17,17 @@ from typing import Any
 import typer
 
 from aapd_tools import __version__
-from aapd_tools.cli import demo, detect, fit, ingest, repertoire, report, reproduce, simulate
+from aapd_tools.cli import (
+    demo,
+    detect,
+    fit,
+    ingest,
+    repertoire,
+    report,
+    reproduce,
+    simulate,
+    tune,
+)
 
 __all__ = ["app", "main"]
 
@@ -33,7 +43,7 @@ app = typer.Typer(
 )
 
 #: Command modules, in the order they appear in --help.
-COMMAND_MODULES = (simulate, ingest, detect, fit, repertoire, report, demo, reproduce)
+COMMAND_MODULES = (simulate, ingest, detect, fit, repertoire, report, demo, reproduce, tune)
 
 
 def _version(value: bool) -> None:

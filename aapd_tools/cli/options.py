@@ -14,7 +14,7 @@ from typing import Annotated
 
 import typer
 
-from aapd_tools.vocab import ChannelSelection, DetectorName, ExecutorKind
+from aapd_tools.vocab import ChannelSelection, DetectorName, ExecutorKind, Profile
 
 __all__ = [
     "Bags",
@@ -31,6 +31,7 @@ __all__ = [
     "OutDir",
     "OutFile",
     "OutFileOrDir",
+    "ProfileOpt",
     "Recordings",
     "Scheduler",
     "Settings",
@@ -59,6 +60,17 @@ Config = Annotated[
     Path | None,
     typer.Option(
         "--config", metavar="AAPD.toml", help="Model parameters (TOML); default: the paper's."
+    ),
+]
+
+#: ``--profile``: a named parameter set (`aapd_tools.model.profiles`) when no ``--config``.
+ProfileOpt = Annotated[
+    Profile,
+    typer.Option(
+        "--profile",
+        metavar="paper|tuned",
+        help="Model parameters when no --config: paper (Table 1) or tuned (the committed "
+        "aapd tune result; docs/decisions.md, 'Tuned profile').",
     ),
 ]
 

@@ -33,6 +33,7 @@ from aapd_tools.model.paratopes import (
     fill_hold,
 )
 from aapd_tools.model.repertoire import Candidate, Repertoire
+from aapd_tools.model.severity import severity_of
 from aapd_tools.model.timeline import DETECTION_COLUMNS, empty_timeline
 from aapd_tools.telemetry import grid_index, grid_ns, validate
 from aapd_tools.vocab import Channel, Diagnosis, Engine, Scope
@@ -183,7 +184,8 @@ def dense_grid(table: pd.DataFrame, robots: list[str]) -> tuple[np.ndarray, np.n
 def timeline_of(
     table: pd.DataFrame, comps: list[Computation], channels: Sequence[str], run: str
 ) -> pd.DataFrame:
-    """The detections table of ``comps`` over ``table`` (state held between computations)."""
+    """The detections table of ``comps`` over ``table`` (state held between computations);
+    ``d_est`` is null (the detectors' peers estimate no severity)."""
     return _timeline(table, comps, channels, run)
 
 
@@ -271,8 +273,10 @@ def run_detection(
     for ch, out in plan.excluded.items():
         for r in out:
             monitor.exclude(r, ch)
-    comps = monitor.feed(*_samples(table, robots, scope=config.suppression_scope))
-    timeline = _timeline(table, comps, plan.channels, run)
+    times, samples, present = _samples(table, robots, scope=config.suppression_scope)
+    comps = monitor.feed(times, samples, present)
+    d_est = severity_of(comps, monitor.robots, times, samples, present, config)
+    timeline = _timeline(table, comps, plan.channels, run, d_est)
     cands = _candidates(table, comps, run) if candidates else []
     return DetectionResult(timeline, cands, plan, comps)
 
@@ -332,11 +336,15 @@ def _candidates(table: pd.DataFrame, comps: list[Computation], run: str) -> list
 
 
 def _timeline(
-    table: pd.DataFrame, comps: list[Computation], channels: Sequence[str], run: str
+    table: pd.DataFrame,
+    comps: list[Computation],
+    channels: Sequence[str],
+    run: str,
+    d_est: dict[tuple[str, str, int], float] | None = None,
 ) -> pd.DataFrame:
     """Expand computations to one row per robot, channel and sample (state held)."""
     names = sorted(str(r) for r in table["robot"].cat.remove_unused_categories().cat.categories)
-    parts = timeline_parts(table, comps, channels, names)
+    parts = timeline_parts(table, comps, channels, names, d_est=d_est)
     return assemble_timeline(parts, run, names, channels)
 
 
@@ -346,11 +354,14 @@ def timeline_parts(
     channels: Sequence[str],
     names: Sequence[str],
     held: dict[tuple[str, str], Computation] | None = None,
+    d_est: dict[tuple[str, str, int], float] | None = None,
 ) -> dict[str, list[np.ndarray]]:
     """The timeline's columns for ``table``'s rows, per robot and channel (code arrays).
 
     ``held`` (robot, channel) -> the latest computation before the table (streaming:
-    its state holds into the table's first rows); updated in place.
+    its state holds into the table's first rows); updated in place. ``d_est``
+    (robot, channel, t_ns) -> the severity estimate of a detected computation
+    (`aapd_tools.model.severity.severity_of`; the held one's too).
     """
     robots_col = table["robot"].to_numpy(dtype=object)
     t_all = table["t_ns"].to_numpy()
@@ -395,6 +406,8 @@ def timeline_parts(
             parts["n_populations"].append(held_col([c.n_populations for c in cs], 0, np.int64))
             parts["population_id"].append(held_col([c.population_id for c in cs], -1, np.int64))
             parts["x"].append(held_col([c.x for c in cs], np.nan, np.float64))
+            est = [(d_est or {}).get((robot, ch, c.t_ns), np.nan) for c in cs]
+            parts["d_est"].append(held_col(est, np.nan, np.float64))
             dg = np.array(
                 [-1 if c.diagnosis is None else _DIAG.get(c.diagnosis, -1) for c in cs] + [-1],
                 dtype=np.int32,
@@ -441,6 +454,7 @@ def assemble_timeline(
     for c in ("n_populations", "population_id"):
         data[c] = np.concatenate(parts[c]).astype(np.int64)
     data["x"] = np.concatenate(parts["x"]).astype(np.float64)
+    data["d_est"] = np.concatenate(parts["d_est"]).astype(np.float64)
     data["diagnosis"] = cat(remap[diag], [_DIAG_NAMES[i] for i in used])
     for c in ("d_true", "d_l", "d_r", "d_s"):
         data[c] = np.concatenate(parts[c]).astype(np.float64)
@@ -459,6 +473,9 @@ def concat_timelines(frames: Sequence[pd.DataFrame]) -> pd.DataFrame:
             u = union_categoricals([f[col.name].array for f in frames], sort_categories=True)
             cats = pd.Index(np.asarray(u.categories, dtype=object), dtype=object)
             data[col.name] = pd.Categorical.from_codes(u.codes, categories=cats)
-        else:
-            data[col.name] = np.concatenate([f[col.name].to_numpy() for f in frames])
+        else:  # a table without an optional column (another detector's) gives nulls
+            data[col.name] = np.concatenate(
+                [f[col.name].to_numpy() if col.name in f else np.full(len(f), np.nan)
+                 for f in frames]
+            )  # fmt: skip
     return pd.DataFrame(data)

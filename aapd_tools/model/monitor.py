@@ -216,6 +216,9 @@ class Monitor:
             name: np.stack([norm[c] for c in ch.dims], axis=-1)  # [T, robot, dim]
             for name, ch in self._channels.items()
         }
+        for name, ch in self._channels.items():
+            if ch.w is not None:  # ΔP weighting variant (`ChannelConfig.weights`)
+                enc[name] = enc[name] * ch.w
         out: list[Computation] = []
         all_present = bool(present.all())
         t = 0
@@ -296,7 +299,7 @@ class Monitor:
             _frozen(ch.count),
             tuple(_frozen(ch.ids[r, :k]) for r, k in enumerate(n)),
             tuple(_frozen(ch.xs[r, :k]) for r, k in enumerate(n)),
-            tuple(_frozen(ch.pops[r, :k]) for r, k in enumerate(n)),
+            tuple(_frozen(ch.unweigh(ch.pops[r, :k])) for r, k in enumerate(n)),
         )
 
     def exclude(self, robot: str, channel: str) -> None:

@@ -45,6 +45,7 @@ from aapd_tools.model.detect import (
 )
 from aapd_tools.model.monitor import Computation, Monitor
 from aapd_tools.model.repertoire import Repertoire
+from aapd_tools.model.severity import severity_of
 from aapd_tools.vocab import Channel, Engine
 
 __all__ = ["ChunkSource", "stream_detection"]
@@ -64,8 +65,33 @@ class ChunkSource(Protocol):
 #: Spilled columns of one robot's timeline rows (everything but ``run``).
 _SPILL = (
     "robot", "channel", "t_ns", "computed", "detected", "onset", "n_populations",
-    "population_id", "x", "_diag", "d_true", "d_l", "d_r", "d_s",
+    "population_id", "x", "d_est", "_diag", "d_true", "d_l", "d_r", "d_s",
 )  # fmt: skip
+
+_Window = tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]
+
+
+def _severity(
+    comps: Sequence[Computation], robots: Sequence[str], chunk: _Window,
+    tail: _Window | None, config: ModelConfig, est: dict[tuple[str, str, int], float],
+) -> _Window:  # fmt: skip
+    """Add the chunk's detected computations' d_est to ``est``; return the new tail.
+
+    `severity_of` reads the |W| grid points up to each computation, on the grid of
+    points where some robot has a row (the in-memory grid, `_dense`): the chunk's
+    points with a row, after the previous chunks' last |W| such points (``tail``).
+    """
+    times, samples, present = chunk
+    keep = present.any(axis=1)
+    cols = ("v", "omega", "gamma", "moving")
+    t, s, p = times[keep], {c: samples[c][keep] for c in cols}, present[keep]
+    if tail is not None:
+        t = np.concatenate([tail[0], t])
+        s = {c: np.concatenate([tail[1][c], s[c]]) for c in cols}
+        p = np.concatenate([tail[2], p])
+    est.update(severity_of(comps, robots, t, s, p, config))
+    n = config.window_len
+    return t[-n:], {c: v[-n:] for c, v in s.items()}, p[-n:]
 
 
 def stream_detection(
@@ -110,15 +136,18 @@ def stream_detection(
             monitor.exclude(r, ch)
     carry = {c: np.array(v, dtype=np.float64) for c, v in source.first.items()}
     held: dict[tuple[str, str], Computation] = {}
+    est: dict[tuple[str, str, int], float] = {}
+    tail: _Window | None = None
     folder = Path(tempfile.mkdtemp(prefix="aapd-timeline-"))
     try:
         spill = _Spill(folder, len(robots))
         try:
             for k_start, k_stop, table in source.chunks():
-                comps = monitor.feed(
-                    *_samples(table, robots, (k_start, k_stop), carry, config.suppression_scope)
-                )
-                spill.add(timeline_parts(table, comps, plan.channels, robots, held))
+                scope = config.suppression_scope
+                chunk = _samples(table, robots, (k_start, k_stop), carry, scope)
+                comps = monitor.feed(*chunk)
+                tail = _severity(comps, monitor.robots, chunk, tail, config, est)
+                spill.add(timeline_parts(table, comps, plan.channels, robots, held, est))
         finally:
             spill.close()
         for i in range(len(robots)):

@@ -59,6 +59,7 @@ from aapd_tools.model.detectors import AapdDetector
 from aapd_tools.model.earliness import PROFILE_COLUMNS
 from aapd_tools.model.metrics import ONSET_COLUMNS, ROW_COLUMNS, compute_metrics, summarise
 from aapd_tools.model.repertoire import Repertoire
+from aapd_tools.model.severity import spearman_at_onsets
 from aapd_tools.vocab import ChannelSelection
 from aapd_tools.warnlog import WarningLog
 from aapd_tools.workflows.detect import (
@@ -98,6 +99,9 @@ SUMMARY = "_summary.json"
 ROBOTS = "_robots.csv"
 #: The ``format`` of a detections dataset's ``_summary.json``.
 FORMAT = "aapd-detections-dataset/1"
+#: The onset columns a run returns for the pooled severity figure (`spearman_at_onsets`;
+#: docs/decisions.md, "Variants through the front door").
+SEVERITY_COLUMNS = ("onset", "channel", "d_true", "d_est")
 
 
 @dataclass(frozen=True)
@@ -190,6 +194,7 @@ def _detect(job: DetectJob, log: WarningLog) -> dict[str, Any]:
         "truth": bool(m.ground_truth),
         "robots": robots,
         "golden": run_record(tl, m),
+        "severity": tl.loc[tl["onset"].to_numpy(dtype=bool), list(SEVERITY_COLUMNS)],
         "settings": {
             "order": job.order,
             "matching": cfg.matching,
@@ -322,7 +327,8 @@ def _pooled(ok: list[dict[str, Any]]) -> dict[str, Any] | None:
     rows = _frame([r["metric_rows"] for r in ok], ROW_COLUMNS)
     onsets = _frame([r["onsets"] for r in ok], ONSET_COLUMNS)
     limit = _frame([r["limit"] for r in ok], PROFILE_COLUMNS)
-    return shape_metrics(summarise(rows, onsets, None, limit))
+    sev = _frame([r["severity"] for r in ok], SEVERITY_COLUMNS)
+    return shape_metrics(summarise(rows, onsets, None, limit), spearman_at_onsets(sev))
 
 
 def detect_many(
@@ -397,9 +403,9 @@ def detect_many(
     return _finish(root, results, force=force, pre=pre.lines, detector=desc)
 
 
-#: The columns of ``_robots.csv`` (`summary_rows`).
+#: The columns of ``_robots.csv`` (`summary_rows`; d_est: the lowest severity estimate).
 ROBOT_COLUMNS = ("run", "robot", "channel", "computations", "judged", "verdict", "detections",
-                 "first_onset_s", "time_detected_s", "diagnosis")  # fmt: skip
+                 "first_onset_s", "time_detected_s", "diagnosis", "d_est")  # fmt: skip
 
 
 def _finish(

@@ -53,6 +53,7 @@ def test_streamed_timeline_equals_in_memory(ragged, chunk):
     tables, paths = ragged
     ref = run_detection(tables[3], candidates=False, run="rec3").timeline
     assert ref["onset"].any() and ref["computed"].sum() > 50
+    assert ref["d_est"].notna().any()  # severity's windows reach across chunks too
     pieces: list[pd.DataFrame] = []
     with TelemetryChunks.open(paths[3], chunk_samples=chunk) as src:
         stream_detection(src, pieces.append, run="rec3")
