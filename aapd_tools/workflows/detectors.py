@@ -30,6 +30,7 @@ from aapd_tools.model.repertoire import Repertoire
 from aapd_tools.vocab import DetectorName
 from aapd_tools.warnlog import WarningLog
 from aapd_tools.workflows.inputs import Progress, iter_runs, load_config
+from aapd_tools.workflows.recordings import expand_recordings
 
 if TYPE_CHECKING:
     from aapd_tools.ingest import TopicMap
@@ -44,37 +45,16 @@ __all__ = [
     "training_runs",
 ]
 
-#: Files a folder given to ``--train`` contributes (a rosbag2 folder is itself a recording).
-_SUFFIXES = (".mcap", ".bag", ".db3", ".parquet")
-#: The simulator's events tables beside its telemetry (not recordings).
-_EVENTS = ".events.parquet"
-
 
 def expand_inputs(paths: Sequence[Path]) -> list[Path]:
-    """Recordings named by ``paths``: files as given, folders expanded to the recordings
-    in them (sorted; a folder holding ``metadata.yaml`` is one rosbag2 recording).
+    """Recordings named by ``paths`` (files, folders, glob patterns), as every
+    many-input command expands them (`aapd_tools.workflows.recordings.expand_recordings`).
 
     Raises:
-        ModelError: a path does not exist, or a folder holds no recording.
+        ModelError: a path names nothing, a folder holds no recording, or two recordings
+            share a run name.
     """
-    out: list[Path] = []
-    for p in paths:
-        if not p.exists():
-            msg = f"{p}: no such file or folder"
-            raise ModelError(msg)
-        if p.is_dir() and not (p / "metadata.yaml").exists():
-            found = sorted(
-                q for q in p.iterdir()
-                if (q.is_file() and q.suffix in _SUFFIXES and not q.name.endswith(_EVENTS))
-                or (q.is_dir() and (q / "metadata.yaml").exists())
-            )  # fmt: skip
-            if not found:
-                msg = f"{p}: folder holds no recording (.mcap, .bag, .db3, .parquet, rosbag2)"
-                raise ModelError(msg)
-            out.extend(found)
-        else:
-            out.append(p)
-    return out
+    return [r.path for r in expand_recordings(paths)]
 
 
 def training_runs(
