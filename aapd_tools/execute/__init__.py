@@ -16,6 +16,7 @@ from aapd_tools.execute.executor import (
     ProcessExecutor,
     SerialExecutor,
     make_executor,
+    map_in_order,
     run_tasks,
 )
 
@@ -27,6 +28,7 @@ __all__ = [
     "SerialExecutor",
     "digest",
     "make_executor",
+    "map_in_order",
     "run_tasks",
     "to_json",
 ]

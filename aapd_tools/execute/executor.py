@@ -39,6 +39,7 @@ __all__ = [
     "ProcessExecutor",
     "SerialExecutor",
     "make_executor",
+    "map_in_order",
     "run_tasks",
 ]
 
@@ -212,6 +213,35 @@ def make_executor(
     if n <= 1:
         return SerialExecutor()
     return ProcessExecutor(n, warm=warm)
+
+
+def map_in_order(
+    fn: Callable[[Any], Any],
+    items: Sequence[Any],
+    *,
+    executor: Executor | None = None,
+    workers: int | None = None,
+    warm: Sequence[str] = WARMERS,
+    progress: Callable[[Any, int], Any] | None = None,
+) -> list[Any]:
+    """``fn(item)`` for every item, in item order, run on ``executor`` (or on a new one
+    from `make_executor`, ``workers`` and ``warm``, closed when done).
+
+    ``progress(iterable, total)`` wraps the stream of finished items (a progress bar).
+    """
+    out: list[Any] = [None] * len(items)
+    own = executor is None
+    ex = executor or make_executor(workers, warm=warm)
+    try:
+        done: Any = ex.map_unordered(fn, items)
+        if progress is not None:
+            done = progress(done, len(items))
+        for i, res in done:
+            out[i] = res
+    finally:
+        if own:
+            ex.close()
+    return out
 
 
 def run_tasks(

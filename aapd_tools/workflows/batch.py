@@ -51,7 +51,7 @@ import pandas as pd
 
 from aapd_tools.atomic import atomic_file, check_outputs, check_writable
 from aapd_tools.errors import AapdError, OutputError
-from aapd_tools.execute import Executor, make_executor
+from aapd_tools.execute import Executor, map_in_order
 from aapd_tools.ingest import load_topic_map
 from aapd_tools.model.config import ModelConfig
 from aapd_tools.model.dataset import is_dataset, partition_dir, write_run
@@ -387,18 +387,9 @@ def detect_many(
     jobs = [DetectJob(str(r.path), r.run, str(root), rep, want, channel.value,
                       str(config) if config else None, tmap, det, dmeta)
             for r in recs]  # fmt: skip
-    results: list[dict[str, Any]] = [{} for _ in jobs]
-    own = executor is None
-    ex = executor or make_executor(workers, warm=("model",))
-    try:
-        done: Any = ex.map_unordered(detect_one, jobs)
-        if progress is not None:
-            done = progress(done, len(jobs))
-        for i, res in done:
-            results[i] = res
-    finally:
-        if own:
-            ex.close()
+    results: list[dict[str, Any]] = map_in_order(
+        detect_one, jobs, executor=executor, workers=workers, warm=("model",), progress=progress
+    )
     desc = json.loads(dict(dmeta)["aapd.detector_params"])
     return _finish(root, results, force=force, pre=pre.lines, detector=desc)
 

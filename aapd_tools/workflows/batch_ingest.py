@@ -25,7 +25,7 @@ from typing import Any, NamedTuple
 
 from aapd_tools.atomic import atomic_file
 from aapd_tools.errors import AapdError
-from aapd_tools.execute import Executor, make_executor
+from aapd_tools.execute import Executor, map_in_order
 from aapd_tools.ingest import TopicMap, ingest, load_topic_map
 from aapd_tools.ingest.core import moving_meta
 from aapd_tools.telemetry import write_table
@@ -114,18 +114,9 @@ def ingest_many(
     root = prepare_out_dir(out, force=force, formats=(FORMAT,))
     jobs = [IngestJob(str(r.path), r.run, str(root / f"{r.run}.parquet"), tmap)
             for r in recs]  # fmt: skip
-    runs: list[dict[str, Any]] = [{} for _ in jobs]
-    own = executor is None
-    ex = executor or make_executor(workers, warm=())
-    try:
-        done: Any = ex.map_unordered(ingest_one, jobs)
-        if progress is not None:
-            done = progress(done, len(jobs))
-        for i, res in done:
-            runs[i] = res
-    finally:
-        if own:
-            ex.close()
+    runs: list[dict[str, Any]] = map_in_order(
+        ingest_one, jobs, executor=executor, workers=workers, warm=(), progress=progress
+    )
     doc = {"format": FORMAT, "inputs": len(runs),
            "failed": sum(r["status"] != "ok" for r in runs), "runs": runs}  # fmt: skip
     with atomic_file(root / SUMMARY, force=True) as tmp:
