@@ -228,6 +228,19 @@ class WindowDetector:
         """Learn the channel's state from training blocks (features, d_true at the block's
         last sample, training run index of each block)."""
 
+    def _healthy_blocks(self, channel: str, blocks: np.ndarray, d_true: np.ndarray) -> np.ndarray:
+        """The training blocks above d0 (every block when no ground truth is known).
+
+        Raises:
+            ModelError: fewer than 2 such blocks.
+        """
+        known = np.isfinite(d_true)
+        x = blocks[d_true > self.params.d0] if known.any() else blocks
+        if len(x) < 2:
+            msg = f"{self.name}: the training runs have {len(x)} healthy {channel} blocks"
+            raise ModelError(msg)
+        return x
+
     def default_threshold(self, channel: str) -> float:
         """The threshold of an untrained detector."""
         return math.inf

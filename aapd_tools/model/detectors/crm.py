@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from aapd_tools.errors import ConfigError, ModelError
+from aapd_tools.errors import ConfigError
 from aapd_tools.model.detectors.base import (
     Decisions,
     TrainingRun,
@@ -157,11 +157,7 @@ class CrmDetector(WindowDetector):
     def _fit_channel(
         self, channel: str, blocks: np.ndarray, d_true: np.ndarray, runs: np.ndarray
     ) -> None:
-        known = np.isfinite(d_true)
-        x = blocks[d_true > self.params.d0] if known.any() else blocks
-        if len(x) < 2:
-            msg = f"crm: the training runs have {len(x)} healthy {channel} blocks"
-            raise ModelError(msg)
+        x = self._healthy_blocks(channel, blocks, d_true)
         self._healthy[channel] = x
 
     def _cuts(self, channel: str, q: float) -> np.ndarray:

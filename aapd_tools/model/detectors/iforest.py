@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from aapd_tools.errors import ConfigError, ModelError
+from aapd_tools.errors import ConfigError
 from aapd_tools.model.detectors.base import WindowDetector, check_fraction
 from aapd_tools.model.detectors.features import window_features
 from aapd_tools.model.detectors.windows import BlockFeatures, SwarmWindow
@@ -83,11 +83,7 @@ class IForestDetector(WindowDetector):
     ) -> None:
         from sklearn.ensemble import IsolationForest
 
-        known = np.isfinite(d_true)
-        x = blocks[d_true > self.params.d0] if known.any() else blocks
-        if len(x) < 2:
-            msg = f"iforest: the training runs have {len(x)} healthy {channel} blocks"
-            raise ModelError(msg)
+        x = self._healthy_blocks(channel, blocks, d_true)
         forest = IsolationForest(
             n_estimators=self.params.n_estimators,
             max_samples=min(self.params.max_samples, len(x)),
