@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
 
 from aapd_tools.telemetry import COLUMNS, grid_ns
 
-__all__ = ["synthetic_table"]
+__all__ = ["synthetic_table", "timeline_case"]
 
 
 def synthetic_table(
@@ -67,3 +69,21 @@ def synthetic_table(
         ),
     }
     return pd.DataFrame(data)[[c.name for c in COLUMNS]]
+
+
+_sizes = st.tuples(st.integers(1, 2), st.integers(1, 3), st.integers(2, 40))
+
+
+@st.composite
+def timeline_case(draw):
+    """A random metrics case: d_true [run, robot, t] (NaN allowed), detected [same], the
+    first computation, the computation period and d0 (shared by the metrics and
+    earliness property tests)."""
+    n_run, n_rob, n_t = draw(_sizes)
+    shape = (n_run, n_rob, n_t)
+    sev = draw(hnp.arrays(float, shape, elements=st.floats(0.0, 1.0) | st.just(float("nan"))))
+    det = draw(hnp.arrays(bool, shape))
+    first = draw(st.integers(0, n_t + 2))
+    period = draw(st.integers(1, 10))
+    d0 = draw(st.sampled_from([0.5, 0.75, 0.9]))
+    return sev, det, first, period, d0

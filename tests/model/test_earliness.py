@@ -11,7 +11,7 @@ import pandas as pd
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from hypothesis.extra import numpy as hnp
+from synth import timeline_case
 
 from aapd_tools.model.earliness import LIMIT_DELTAS, curve_key, ideal_psi_t
 from aapd_tools.model.metrics import MetricsConfig, compute_metrics, earliness_limit, summarise
@@ -157,23 +157,8 @@ def test_the_ideal_detector_itself_sits_on_the_frontier():
     assert s["delta_tp"] <= 0.5
 
 
-_sizes = st.tuples(st.integers(1, 2), st.integers(1, 3), st.integers(2, 40))
-
-
-@st.composite
-def _case(draw):
-    n_run, n_rob, n_t = draw(_sizes)
-    shape = (n_run, n_rob, n_t)
-    sev = draw(hnp.arrays(float, shape, elements=st.floats(0.0, 1.0) | st.just(float("nan"))))
-    det = draw(hnp.arrays(bool, shape))
-    first = draw(st.integers(0, n_t + 2))
-    period = draw(st.integers(1, 10))
-    d0 = draw(st.sampled_from([0.5, 0.75, 0.9]))
-    return sev, det, first, period, d0
-
-
 @settings(max_examples=25, deadline=None)
-@given(_case(), st.sampled_from(["first-computation", 0]))
+@given(timeline_case(), st.sampled_from(["first-computation", 0]))
 def test_matches_the_plain_loops_on_any_table(case, count_from):
     sev, det, first, period, d0 = case
     tl = synthetic_timeline(

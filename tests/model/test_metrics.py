@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from hypothesis.extra import numpy as hnp
+from synth import timeline_case
 
 from aapd_tools.errors import ConfigError, TelemetryError
 from aapd_tools.model.metrics import (
@@ -223,20 +223,6 @@ def test_bad_tables():
 
 # ---- properties -------------------------------------------------------------------
 
-_sizes = st.tuples(st.integers(1, 2), st.integers(1, 3), st.integers(2, 40))
-
-
-@st.composite
-def _case(draw):
-    n_run, n_rob, n_t = draw(_sizes)
-    shape = (n_run, n_rob, n_t)
-    sev = draw(hnp.arrays(float, shape, elements=st.floats(0.0, 1.0) | st.just(float("nan"))))
-    det = draw(hnp.arrays(bool, shape))
-    first = draw(st.integers(0, n_t + 2))
-    period = draw(st.integers(1, 10))
-    d0 = draw(st.sampled_from([0.5, 0.75, 0.9]))
-    return sev, det, first, period, d0
-
 
 def _psi_ok(values: pd.Series) -> bool:
     v = values.to_numpy(dtype=float)
@@ -244,7 +230,7 @@ def _psi_ok(values: pd.Series) -> bool:
 
 
 @settings(max_examples=40, deadline=None)
-@given(_case(), st.sampled_from(["first-computation", 0]))
+@given(timeline_case(), st.sampled_from(["first-computation", 0]))
 def test_psi_in_unit_interval_or_undefined(case, count_from):
     sev, det, first, period, d0 = case
     tl = synthetic_timeline(
@@ -270,7 +256,7 @@ def test_psi_in_unit_interval_or_undefined(case, count_from):
 
 
 @settings(max_examples=40, deadline=None)
-@given(_case(), st.sampled_from(["first-computation", 0]))
+@given(timeline_case(), st.sampled_from(["first-computation", 0]))
 def test_oracle_detector_is_perfect(case, count_from):
     sev, _, first, period, d0 = case
     oracle = sev <= d0  # detected exactly while faulty
@@ -298,7 +284,7 @@ def test_oracle_detector_is_perfect(case, count_from):
 
 
 @settings(max_examples=30, deadline=None)
-@given(_case())
+@given(timeline_case())
 def test_silent_detector_scores_zero(case):
     sev, _, first, period, d0 = case
     never = np.zeros(sev.shape, bool)
@@ -315,7 +301,7 @@ def test_silent_detector_scores_zero(case):
 
 
 @settings(max_examples=30, deadline=None)
-@given(_case())
+@given(timeline_case())
 def test_time_counted_from_first_computation(case):
     sev, det, first, period, d0 = case
     tl = synthetic_timeline(
