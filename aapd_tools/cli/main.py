@@ -73,7 +73,7 @@ def _help_page(command: Any, args: list[str]) -> str | None:
     none of that, so it is formatted straight from the command. Anything else (or an
     unknown command) goes through typer as usual.
     """
-    from typer._click import Context
+    from aapd_tools.cli.manpage import ManContext as Context
 
     if "--help" not in args or "--" in args[: args.index("--help")]:
         return None

@@ -10,9 +10,10 @@ from __future__ import annotations
 
 from typing import Any
 
+from typer import _click as click  # typer vendors click: its Context and formatter are these
 from typer.core import TyperArgument, TyperCommand, TyperOption
 
-__all__ = ["AapdCommand", "value_word"]
+__all__ = ["AapdCommand", "ManContext", "value_word"]
 
 #: typer's type words -> the value words of the help.
 _WORDS = {
@@ -40,8 +41,38 @@ def _argument_word(param: TyperArgument, ctx: Any) -> str:
     return word + ("..." if param.nargs != 1 else "")
 
 
+#: Stands in for "-" while the help is wrapped: textwrap breaks lines after an ASCII
+#: hyphen ("train-" / "repertoire"), never after U+2011, the non-breaking one.
+_NB_HYPHEN = "\u2011"
+
+
+class _ManFormatter(click.HelpFormatter):
+    """click's formatter, wrapping lines at spaces only (never inside a hyphenated word)."""
+
+    def write(self, string: str) -> None:
+        """Add text to the buffer, with the real hyphens back."""
+        super().write(string.replace(_NB_HYPHEN, "-"))
+
+    def write_text(self, text: str) -> None:
+        """A wrapped paragraph."""
+        super().write_text(text.replace("-", _NB_HYPHEN))
+
+    def write_dl(self, rows: Any, col_max: int = 30, col_spacing: int = 2) -> None:
+        """A definition list (arguments, options), its second column wrapped."""
+        rows = [(first, second.replace("-", _NB_HYPHEN)) for first, second in rows]
+        super().write_dl(rows, col_max, col_spacing)
+
+
+class ManContext(click.Context):
+    """A context whose help formatter never wraps inside a hyphenated word."""
+
+    formatter_class = _ManFormatter
+
+
 class AapdCommand(TyperCommand):
     """A typer command whose help is a man page (module docstring)."""
+
+    context_class = ManContext
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         kwargs["rich_markup_mode"] = None

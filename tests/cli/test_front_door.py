@@ -8,6 +8,7 @@ tmp_path with the project's own writers (simulator + `aapd_tools.rosio.write.wri
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -327,7 +328,7 @@ def test_results_on_stdout_progress_and_warnings_on_stderr(capsys, bags, tmp_pat
 
 
 HELP_COMMANDS = ("", "simulate", "ingest", "detect", "fit", "train-repertoire", "report",
-                 "demo", "reproduce")  # fmt: skip
+                 "demo", "reproduce", "tune")  # fmt: skip
 
 
 @pytest.mark.parametrize("cmd", HELP_COMMANDS)
@@ -337,6 +338,9 @@ def test_help_reads_like_a_man_page(capsys, cmd):
     for bad in ("<bool>", "<list[", "{", "``", "<path>", "<int>", "see the list below"):
         assert bad not in out, (cmd, bad)
     assert out.startswith("Usage: aapd")
+    # lines break at spaces, never inside a hyphenated word ("train-" / "repertoire")
+    split = [ln for ln in out.splitlines() if re.search(r"[A-Za-z]-$", ln)]
+    assert not split and "\u2011" not in out, (cmd, split)
 
 
 def test_help_shows_defaults_and_choices(capsys):
