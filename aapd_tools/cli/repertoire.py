@@ -56,10 +56,18 @@ def train_repertoire(
             help="CSV robot,time_s,part[,run] labelling ŷ where there is no ground truth.",
         ),
     ] = None,
+    normal: Annotated[
+        bool,
+        typer.Option(
+            "--normal",
+            help="Learn a normal-behaviour repertoire Y_N instead (healthy robots' "
+            "populations above the config's normal_f; name it in normal_repertoire).",
+        ),
+    ] = False,
     force: Force = False,
     json_out: Json = False,
 ) -> None:
-    """Build Y_(n+1) from recordings run at order n.
+    """Build Y_(n+1) from recordings run at order n (or Y_N with --normal).
 
     Runs the inputs at order n (Y_n from --from, or none) and keeps every paratope whose
     population exceeded F, unless Y already holds a similar one.
@@ -70,7 +78,7 @@ def train_repertoire(
     res = train_files(
         inputs, out, start=from_, channel=channel, config=config, d0=d0,
         maintenance_log=maintenance_log, topic_map=topic_map, force=force, log=log,
-        progress=bar("detect"),
+        progress=bar("detect"), normal=normal,
     )  # fmt: skip
     print_warnings(res.warnings)
     if json_out:
@@ -86,9 +94,10 @@ def train_repertoire(
             }
         )
         return
+    name = "Y_N" if normal else f"Y_{res.order}"
     for c in res.channels:
         lab = ", ".join(f"{k} {v}" for k, v in sorted(res.labels[c].items())) or "none"
-        out_console.print(f"Y_{res.order} {c}: {res.sizes[c]} paratopes ({lab})", markup=False)
+        out_console.print(f"{name} {c}: {res.sizes[c]} paratopes ({lab})", markup=False)
     out_console.print(
         f"wrote {out} (from {res.candidates} candidates in {res.runs} runs)", markup=False
     )

@@ -15,6 +15,7 @@ import numpy as np
 from aapd_tools.model import kernels
 from aapd_tools.model.config import ModelConfig
 from aapd_tools.model.matching import specificity_batch
+from aapd_tools.model.normal import NormalDamping
 from aapd_tools.model.paratopes import CHANNEL_COLUMNS
 from aapd_tools.model.repertoire import Repertoire
 from aapd_tools.vocab import Channel, Diagnosis, Label
@@ -57,6 +58,7 @@ class _Channel:
         n_robots: int,
         config: ModelConfig,
         repertoire: Repertoire | None,
+        normal: Repertoire | None = None,
     ) -> None:
         self.name = name
         self.dims = dims
@@ -96,6 +98,20 @@ class _Channel:
             self.y = np.ascontiguousarray(self.y * self.w[:, None])
         self.yt = kernels.rows_layout(self.y)  # [dim, l, n_y] for kernels.spec_rows
         self.n_y = n_y
+        self.normal = self._damping(normal, n_robots)
+
+    def _damping(self, normal: Repertoire | None, n_robots: int) -> NormalDamping | None:
+        """The Y_N term of Eq. (2) (`aapd_tools.model.normal`), None when off."""
+        cc = self.cfg
+        if normal is None or cc.kn <= 0.0:
+            return None
+        yn = normal.paratopes.get(self.name, np.zeros((0, self.dim, self.config.l)))
+        if self.w is not None:
+            yn = yn * self.w[:, None]
+        rp, w = cc.repertoire, cc.window
+        sn = rp.s if cc.sn is None else cc.sn
+        return NormalDamping(yn, cc.kn, sn, rp.g, rp.k, (w.s, w.g, w.k), self.config.joint,
+                             n_robots)  # fmt: skip
 
     def unweigh(self, p: np.ndarray) -> np.ndarray:
         """A copy of paratope(s) ``p`` [..., dim, l] in unweighted normalised units."""
@@ -106,6 +122,8 @@ class _Channel:
         self.count[r] = 0
         self.y_known[r] = False
         self.detected[r] = False
+        if self.normal is not None:
+            self.normal.reset(r)
 
     def room(self) -> None:
         """Make room for one more member in every X (grow by doubling)."""

@@ -24,8 +24,13 @@ out of `ModelConfig.to_dict`, so the paper's config, its hashes and every output
 metadata stay exactly what they were)::
 
     y_residual = "signed"         # Y admission u test with Eq. (1)'s signed sum
+    normal_repertoire = "yn.parquet"  # Y_N file (relative: to the TOML's folder)
+    normal_f = 0.8                # learning threshold of Y_N (default: F)
+    normal_max = 256              # size bound of Y_N per channel
     [motor]
     weights = [1.0, 1.0, 2.0]     # per-dimension weights of (v, ω, ΔP) in Eq. (1)
+    kn = 0.3                      # gain of the normal-behaviour term in Eq. (2)
+    sn = 1.5                      # s of m(p, ŷ_N) (default: the repertoire's s)
 """
 
 from __future__ import annotations
@@ -80,7 +85,13 @@ _VARIANT_OFF: dict[str, Any] = {
     "comm_range_m": 3.0,
     "k_nearest": 9,
     "y_residual": Residual.absolute.value,
+    "normal_repertoire": "",
+    "normal_f": None,
+    "normal_max": 256,
 }
+
+#: Per-channel variant keys at their default (off): left out of `ModelConfig.to_dict`.
+_CHANNEL_OFF: dict[str, Any] = {"kn": 0.0, "sn": None}
 
 
 class ModelWarning(AapdWarning):
@@ -138,6 +149,13 @@ class ChannelConfig:
             order (motor: v, ω, ΔP); empty (default) = unweighted, the paper's. A labelled
             variant (§Degradation in a Single Robot: ΔP "may need greater weighting");
             scaled to mean 1 so s keeps its meaning (docs/decisions.md, "ΔP weighting").
+        kn: gain of the normal-behaviour term of Eq. (2), k_N in
+            m(p_i, W_self)·(1 + k1·max_j m(p_i, ŷ_j) − k_N·max_j m(p_i, ŷ^N_j)); 0
+            (default) = off, the paper's. A labelled variant (§Future Work: "learned
+            paratopes of normal behaviour to counterbalance"; `aapd_tools.model.normal`,
+            docs/decisions.md, "Normal-behaviour repertoire").
+        sn: s of m(p_i, ŷ^N_j) (g and k are the repertoire's); None (default) = the
+            repertoire's s.
     """
 
     window: MatchParams = field(default_factory=lambda: MatchParams(4.0, 5, 0))
@@ -146,9 +164,16 @@ class ChannelConfig:
     k2: float = 0.3
     k3: float = 1.2
     weights: tuple[float, ...] = ()
+    kn: float = 0.0
+    sn: float | None = None
 
     def __post_init__(self) -> None:
         _check_pos("k1", self.k1, strict=False)
+        _check_pos("kn", self.kn, strict=False)
+        if self.sn is not None:
+            _check_pos("sn", self.sn)
+            object.__setattr__(self, "sn", float(self.sn))
+        object.__setattr__(self, "kn", float(self.kn))
         _check_pos("k2", self.k2, strict=False)
         _check_pos("k3", self.k3, strict=False)
         if not isinstance(self.weights, list | tuple):
@@ -216,6 +241,12 @@ class ModelConfig:
         comm_range_m: "range": others within this distance (m; inf allowed) of the
             robot at the computation sample.
         k_nearest: "nearest": the k closest others at the computation sample.
+        normal_repertoire: path of a normal-behaviour repertoire Y_N
+            (`aapd_tools.model.normal`; "" = none, the paper's); read from a TOML, a
+            relative path is taken from the TOML's folder. Its channels' ``kn`` damp.
+        normal_f: the learning threshold of Y_N: populations above it on healthy robots
+            of training runs are learnt (None = F).
+        normal_max: Y_N's size bound per channel (the strongest populations first).
     """
 
     motor: ChannelConfig = field(default_factory=ChannelConfig)
@@ -241,6 +272,9 @@ class ModelConfig:
     suppression_scope: str = Scope.all.value
     comm_range_m: float = 3.0
     k_nearest: int = 9
+    normal_repertoire: str = ""
+    normal_f: float | None = None
+    normal_max: int = 256
 
     def __post_init__(self) -> None:
         _check_pos("u", self.u)
@@ -267,6 +301,12 @@ class ModelConfig:
             _fail(f"comm_range_m must be a number > 0 (m; inf allowed), got {rng!r}")
         object.__setattr__(self, "comm_range_m", float(rng))
         _check_int("k_nearest", self.k_nearest, 1)
+        if not isinstance(self.normal_repertoire, str):
+            _fail(f"normal_repertoire must be a path (string), got {self.normal_repertoire!r}")
+        if self.normal_f is not None:
+            _check_pos("normal_f", self.normal_f, strict=False)
+            object.__setattr__(self, "normal_f", float(self.normal_f))
+        _check_int("normal_max", self.normal_max, 1)
         for name in ("clip", "lpf"):
             if not isinstance(getattr(self, name), bool):
                 _fail(f"{name} must be true or false")
@@ -304,6 +344,9 @@ class ModelConfig:
             out[ch]["weights"] = list(out[ch]["weights"])
             if not out[ch]["weights"]:
                 del out[ch]["weights"]
+            for key, off in _CHANNEL_OFF.items():
+                if out[ch].get(key) == off:
+                    del out[ch][key]
         return out
 
     @classmethod
@@ -332,8 +375,19 @@ class ModelConfig:
 
     @classmethod
     def from_toml(cls, path: Path | str) -> ModelConfig:
-        """Read a config TOML file (see module docstring); missing keys keep defaults."""
-        return load_toml(path, "config", cls.from_dict)
+        """Read a config TOML file (see module docstring); missing keys keep defaults.
+
+        A relative ``normal_repertoire`` is taken from the TOML's folder (stored
+        resolved); a missing file is refused here, before any work.
+        """
+        cfg = load_toml(path, "config", cls.from_dict)
+        if not cfg.normal_repertoire:
+            return cfg
+        yn = Path(path).parent / Path(cfg.normal_repertoire).expanduser()
+        if not yn.is_file():
+            msg = f"{path}: normal_repertoire {cfg.normal_repertoire}: no such file"
+            raise ConfigError(msg)
+        return dataclasses.replace(cfg, normal_repertoire=str(yn.resolve()))
 
     def to_json(self) -> str:
         """Canonical JSON of `to_dict` (sorted keys)."""

@@ -35,6 +35,9 @@ Choices the paper does not make (written down here):
 - the strongest population above F names the detection (``population_id``, ``x``)
   and its best-matching ŷ gives the diagnosis.
 - ids of populations count per robot and channel from 0 and are never reused.
+- a config naming a normal-behaviour repertoire Y_N (``normal_repertoire``, a labelled
+  variant) adds its k_N term to Eq. (2) on each channel with ``kn`` > 0
+  (`aapd_tools.model.normal`).
 """
 
 from __future__ import annotations
@@ -49,6 +52,7 @@ from aapd_tools.model import kernels
 from aapd_tools.model._channel import Above, Computation, _Channel
 from aapd_tools.model.config import ModelConfig
 from aapd_tools.model.neighbours import suppressors
+from aapd_tools.model.normal import open_normal
 from aapd_tools.model.paratopes import CHANNEL_COLUMNS, normalise
 from aapd_tools.model.repertoire import Repertoire
 from aapd_tools.model.suppression import window_set
@@ -141,8 +145,9 @@ class Monitor:
         if repertoire is not None:
             repertoire.check(self.config, channels, self.dims)
         self.repertoire = repertoire
+        normal = open_normal(self.config, channels, self.dims)
         self._channels = {
-            c: _Channel(c, self.dims[c], len(self.robots), self.config, repertoire)
+            c: _Channel(c, self.dims[c], len(self.robots), self.config, repertoire, normal)
             for c in channels
         }
         self._index = {r: i for i, r in enumerate(self.robots)}
@@ -416,5 +421,7 @@ class Monitor:
         else:
             for i, r in enumerate(comp):
                 ch.step_numpy(int(r), windows, oidx[optr[i] : optr[i + 1]], float(k2hats[i]))
+        if ch.normal is not None:  # the Y_N term (`aapd_tools.model.normal`)
+            ch.normal.apply(ch, comp, windows, cwindows, self.engine == Engine.numba)
         ch.since[comp] = 0
         return [ch.outcome(int(r), t_ns, self.robots[r]) for r in comp]

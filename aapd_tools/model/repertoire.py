@@ -24,7 +24,8 @@ Parquet layout: one row per ŷ with ``channel``, ``order``, ``dim``, ``length``,
 ``paratope`` (list of dim·length float64, row-major [dim, length]), ``source_run``,
 ``source_robot``, ``source_t_ns``, ``population_id``, ``x``, ``d_l``, ``d_r``, ``d_s``,
 ``label``; metadata ``aapd.repertoire`` (JSON: order, channels, dims, model version,
-config and encoding hashes, config).
+config and encoding hashes, config; ``kind`` "normal" for a normal-behaviour repertoire
+Y_N, `aapd_tools.model.normal`, absent for a Y).
 """
 
 from __future__ import annotations
@@ -49,7 +50,12 @@ from aapd_tools.model.paratopes import CHANNEL_COLUMNS
 from aapd_tools.model.signed import signed_admits
 from aapd_tools.vocab import Reduce, Residual
 
-__all__ = ["Candidate", "Repertoire", "build_repertoire", "leave_one_out"]
+__all__ = ["KIND_FAULT", "KIND_NORMAL", "Candidate", "Repertoire", "build_repertoire",
+           "leave_one_out"]  # fmt: skip
+
+#: `Repertoire.kind`: a learned Y_n of detections (the paper's) or a Y_N of normal behaviour.
+KIND_FAULT = "fault"
+KIND_NORMAL = "normal"
 
 
 class Candidate(NamedTuple):
@@ -83,6 +89,8 @@ class Repertoire:
             source_t_ns, population_id, x, d_l, d_r, d_s) and ``label``.
         config_hash, encoding_hash, model_version: of the config that built it.
         config: that config as a dict.
+        kind: "fault" (a Y_n, the paper's) or "normal" (a Y_N of healthy paratopes,
+            `aapd_tools.model.normal`; order 0).
     """
 
     order: int
@@ -94,6 +102,7 @@ class Repertoire:
     encoding_hash: str
     model_version: str = MODEL_VERSION
     config: dict[str, Any] = field(default_factory=dict)
+    kind: str = KIND_FAULT
 
     def size(self, channel: str) -> int:
         """Number of ŷ of ``channel``."""
@@ -107,7 +116,8 @@ class Repertoire:
 
     def provenance(self) -> dict[str, Any]:
         """Small JSON-able summary written into detections metadata."""
-        return {
+        kind = {} if self.kind == KIND_FAULT else {"kind": self.kind}
+        return kind | {
             "order": self.order,
             "channels": list(self.channels),
             "dims": {c: list(d) for c, d in self.dims.items()},
@@ -121,6 +131,22 @@ class Repertoire:
         self, config: ModelConfig, channels: Sequence[str], dims: Mapping[str, Sequence[str]]
     ) -> None:
         """Refuse use with another model version, encoding, channel or dimensions.
+
+        Raises:
+            ModelError: with the reason.
+        """
+        if self.kind != KIND_FAULT:
+            msg = (
+                "this is a normal-behaviour repertoire Y_N, not a Y_n: name it in the "
+                "config's normal_repertoire"
+            )
+            raise ModelError(msg)
+        self.check_encoding(config, channels, dims)
+
+    def check_encoding(
+        self, config: ModelConfig, channels: Sequence[str], dims: Mapping[str, Sequence[str]]
+    ) -> None:
+        """`check` without the kind: model version, encoding, channels and dimensions.
 
         Raises:
             ModelError: with the reason.
@@ -246,6 +272,7 @@ class Repertoire:
                 encoding_hash=str(meta["encoding_hash"]),
                 model_version=str(meta["model_version"]),
                 config=dict(meta.get("config", {})),
+                kind=str(meta.get("kind", KIND_FAULT)),
             )
         except (KeyError, ValueError, TypeError) as err:
             msg = f"{path}: malformed repertoire ({err})"

@@ -4,11 +4,13 @@
 table in turn and keeps every candidate (`aapd_tools.model.detect.run_detection`); the
 tables must agree on each channel's paratope dimensions. `TrainingSet.build` admits the
 candidates into Y_(n+1) (`aapd_tools.model.repertoire.build_repertoire`);
-`train_repertoire` does both. Reading files is the caller's (`aapd_tools.workflows`).
+`train_repertoire` does both. `learn_normal` learns a normal-behaviour repertoire Y_N
+instead (`aapd_tools.model.normal`). Reading files is the caller's (`aapd_tools.workflows`).
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 
@@ -17,10 +19,17 @@ import pandas as pd
 from aapd_tools.errors import ModelError
 from aapd_tools.model.config import ModelConfig
 from aapd_tools.model.detect import run_detection
+from aapd_tools.model.normal import build_normal, healthy_robots
 from aapd_tools.model.repertoire import Candidate, Repertoire, build_repertoire
 from aapd_tools.vocab import Channel
 
-__all__ = ["TrainingSet", "gather_candidates", "train_repertoire"]
+__all__ = [
+    "TrainingSet",
+    "gather_candidates",
+    "learn_normal",
+    "normal_candidates",
+    "train_repertoire",
+]
 
 #: The default channels, motor first.
 _BOTH = (Channel.motor.value, Channel.sensor.value)
@@ -119,3 +128,56 @@ def train_repertoire(
     """Y_(n+1) from order-n runs over tables: `gather_candidates`, then `TrainingSet.build`."""
     found = gather_candidates(runs, repertoire=repertoire, channels=channels)
     return found.build(d0=d0, labeller=labeller)
+
+
+def normal_candidates(
+    runs: Iterable[tuple[str, pd.DataFrame, ModelConfig]],
+    *,
+    channels: Sequence[str] = _BOTH,
+    d0: float = 0.75,
+) -> tuple[list[Candidate], dict[str, tuple[str, ...]], ModelConfig, int]:
+    """Run each ``(run, table, config)`` at order 0 with F = ``normal_f``; keep the
+    candidates of robots healthy throughout (module docstring).
+
+    Returns:
+        The candidates (run order, then time, then robot), per channel that ran its
+        dimensions, the first run's config, and the number of runs.
+
+    Raises:
+        ModelError: no runs, dimensions that differ between runs, or what
+            `run_detection` refuses.
+    """
+    channels = tuple(str(c) for c in channels)
+    out: list[Candidate] = []
+    dims: dict[str, tuple[str, ...]] = {}
+    first: ModelConfig | None = None
+    n = 0
+    for run, table, cfg in runs:
+        first = first or cfg
+        learn = dataclasses.replace(
+            cfg, F=cfg.F if cfg.normal_f is None else cfg.normal_f, normal_repertoire=""
+        )
+        res = run_detection(table, learn, None, channels, run)
+        for ch, d in res.plan.dims.items():
+            if dims.setdefault(ch, d) != d:
+                msg = f"{run}: {ch} dimensions {d} differ from the other inputs' {dims[ch]}"
+                raise ModelError(msg)
+        healthy = {ch: healthy_robots(table, ch, d0) for ch in res.plan.channels}
+        out.extend(c for c in res.candidates if c.robot in healthy.get(c.channel, ()))
+        n += 1
+    if first is None:
+        msg = "no training runs"
+        raise ModelError(msg)
+    return out, dims, first, n
+
+
+def learn_normal(
+    runs: Iterable[tuple[str, pd.DataFrame, ModelConfig]],
+    *,
+    channels: Sequence[str] = _BOTH,
+    d0: float = 0.75,
+) -> Repertoire:
+    """Y_N from training runs: `normal_candidates`, then `build_normal`."""
+    cands, dims, cfg, _ = normal_candidates(runs, channels=channels, d0=d0)
+    chans = tuple(c for c in (str(c) for c in channels) if c in dims)
+    return build_normal(cands, config=cfg, channels=chans, dims=dims, d0=d0)

@@ -3,7 +3,9 @@
 `train_files` refuses an existing output before any work, runs the inputs at the order
 of ``start`` (Y_n; order 0 without one) and builds Y_(n+1) from every population that
 exceeded F (`aapd_tools.model.training`). Labels come from the ground truth, or from a
-maintenance log where there is none (`aapd_tools.model.diagnosis`).
+maintenance log where there is none (`aapd_tools.model.diagnosis`). With ``normal`` it
+writes a normal-behaviour repertoire Y_N instead (`aapd_tools.model.normal`: the
+populations above ``normal_f`` on robots healthy through each run; ground truth needed).
 """
 
 from __future__ import annotations
@@ -16,8 +18,9 @@ from aapd_tools.atomic import check_outputs
 from aapd_tools.errors import ModelError
 from aapd_tools.ingest import load_topic_map
 from aapd_tools.model.diagnosis import log_labeller, read_maintenance_log
+from aapd_tools.model.normal import build_normal
 from aapd_tools.model.repertoire import Repertoire
-from aapd_tools.model.training import gather_candidates
+from aapd_tools.model.training import gather_candidates, normal_candidates
 from aapd_tools.vocab import ChannelSelection
 from aapd_tools.warnlog import WarningLog
 from aapd_tools.workflows.inputs import InputRun, Progress, iter_runs
@@ -30,7 +33,7 @@ class TrainResult(NamedTuple):
 
     Attributes:
         out: the repertoire file.
-        order: n + 1, the order of the Y written.
+        order: n + 1, the order of the Y written (0 for a Y_N).
         repertoire: that Y.
         channels: the channels it was built for (those that ran on the inputs).
         sizes: ŷ per channel.
@@ -64,6 +67,7 @@ def train_files(
     force: bool = False,
     log: WarningLog | None = None,
     progress: Progress | None = None,
+    normal: bool = False,
 ) -> TrainResult:
     """Build Y_(n+1) from recordings and write it (module docstring).
 
@@ -79,12 +83,17 @@ def train_files(
         force: replace an existing output.
         log: collects every warning; a new one when None.
         progress: wraps the iteration over the inputs.
+        normal: learn a normal-behaviour repertoire Y_N (order 0 runs; no ``start`` or
+            ``maintenance_log``: healthy robots are known from the ground truth).
 
     Raises:
         AapdError: the output exists, an input, ``start`` or the log cannot be used.
     """
     given = [*inputs, start, maintenance_log, config, topic_map]
     check_outputs({"--out": out}, inputs=given, force=force)
+    if normal and (start is not None or maintenance_log is not None):
+        msg = "--normal learns at order 0 from the ground truth: no --from or --maintenance-log"
+        raise ModelError(msg)
     tmap = load_topic_map(topic_map) if topic_map is not None else None
     prev = Repertoire.load(start) if start is not None else None
     repairs = read_maintenance_log(maintenance_log) if maintenance_log is not None else None
@@ -104,12 +113,19 @@ def train_files(
 
     with log.capture():
         items = iter_runs(inputs, config, topic_map=tmap, progress=progress)
-        found = gather_candidates(runs(items), repertoire=prev, channels=channels)
-    rep = found.build(d0=d0, labeller=log_labeller(repairs) if repairs is not None else None)
+        if normal:
+            cands, dims, cfg, _ = normal_candidates(runs(items), channels=channels, d0=d0)
+            built = tuple(c for c in channels if c in dims)
+            rep = build_normal(cands, config=cfg, channels=built, dims=dims, d0=d0)
+            order, n_cands = 0, len(cands)
+        else:
+            found = gather_candidates(runs(items), repertoire=prev, channels=channels)
+            labeller = log_labeller(repairs) if repairs is not None else None
+            rep, built = found.build(d0=d0, labeller=labeller), found.channels
+            order, n_cands = found.order, len(found.candidates)
     rep.save(out, force=force)
-    sizes = {c: rep.size(c) for c in found.channels}
-    labels = {c: rep.info[c]["label"].value_counts().to_dict() for c in found.channels}
+    sizes = {c: rep.size(c) for c in built}
+    labels = {c: rep.info[c]["label"].value_counts().to_dict() for c in built}
     return TrainResult(
-        out, found.order, rep, found.channels, sizes, labels, len(found.candidates),
-        len(inputs), log.lines,
+        out, order, rep, built, sizes, labels, n_cands, len(inputs), log.lines
     )  # fmt: skip
