@@ -142,6 +142,7 @@ class Profile(StrEnum):
 
     paper = "paper"  # Table 1 (the defaults)
     tuned = "tuned"  # the committed `aapd tune` result (aapd_tools/data/tuned.toml)
+    normal = "normal"  # Y_N + thresholds moved earlier (aapd_tools/data/normal.toml)
 
 
 class Objective(StrEnum):

@@ -68,9 +68,10 @@ ProfileOpt = Annotated[
     Profile,
     typer.Option(
         "--profile",
-        metavar="paper|tuned",
-        help="Model parameters when no --config: paper (Table 1) or tuned (the committed "
-        "aapd tune result; docs/decisions.md, 'Tuned profile').",
+        metavar="paper|tuned|normal",
+        help="Model parameters when no --config: paper (Table 1), tuned (the committed "
+        "aapd tune result; docs/decisions.md, 'Tuned profile') or normal (a committed "
+        "normal-behaviour repertoire Y_N; docs/decisions.md, 'Normal-behaviour repertoire').",
     ),
 ]
 

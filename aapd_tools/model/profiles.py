@@ -1,8 +1,12 @@
-"""Named parameter profiles of ``aapd detect --profile``: ``paper`` (default) and ``tuned``.
+"""Named parameter profiles of ``aapd detect --profile``: ``paper`` (default), ``tuned`` and
+``normal``.
 
 ``paper`` is Table 1's parameters (`ModelConfig()`); ``tuned`` is the committed config
 ``aapd_tools/data/tuned.toml``, written by a real ``aapd tune`` run whose command, seeds
-and scores are in its header and in docs/design.md §5 ("Profiles").
+and scores are in its header and in docs/design.md §5 ("Profiles"); ``normal`` is
+``aapd_tools/data/normal.toml``, the normal-behaviour repertoire variant: it names the
+committed Y_N ``aapd_tools/data/normal-yn.parquet`` (`aapd_tools.model.normal`; its
+provenance in its header and docs/decisions.md, "Normal-behaviour repertoire").
 """
 
 from __future__ import annotations

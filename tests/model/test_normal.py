@@ -211,3 +211,78 @@ def test_cli_train_normal_then_detect_with_the_config(tmp_path):
         r = runner.invoke(app, args)
         assert r.exit_code == 2, r.output
         assert r.stderr.startswith("error: ") and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_streamed_equals_in_memory_with_the_variant_on(table, tmp_path):
+    import pandas as pd
+
+    from aapd_tools.model.detect import concat_timelines
+    from aapd_tools.model.stream import stream_detection
+    from aapd_tools.telemetry import write_table
+    from aapd_tools.telemetry_chunks import TelemetryChunks
+
+    cfg = _early(F=0.3, normal_f=0.0)
+    path = tmp_path / "yn.parquet"
+    learn_normal([("a", synthetic_table(6, 200.0, seed=5, faulty=None), cfg)]).save(path)
+    on = _with(cfg, path, kn=0.5)
+    ref = run_detection(table, on, candidates=False, run="r").timeline
+    assert not ref.equals(run_detection(table, cfg, candidates=False, run="r").timeline)
+    rec = write_table(table, tmp_path / "rec.parquet")
+    pieces: list[pd.DataFrame] = []
+    with TelemetryChunks.open(rec, chunk_samples=401) as src:
+        stream_detection(src, pieces.append, on, run="r")
+    pd.testing.assert_frame_equal(concat_timelines(pieces), ref)
+
+
+def test_the_normal_profile_names_a_committed_y_n():
+    from aapd_tools.model.profiles import profile_config, profile_path
+
+    cfg = profile_config("normal")
+    rep = load_normal(cfg.normal_repertoire)
+    assert cfg.motor.kn > 0 and rep.size("motor") > 0
+    text = profile_path("normal").read_text(encoding="utf-8")
+    assert "train-repertoire" in text and "held-out seed" in text
+
+
+@pytest.mark.slow
+def test_seeded_floor_y_n_cuts_false_positives_and_keeps_true_ones():
+    """Single-degrading motor (healthy (0.75, 1)): Y_N from seed 21 (replicates 0-5) at the
+    normal profile's thresholds, scored on seed 22 (0-5). Measured: pooled Ψ_F 0.051 off ->
+    0.032 on, pooled Ψ_T 0.73 both, median δ_TP 0.56 both."""
+    import pandas as pd
+
+    from aapd_tools import sim
+    from aapd_tools.model.metrics import compute_metrics
+    from aapd_tools.model.profiles import profile_path
+
+    ov = {"channel": "motor", "healthy_range": (0.75, 1.0)}
+
+    def tables(seed):
+        return [r.telemetry for r in sim.simulate("single-degrading", seed=seed, replicates=6,
+                                                   overrides=ov)]  # fmt: skip
+
+    prof = ModelConfig.from_toml(profile_path("normal"))
+    off = dataclasses.replace(prof, normal_repertoire="")
+    rep = learn_normal([(f"r{i}", t, off) for i, t in enumerate(tables(21))], channels=("motor",))
+    assert 30 <= rep.size("motor") <= 256
+
+    def pooled(cfg, tabs):
+        rows, deltas = [], []
+        for i, t in enumerate(tabs):
+            m = compute_metrics(run_detection(t, cfg, None, ("motor",), f"r{i}").timeline)
+            rows.append(m.rows)
+            deltas += m.onsets.loc[m.onsets["tp"].astype(bool), "delta"].tolist()
+        r = pd.concat(rows)
+        psi_t = r["time_tp_s"].sum() / r["time_faulty_s"].sum()
+        return psi_t, r["time_fp_s"].sum() / r["time_healthy_s"].sum(), float(np.median(deltas))
+
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as d:
+        rep.save(f"{d}/yn.parquet")
+        evals = tables(22)
+        t_off, f_off, d_off = pooled(off, evals)
+        t_on, f_on, d_on = pooled(dataclasses.replace(prof, normal_repertoire=f"{d}/yn.parquet"),
+                                  evals)  # fmt: skip
+    assert f_off >= 0.03 and f_on <= 0.7 * f_off
+    assert t_on >= 0.7 and t_on >= t_off - 0.02 and d_on >= d_off - 0.02

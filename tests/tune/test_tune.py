@@ -146,7 +146,7 @@ def test_cli_out_checked_first_and_the_help_is_a_man_page(tmp_path):
 def test_profiles_paper_is_the_default_and_tuned_is_a_committed_config():
     from aapd_tools.model.profiles import PROFILES, profile_config, profile_path
 
-    assert PROFILES == ("paper", "tuned")
+    assert PROFILES == ("paper", "tuned", "normal")
     assert profile_path("paper") is None
     assert profile_config("paper") == ModelConfig()
     tuned = profile_config("tuned")
