@@ -57,10 +57,14 @@ def _one(
             "data": {k: v["data"] for k, v in data.items()}}  # fmt: skip
 
 
+#: Keys that hold a measured time (the comparison's detector CPU seconds), not a result.
+_TIMINGS = ("cpu_s", "wall_s")
+
+
 def _diff(a: Any, b: Any, where: str = "") -> list[str]:
-    """Where two JSON values differ (NaN equals NaN)."""
+    """Where two JSON values differ (NaN equals NaN; timing keys aside)."""
     if isinstance(a, dict) and isinstance(b, dict):
-        return [d for k in sorted(set(a) | set(b))
+        return [d for k in sorted(set(a) | set(b)) if not str(k).endswith(_TIMINGS)
                 for d in (_diff(a.get(k), b.get(k), f"{where}/{k}") if k in a and k in b
                           else [f"{where}/{k}: only in one"])]  # fmt: skip
     if isinstance(a, list) and isinstance(b, list):
