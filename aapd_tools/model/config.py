@@ -394,8 +394,15 @@ class ModelConfig:
         return json.dumps(self.to_dict(), sort_keys=True)
 
     def config_hash(self) -> str:
-        """First 12 hex digits of SHA-256 over the canonical JSON and `MODEL_VERSION`."""
-        text = f"{MODEL_VERSION}:{self.to_json()}"
+        """First 12 hex digits of SHA-256 over the canonical JSON and `MODEL_VERSION`.
+
+        A ``normal_repertoire`` counts by its file's bytes, not its path (stored
+        resolved, the path differs from install to install; the same Y_N, the same hash).
+        """
+        ident = self.to_dict()
+        if self.normal_repertoire:
+            ident["normal_repertoire"] = _file_digest(self.normal_repertoire)
+        text = f"{MODEL_VERSION}:{json.dumps(ident, sort_keys=True)}"
         return hashlib.sha256(text.encode()).hexdigest()[:12]
 
     def encoding_hash(self) -> str:
@@ -411,6 +418,14 @@ class ModelConfig:
             "sample_rate_hz": self.sample_rate_hz,
         }
         return hashlib.sha256(json.dumps(enc, sort_keys=True).encode()).hexdigest()[:12]
+
+
+def _file_digest(path: str) -> str:
+    """``sha256:<hex>`` of a file's bytes, or the path itself when it cannot be read."""
+    try:
+        return "sha256:" + hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    except OSError:
+        return path
 
 
 def _match_from(where: str, value: Any, base: MatchParams) -> MatchParams:

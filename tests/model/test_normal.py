@@ -244,6 +244,22 @@ def test_the_normal_profile_names_a_committed_y_n():
     assert "train-repertoire" in text and "held-out seed" in text
 
 
+def test_the_config_hash_follows_the_y_n_bytes_not_its_path(tmp_path):
+    """The same profile installed elsewhere has the same hash; another Y_N another one."""
+    import shutil
+
+    from aapd_tools.model.profiles import profile_path
+
+    src = profile_path("normal")
+    shutil.copy(src, tmp_path / "n.toml")
+    shutil.copy(src.parent / "normal-yn.parquet", tmp_path / "normal-yn.parquet")
+    here, there = ModelConfig.from_toml(src), ModelConfig.from_toml(tmp_path / "n.toml")
+    assert here.normal_repertoire != there.normal_repertoire
+    assert here.config_hash() == there.config_hash()
+    (tmp_path / "normal-yn.parquet").write_bytes(b"other bytes")
+    assert ModelConfig.from_toml(tmp_path / "n.toml").config_hash() != here.config_hash()
+
+
 @pytest.mark.slow
 def test_seeded_floor_y_n_cuts_false_positives_and_keeps_true_ones():
     """Single-degrading motor (healthy (0.75, 1)): Y_N from seed 21 (replicates 0-5) at the
