@@ -233,6 +233,7 @@ class ExperimentName(StrEnum):
     comparison = "comparison"
     compare = "compare"
     calibration = "calibration"
+    beyond = "beyond"
 
 
 __all__ += ["MOTOR_LABELS"]

@@ -68,13 +68,18 @@ def reproduce_command(
     scheduler: Scheduler = None,
     seed: Annotated[int, typer.Option(metavar="S", help="Base run seed.")] = 0,
     force: Force = False,
+    into: Annotated[
+        Path | None,
+        typer.Option(metavar="FILE", help="Also replace (or append) these sections in FILE."),
+    ] = None,
     json_out: Json = False,
 ) -> None:
     """Run the paper's experiments on the simulator and write DIR/REPRODUCTION.md.
 
     Experiments: repertoires, d0-sweep, single-degrading, earliness, swarm-size,
     multi-degrading, diagnosis, complete-failure, sudden, foraging, comparison,
-    compare (AAPD beside its peers), calibration (or all).
+    compare (AAPD beside its peers), calibration, beyond (the variants and the tuned
+    profile beside the paper's model) (or all).
     Results are cached per replicate under DIR/cache, so a rerun resumes. The same
     seeds give the same numbers on every executor.
     """
@@ -88,7 +93,7 @@ def reproduce_command(
         with _bar() as update:
             result = reproduce(experiments or ["all"], out=out, replicates=replicates,
                                quick=quick, executor=ex, seed=seed, force=force,
-                               progress=update)  # fmt: skip
+                               progress=update, into=into)  # fmt: skip
     finally:
         ex.close()
     if json_out:

@@ -20,7 +20,15 @@ from aapd_tools.execute.cache import Cache, digest, to_json
 __all__ = ["Cache", "code_fingerprint", "digest", "to_json"]
 
 #: Source that fixes a task's result (relative to the aapd_tools package).
-_CODE = ("sim", "model", "telemetry.py", "reproduce/tasks.py", "reproduce/closed_loop.py")
+_CODE = (
+    "sim",
+    "model",
+    "telemetry.py",
+    "reproduce/tasks.py",
+    "reproduce/closed_loop.py",
+    "reproduce/recall_queue.py",
+    "reproduce/beyond_tasks.py",
+)
 
 
 @functools.cache

@@ -25,6 +25,10 @@ Choices the paper does not make (written down here):
   stop, their W leaves the others' suppression);
 - a robot is recalled at most once per computation; the channel recalled is the channel
   whose computation detected it.
+- recall slots (``recall_slots``, a labelled option, off by default): at most C robots
+  on their way home at once, the other detections queued and served lowest ``d_est``
+  first (``recall_order="severity"``) or first detected first (``"detection"``);
+  `aapd_tools.reproduce.recall_queue`. Without it every detection is recalled at once.
 - LPF (``config.lpf``): the paper says only when X_M computes ("if it and at least 4
   other robots are moving simultaneously", §Foraging Performance), not what enters W_M.
   ``lpf_window="all"`` (default) feeds every sample, so a robot's W_M and its l-blocks
@@ -41,6 +45,7 @@ Block feeding gives the same result as feeding sample by sample (`Monitor.feed`)
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
@@ -50,6 +55,7 @@ from aapd_tools.errors import ConfigError
 from aapd_tools.model.config import ModelConfig
 from aapd_tools.model.monitor import Computation, Monitor
 from aapd_tools.model.repertoire import Repertoire
+from aapd_tools.reproduce.recall_queue import RecallQueue, SeverityWindow
 from aapd_tools.sim.policy import Recall, Sample, below_d0
 from aapd_tools.sim.scenario import Scenario
 from aapd_tools.vocab import Channel, Scope
@@ -65,7 +71,8 @@ _FED = ("v", "omega", "power", "gamma", "moving")
 
 @dataclass(frozen=True)
 class RecallRecord:
-    """One recall the monitor made: sample time, robot index, channel, diagnosis."""
+    """One recall the monitor made: sample time, robot index, channel, diagnosis, the
+    coefficients then, and the `d_est` it was queued with (NaN without recall slots)."""
 
     t_ns: int
     robot: int
@@ -74,6 +81,7 @@ class RecallRecord:
     d_l: float
     d_r: float
     d_s: float
+    d_est: float = math.nan
 
 
 class AapdPolicy:
@@ -94,6 +102,11 @@ class AapdPolicy:
             (e.g. ``{"sensor": 0.7}``: a robot is recalled on the sensor when d_S < 0.7,
             as `OracleMaintenance` does). For the foraging experiment's split of AAPD's
             cost between the channels; a channel may not be both monitored and oracle.
+        recall_slots: at most this many robots with a pending recall at once, the rest
+            queued (module docstring; None, the default: every detection at once, the
+            paper's policy). Not with ``oracle``.
+        recall_order: how the queue is served: "severity" (lowest d_est first) or
+            "detection" (first detected first).
     """
 
     def __init__(
@@ -107,8 +120,13 @@ class AapdPolicy:
         merge_pending: bool = True,
         lpf_window: str = "all",
         oracle: Mapping[str, float] | None = None,
+        recall_slots: int | None = None,
+        recall_order: str = "severity",
     ) -> None:
         self.oracle = dict(oracle or {})
+        if recall_slots is not None and self.oracle:
+            msg = "recall_slots cannot be combined with oracle channels"
+            raise ConfigError(msg)
         for ch, d0 in self.oracle.items():
             if ch not in tuple(Channel) or ch in channels or not 0.0 <= d0 <= 1.0:
                 msg = (
@@ -147,6 +165,8 @@ class AapdPolicy:
         self._present = np.zeros((cap, robots), dtype=bool)  # [T, robot]
         self._n = 0  # samples buffered
         self._due = 1
+        self.queue = None if recall_slots is None else RecallQueue(recall_slots, recall_order)
+        self.window = None if recall_slots is None else SeverityWindow(robots, self.config)
 
     def _next_due(self) -> int:
         """Samples until the earliest computation any channel can make (≥ 1)."""
@@ -195,10 +215,12 @@ class AapdPolicy:
             arr[k] = getattr(sample, c)
         self._present[k] = present
         self._n = k + 1
+        if self.window is not None:
+            self.window.push({c: getattr(sample, c) for c in self.window.cols}, present)
         if self._n >= self._due:
             comps.extend(self._flush())
         obits = self._oracle_bits(sample) if self.oracle else None
-        if not comps and obits is None:
+        if not comps and obits is None and not (self.queue and self.queue.waiting):
             return []
         bits = np.zeros(len(self.names), dtype=np.int8) if obits is None else obits
         diag: dict[int, str | None] = {}
@@ -213,26 +235,42 @@ class AapdPolicy:
             bits &= ~self.pending  # only channels not already pending
         else:
             bits[self.pending > 0] = 0
+        if self.queue is not None:
+            return self._queued(t_ns, sample, bits, diag, lost)
+        return [self._recall(t_ns, sample, int(i), int(bits[i]), diag.get(int(i)))
+                for i in np.flatnonzero(bits)]  # fmt: skip
+
+    def _recall(self, t_ns: int, sample: Sample, i: int, bits: int, diagnosis: str | None,
+                d_est: float = math.nan) -> Recall:  # fmt: skip
+        """Recall robot ``i`` on the channels of ``bits`` now (record, repair or pend)."""
+        channel = ("", "motor", "sensor", "all")[bits]
+        self.recalls.append(
+            RecallRecord(int(t_ns), i, channel, diagnosis, float(sample.d_l[i]),
+                         float(sample.d_r[i]), float(sample.d_s[i]), d_est)
+        )  # fmt: skip
+        if self.instant:
+            self._repair(i, bits)
+            self._due = self._next_due()
+        else:
+            self.pending[i] |= bits
+        return Recall(i, channel, self.instant)
+
+    def _queued(self, t_ns: int, sample: Sample, bits: np.ndarray, diag: dict[int, str | None],
+                lost: np.ndarray) -> list[Recall]:  # fmt: skip
+        """With recall slots: join pending recalls now, queue the rest, serve free slots."""
+        assert self.queue is not None and self.window is not None
         out = []
-        for i in np.flatnonzero(bits):
-            channel = ("", "motor", "sensor", "all")[int(bits[i])]
-            out.append(Recall(int(i), channel, self.instant))
-            self.recalls.append(
-                RecallRecord(
-                    int(t_ns),
-                    int(i),
-                    channel,
-                    diag.get(int(i)),
-                    float(sample.d_l[i]),
-                    float(sample.d_r[i]),
-                    float(sample.d_s[i]),
-                )
-            )
-            if self.instant:
-                self._repair(int(i), int(bits[i]))
-                self._due = self._next_due()
-            else:
-                self.pending[i] |= bits[i]
+        for j in np.flatnonzero(bits):
+            i = int(j)
+            if self.pending[i]:  # already on its way: the new channel joins at once
+                out.append(self._recall(t_ns, sample, i, int(bits[i]), diag.get(i)))
+                continue
+            chans = [c for c, b in ((Channel.motor, 1), (Channel.sensor, 2)) if bits[i] & b]
+            est = min((self.window.d_est(i, c) for c in chans), key=_nan_last)
+            self.queue.add(i, int(bits[i]), est, int(t_ns), diag.get(i))
+        self.queue.drop(np.flatnonzero(lost))
+        for i, b, est, dg in self.queue.serve(self.pending):
+            out.append(self._recall(t_ns, sample, i, b, dg, est))
         return out
 
     def _oracle_bits(self, sample: Sample) -> np.ndarray | None:
@@ -249,6 +287,11 @@ class AapdPolicy:
         for ch, bit in ((Channel.motor, 1), (Channel.sensor, 2)):
             if bits & bit and ch in self.monitors:
                 self.monitors[ch].repair(self.names[i], ch)
+
+
+def _nan_last(x: float) -> float:
+    """Sort key putting NaN (no estimate) after every number."""
+    return x if math.isfinite(x) else math.inf
 
 
 def _only(rep: Repertoire | None, channel: str) -> Repertoire | None:
@@ -282,6 +325,8 @@ class AapdPolicyFactory:
     merge_pending: bool = True
     lpf_window: str = "all"
     oracle: dict[str, float] = field(default_factory=dict)
+    recall_slots: int | None = None
+    recall_order: str = "severity"
     made: dict[int, AapdPolicy] = field(default_factory=dict)
 
     def __call__(self, scenario: Scenario, replicate: int) -> AapdPolicy:
@@ -295,6 +340,8 @@ class AapdPolicyFactory:
             merge_pending=self.merge_pending,
             lpf_window=self.lpf_window,
             oracle=self.oracle,
+            recall_slots=self.recall_slots,
+            recall_order=self.recall_order,
         )
         self.made[replicate] = pol
         return pol

@@ -18,6 +18,7 @@ the order-0 task) instead of simulating again.
 
 from __future__ import annotations
 
+import math
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -76,12 +77,15 @@ class ClosedLoop:
         instant: reset in place (Figs. 7-8) or return to base (Figs. 9, 13).
         oracle: (channel, d0) pairs recalled by ground truth instead of a monitor
             (`AapdPolicy`'s ``oracle``; the foraging section's split by channel).
+        recall: (slots, order) of `AapdPolicy`'s recall slots (None: every detection
+            recalled at once, the paper's policy).
     """
 
     repertoires: dict[str, Repertoire | None] = field(default_factory=dict)
     channels: tuple[str, ...] = (Channel.motor, Channel.sensor)
     instant: bool = False
     oracle: tuple[tuple[str, float], ...] = ()
+    recall: tuple[int, str] | None = None
 
     def key(self) -> dict[str, Any]:
         """What identifies it in a cache key."""
@@ -92,6 +96,8 @@ class ClosedLoop:
         }
         if self.oracle:  # (absent otherwise, so earlier cache keys stay valid)
             key["oracle"] = [list(o) for o in self.oracle]
+        if self.recall is not None:  # (likewise)
+            key["recall"] = list(self.recall)
         return key
 
 
@@ -166,6 +172,8 @@ def _simulate(task: Task):
             channels=cl.channels,
             instant=cl.instant,
             oracle=dict(cl.oracle),
+            recall_slots=None if cl.recall is None else cl.recall[0],
+            recall_order="severity" if cl.recall is None else cl.recall[1],
         )
     res = simulate(
         task.scenario,
@@ -224,6 +232,7 @@ def run_task(task: Task) -> dict[str, Any]:
                 "d_l": r.d_l,
                 "d_r": r.d_r,
                 "d_s": r.d_s,
+                "d_est": None if math.isnan(r.d_est) else r.d_est,
             }
             for r in policy.recalls
         ]

@@ -7,7 +7,7 @@ from typing import Any
 
 from aapd_tools.reproduce.context import Section
 
-__all__ = ["render"]
+__all__ = ["render", "render_section", "splice"]
 
 
 def render(sections: Sequence[Section], header: dict[str, Any]) -> str:
@@ -61,10 +61,47 @@ def render(sections: Sequence[Section], header: dict[str, Any]) -> str:
     out += [f"- [{s.title}](#{s.name})" for s in sections]
     out.append("")
     for s in sections:
-        out += [f'<a id="{s.name}"></a>', "", f"## {s.title}", "", s.body.strip(), ""]
-        for f in s.figures:
-            out += [f"![{f}](figures/{f})", ""]
+        out += render_section(s)
     return "\n".join(out).rstrip() + "\n"
+
+
+def render_section(s: Section, note: str | None = None) -> list[str]:
+    """One section's lines: anchor, heading, an optional provenance note, body, figures."""
+    out = [f'<a id="{s.name}"></a>', "", f"## {s.title}", ""]
+    if note:
+        out += [f"> {note}", ""]
+    out += [s.body.strip(), ""]
+    for f in s.figures:
+        out += [f"![{f}](figures/{f})", ""]
+    return out
+
+
+def splice(doc: str, s: Section, note: str | None = None) -> str:
+    """``doc`` (a REPRODUCTION.md) with section ``s`` replaced, or appended, alone.
+
+    The section runs from its anchor ``<a id="NAME"></a>`` to the next anchor (or the
+    end); every other byte of ``doc`` is kept. A new section is appended at the end and
+    listed last under "## Contents". ``note`` (e.g. the command and date of the run that
+    made it) is written under its heading, since the document's header belongs to
+    another run.
+    """
+    block = "\n".join(render_section(s, note)).rstrip() + "\n"
+    anchor = f'<a id="{s.name}"></a>'
+    start = doc.find(anchor)
+    if start >= 0:
+        nxt = doc.find('\n<a id="', start + len(anchor))
+        rest = "" if nxt < 0 else "\n" + doc[nxt + 1 :]
+        return doc[:start] + block + rest
+    entry = f"- [{s.title}](#{s.name})"
+    lines = doc.rstrip("\n").split("\n")
+    if "## Contents" in lines:
+        i = lines.index("## Contents") + 1
+        while i < len(lines) and not lines[i].startswith("- ["):
+            i += 1
+        while i < len(lines) and lines[i].startswith("- ["):
+            i += 1
+        lines.insert(i, entry)
+    return "\n".join(lines) + "\n\n" + block
 
 
 def _executor(header: dict) -> str:

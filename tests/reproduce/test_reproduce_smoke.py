@@ -35,8 +35,9 @@ def test_report_has_the_sections_and_paper_numbers(smoke):
     assert (out / "figures" / "fig10_complete_failure.png").stat().st_size > 1000
     doc = json.loads((out / "reproduction.json").read_text(encoding="utf-8"))
     from aapd_tools.reproduce.experiments import EXPERIMENTS
+    from aapd_tools.reproduce.run import ON_REQUEST
 
-    assert set(doc["sections"]) == set(EXPERIMENTS)
+    assert set(doc["sections"]) == set(EXPERIMENTS) - ON_REQUEST
 
 
 def test_quick_mode_says_it_is_a_smoke_test(smoke):

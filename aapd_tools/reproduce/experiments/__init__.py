@@ -8,7 +8,9 @@ paper's numbers (`aapd_tools.reproduce.paper`) beside ours:
   (`readings`); `swarm_size`: Fig. 7; `multi`: Fig. 8; `diagnosis`: Fig. 9; `complete`:
   Fig. 10; `sudden`: Fig. 11; `foraging`: Table 3, Figs. 13-14; `comparison`: the F_β
   of §Comparisons; `compare` (module `detectors`): AAPD and its peers side by side;
-  `calibration`: readings and simulator choices one at a time;
+  `calibration`: readings and simulator choices one at a time; `beyond` (modules
+  `beyond*`): the paper's model, each labelled variant alone and the tuned profile side
+  by side (issue 14; the rows: `aapd_tools.reproduce.variants`);
 - `common`: tables, medians, notes, the foraging scenarios and the training Ys that
   several experiments share; `charts`: the figures they draw.
 
@@ -25,6 +27,7 @@ Shared results: the training repertoires and the Fig. 12 oracle grid are compute
 per run and reused (`Context.store`); all task results are cached.
 """
 
+from aapd_tools.reproduce.experiments.beyond import exp_beyond
 from aapd_tools.reproduce.experiments.calibration import exp_calibration
 from aapd_tools.reproduce.experiments.common import Experiment
 from aapd_tools.reproduce.experiments.comparison import exp_comparison
@@ -57,6 +60,7 @@ EXPERIMENTS: dict[str, Experiment] = {
     "comparison": exp_comparison,
     "compare": exp_compare,
     "calibration": exp_calibration,
+    "beyond": exp_beyond,
 }
 
 #: Report order.

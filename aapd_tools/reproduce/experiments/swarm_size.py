@@ -18,10 +18,10 @@ from aapd_tools.reproduce.paper import PaperSection
 from aapd_tools.reproduce.tasks import ClosedLoop
 from aapd_tools.vocab import Channel
 
-__all__ = ["exp_swarm_size", "online_grid"]
+__all__ = ["exp_swarm_size", "online_grid", "recall_stats"]
 
 
-def _recall_stats(
+def recall_stats(
     results: list[dict[str, Any]], channel: str, d0: float = 0.75
 ) -> tuple[float, int, int, int]:
     """(median δ, TP, FP, replicates) of the recalls of closed-loop runs on one channel."""
@@ -71,7 +71,7 @@ def online_grid(ctx: Context, name: str, axis: str, values: Sequence[int]) -> Se
             line = []
             for v in values:
                 part = [r for t, r in zip(tasks, res, strict=True) if dict(t.overrides)[axis] == v]
-                d, tp, fp, n = _recall_stats(part, ch)
+                d, tp, fp, n = recall_stats(part, ch)
                 rows.append([ch, order, v, num(d), tp, fp, num(fp / max(n, 1), 1)])
                 data[f"{ch}-o{order}-{v}"] = {"delta": d, "tp": tp, "fp": fp}
                 line.append(d)
