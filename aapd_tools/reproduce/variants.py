@@ -115,6 +115,20 @@ VARIANTS: tuple[Variant, ...] = (
         trains=False,
     ),
     Variant(
+        "severity first, 3 slots",
+        "as severity first with three robots on their way at once",
+        offline=False,
+        recall=(3, "severity"),
+        trains=False,
+    ),
+    Variant(
+        "3 slots, FIFO",
+        "the control for the row above: three at once, first detected first",
+        offline=False,
+        recall=(3, "detection"),
+        trains=False,
+    ),
+    Variant(
         "tuned",
         "the tuned profile (`--profile tuned`, aapd_tools/data/tuned.toml; docs/decisions.md, "
         '"Tuned profile")',

@@ -11,7 +11,8 @@ table in `beyond_forage`.
 Replicates (R = ``--replicates``, default 10): single degrading 3·R (≥ 30 at the default;
 quick: R), H1-H3 and sudden R, several degrading R per K, foraging R per scenario (as
 Table 3); the grids: sudden K ∈ {1, 5}, several degrading K ∈ {3, 6}, every Table 3
-scenario (quick: K = 1, K = 3, GPF/empty/N=10 only).
+scenario (quick: K = 1, K = 3, GPF/empty/N=10 only). The choices and the figures of the
+committed run: docs/decisions.md, "Beyond the paper: rows, seeds and replicates".
 """
 
 from __future__ import annotations
@@ -21,10 +22,10 @@ from typing import Any
 
 from aapd_tools.model.earliness import curve_key
 from aapd_tools.report.format import num
-from aapd_tools.reproduce import variants
+from aapd_tools.reproduce import paper, variants
 from aapd_tools.reproduce.context import Context, Section
 from aapd_tools.reproduce.experiments.beyond_forage import foraging_part
-from aapd_tools.reproduce.experiments.beyond_runs import offline_rows, online_rows
+from aapd_tools.reproduce.experiments.beyond_runs import offline_rows, online_rows, trained
 from aapd_tools.reproduce.experiments.beyond_view import SAME, Bar, cell, miss, offline_stats
 from aapd_tools.reproduce.experiments.common import BOTH_CHANNELS, R1, notes, table
 from aapd_tools.reproduce.experiments.complete import FAULT_CHANNEL
@@ -125,11 +126,11 @@ def _complete(ctx: Context) -> tuple[list[str], dict[str, Any], list[tuple[str, 
     return parts, {f"{n}|{h}": s for n, d in stats.items() for h, s in d.items()}, checks
 
 
-def _sudden(ctx: Context) -> tuple[list[str], dict[str, Any]]:
+def _sudden(ctx: Context) -> tuple[list[str], dict[str, Any], list[tuple[str, bool]]]:
     """K robots drop to 2/3 at 5 min, orders 0 and 1 (each row's own training Y_1)."""
     reps = ctx.reps(minimum=1)
     ks = ctx.grid((1, 5), (1,))
-    parts, data = [], {}
+    parts, data, checks = [], {}, []
     header = ["row", "order"] + [f"{ch} {k}" for ch in BOTH_CHANNELS
                                  for k in ("Ψ_T", "Ψ_F median", "Ψ_F pooled", "δ_TP")]  # fmt: skip
     for k_ in ks:
@@ -146,13 +147,29 @@ def _sudden(ctx: Context) -> tuple[list[str], dict[str, Any]]:
                     s = offline_stats(res[(v.name, order)], ch)
                     data[f"{k_}|{v.name}|{order}|{ch}"] = s
                     pf = PSI_F_BAR if v.name == TUNED else None
+                    if pf is not None:
+                        checks.append((f"tuned, sudden K = {k_}, order {order}, {ch}: pooled Ψ_F "
+                                       "≤ 0.02", pf.met(s["psi_f_pooled"])))  # fmt: skip
                     line += [num(s["psi_t"]), num(s["psi_f"], 3), cell(s["psi_f_pooled"], pf, 3),
                              num(s["delta_tp"])]  # fmt: skip
                 rows.append(line)
         parts += [f"**K = {k_}** robots drop to 2/3 of their coefficients at 5 min (N = 10, "
                   f"static in (0.75, 1) before), {reps} replicates; order 1 with each row's own "
                   "training Y_1:", table(header, rows)]  # fmt: skip
-    return parts, data
+    return parts, data, checks
+
+
+def _ys(ctx: Context) -> list[str]:
+    """The training Ys of every offline row, beside the paper's sizes."""
+    names = ("Y_M.1", "Y_S.1", "Y_M.2", "Y_S.2")
+    rows = [["the paper's (its Table 2)", *(num(paper.Y_SIZES[n].value, 0) for n in names)]]
+    for v in variants.offline_variants():
+        tr = trained(ctx, v)
+        sizes = [tr[f"Y{n[-1]}"].size(Channel.motor if n[2] == "M" else Channel.sensor)
+                 for n in names]  # fmt: skip
+        rows.append([v.name, *(str(x) for x in sizes)])
+    return ["Sizes of the training Ys each row's orders 1-2 use (sudden drops order 1, "
+            "foraging):", table(["row", *names], rows)]  # fmt: skip
 
 
 def _multi(ctx: Context) -> tuple[list[str], dict[str, Any]]:
@@ -182,6 +199,12 @@ def _multi(ctx: Context) -> tuple[list[str], dict[str, Any]]:
     return parts, data
 
 
+def _needed_delta(curve: dict[str, float], psi_t: float) -> float:
+    """The lowest δ of the earliness-limit curve at which the ideal Ψ_T still reaches ``psi_t``."""
+    ok = [float(k) for k, v in curve.items() if math.isfinite(v) and v >= psi_t]
+    return min(ok) if ok else math.nan
+
+
 def _why_single(data: dict[str, Any]) -> list[str]:
     """Per channel, where the tuned row misses a bar: by how much and what the run shows."""
     out = []
@@ -194,33 +217,62 @@ def _why_single(data: dict[str, Any]) -> list[str]:
                   for k, b in bars.items() if not b.met(t[k])]  # fmt: skip
         if not missed:
             continue
-        d_bar = bars["delta_tp"].value
-        ideal = t["psi_t_limit_curve"].get(curve_key(d_bar), math.nan)
+        curve = t["psi_t_limit_curve"]
+        need = max(_needed_delta(curve, bars["psi_t"].value), bars["delta_tp"].value)
         out.append(
             f"Tuned, {ch}: missed {'; '.join(missed)}. Against the paper's row it moves δ_TP "
             f"{num(t['delta_tp'] - p['delta_tp'], signed=True)} and Ψ_T "
             f"{num(t['psi_t'] - p['psi_t'], signed=True)} at pooled Ψ_F "
-            f"{num(t['psi_f_pooled'], 3)}. How far the bar is from what any detector could do "
-            f'on these replicates (the earliness limit, docs/decisions.md, "Table 2 pairs and '
-            f"the earliness limit\"): an ideal detector that fires at R1's first sample at or "
-            f"below d = {num(d_bar)} and holds reaches median Ψ_T {num(ideal)}, and at the tuned "
-            f"row's own δ_TP {num(t['psi_t_limit'])}; the bar's Ψ_T {bars['psi_t'].text()} "
-            "needs detections within ~0.1 of the lowest healthy robot (≈ 0.775), where one "
-            "robot's 5 s paratopes are hard to tell from the swarm's. The profile itself was "
-            "tuned with 25 trials on 10 training replicates per channel (docs/decisions.md, "
-            '"Tuned profile"), a noisy estimate of a bimodal Ψ_T.'
+            f"{num(t['psi_f_pooled'], 3)}. What any detector could do on these replicates "
+            '(the earliness limit, docs/decisions.md, "Table 2 pairs and the earliness '
+            "limit\"): one that fires at R1's first sample at or below d and holds reaches "
+            f"median Ψ_T {num(curve.get(curve_key(0.65)))} at d = 0.65 and "
+            f"{num(curve.get(curve_key(0.7)))} at d = 0.70, so the bar pair needs detection at "
+            f"d ≥ {num(need)}; the tuned row detects at a median {num(t['delta_tp'])}, "
+            f"{num(need - t['delta_tp'])} lower; at that δ the ideal detector reaches Ψ_T "
+            f"{num(t['psi_t_limit'])} and the tuned row {num(t['psi_t'])}: once it detects it "
+            "holds, so the miss is lateness. Detecting at d ≈ 0.65-0.70 means telling R1 "
+            "from the lowest healthy robot (≈ 0.775) within ~0.1 of coefficient, where its 5 s "
+            "paratopes still look like the swarm's. The profile was tuned with 25 trials on 10 "
+            'training replicates per channel (docs/decisions.md, "Tuned profile"), a noisy '
+            "estimate of a bimodal Ψ_T; it moves the paper's δ_TP by a few hundredths, not the "
+            "tenths the bar asks for."
         )
     return out
+
+
+def _why_sudden(data: dict[str, Any]) -> list[str]:
+    """Where the tuned row's pooled Ψ_F exceeds 0.02 after a sudden drop: the cells."""
+    bad = [(k, float(v["psi_f_pooled"])) for k, v in data.items()
+           if k.split("|")[1] == TUNED and not PSI_F_BAR.met(v["psi_f_pooled"])]  # fmt: skip
+    if not bad:
+        return []
+    cells = "; ".join(
+        f"K = {k.split('|')[0]}, order {k.split('|')[2]}, {k.split('|')[3]}: {num(f, 3)} "
+        f"(−{num(f - PSI_F_BAR.value, 3)})"
+        for k, f in bad
+    )
+    return [
+        f"Tuned, sudden drops: pooled Ψ_F above 0.02 in {cells}, where the paper's "
+        "parameters keep it at or near 0. The reason we believe (not tested one parameter "
+        "at a time): the profile lowers the decay k3 (motor 1.2 → 0.96) and the detection "
+        "threshold F (1.0 → 0.8) and weights ΔP ×2; when several robots drop at once, the "
+        "healthy ones' paratopes are as unlike the dropped robots' W as the reverse, so "
+        "populations that the paper's stronger decay removes survive and cross the lower "
+        "F; at order 1 the tuned training Y_M.1 (above) stimulates them further. The bar "
+        "was set for one degrading robot among healthy ones, the case the profile was tuned "
+        "on."
+    ]
 
 
 def exp_beyond(ctx: Context) -> Section:
     """Beyond the paper: every variant and the tuned profile on the paper's scenarios."""
     single, d_single, c_single = _single(ctx)
     complete, d_complete, c_complete = _complete(ctx)
-    sudden, d_sudden = _sudden(ctx)
+    sudden, d_sudden, c_sudden = _sudden(ctx)
     multi, d_multi = _multi(ctx)
     forage, d_forage, c_forage, why_forage = foraging_part(ctx)
-    checks = c_single + c_complete + c_forage
+    checks = c_single + c_complete + c_sudden + c_forage
     rows_text = "; ".join(f"**{v.name}**: {v.what}" for v in variants.VARIANTS)
     body = "\n\n".join(
         [
@@ -243,13 +295,14 @@ def exp_beyond(ctx: Context) -> Section:
             *complete,
             "### Sudden drop to 2/3 (Fig. 11)",
             *sudden,
+            *_ys(ctx),
             "### Several degrading robots (Fig. 8, closed loop with instant reset)",
             *multi,
             "### Closed-loop foraging (Table 3)",
             *forage,
             "### Bars",
             table(["bar", "met"], [[b, "yes" if ok else "**no**"] for b, ok in checks]),
-            notes(*_why_single(d_single), *why_forage),
+            notes(*_why_single(d_single), *_why_sudden(d_sudden), *why_forage),
         ]
     )
     data = {"single": d_single, "complete": d_complete, "sudden": d_sudden, "multi": d_multi,
