@@ -234,6 +234,7 @@ class ExperimentName(StrEnum):
     comparison = "comparison"
     compare = "compare"
     calibration = "calibration"
+    beyond = "beyond"
 
 
 __all__ += ["MOTOR_LABELS"]
