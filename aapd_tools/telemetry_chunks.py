@@ -9,14 +9,16 @@ finite value of each) and spills the rows into one Arrow IPC stream per time chu
 ``chunk_samples`` grid points (a temporary folder, removed on close). `chunks` then
 yields the chunks in time order, each a table sorted by (robot, t_ns). Peak memory: one
 batch plus one chunk (N robots × chunk length), whatever the recording's duration
-(docs/decisions.md, "Streaming long recordings").
+(docs/decisions.md, "Streaming long recordings"). `TelemetryChunks.from_tables` spills
+tables of whole robots the same way (a bag, ingested one robot at a time:
+docs/decisions.md, "Streaming bags").
 """
 
 from __future__ import annotations
 
 import shutil
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 from types import TracebackType
 from typing import NamedTuple
@@ -127,6 +129,35 @@ class TelemetryChunks:
         except (OSError, pa.ArrowException) as err:
             msg = f"{self.path}: not a readable Parquet file ({err})"
             raise TelemetryError(msg) from err
+        self._seal()
+
+    @classmethod
+    def from_tables(
+        cls, tables: Iterable[pd.DataFrame], name: Path | str, meta: dict[str, str], *,
+        chunk_samples: int = CHUNK_SAMPLES, positions: bool = False,
+    ) -> TelemetryChunks:  # fmt: skip
+        """Spill telemetry tables of whole robots, in robot order (one robot at a time
+        from a bag, `aapd_tools.ingest.core.IngestRun`), as `open` spills a file;
+        ``name`` names the recording in errors, ``meta`` is its metadata."""
+        self = cls(Path(name), chunk_samples, positions)
+        self.meta = dict(meta)
+        try:
+            writers: dict[int, pa.ipc.RecordBatchStreamWriter] = {}
+            try:
+                for df in tables:
+                    self._check(df)
+                    self._take_df(df, writers)
+            finally:
+                for w in writers.values():
+                    w.close()
+            self._seal()
+        except BaseException:
+            self.close()
+            raise
+        return self
+
+    def _seal(self) -> None:
+        """The whole-recording facts, once every row is spilled."""
         if self.n_rows:
             self.k_first, self.k_last = int(self._kmin), int(self._kmax)
             self.t_first, self.t_last = int(self._tmin), int(self._tmax)
@@ -147,10 +178,22 @@ class TelemetryChunks:
         """Check one batch, update the whole-recording facts, spill its rows by chunk."""
         try:
             df = _from_arrow(table, COLUMNS)
+        except TelemetryError as err:
+            msg = f"{self.path}: not a telemetry table: {err}"
+            raise TelemetryError(msg) from err
+        self._check(df)
+        self._take_df(df, writers)
+
+    def _check(self, df: pd.DataFrame) -> None:
+        try:
             validate(df)
         except TelemetryError as err:
             msg = f"{self.path}: not a telemetry table: {err}"
             raise TelemetryError(msg) from err
+
+    def _take_df(
+        self, df: pd.DataFrame, writers: dict[int, pa.ipc.RecordBatchStreamWriter]
+    ) -> None:
         if len(df) == 0:
             return
         if self.n_rows == 0:

@@ -59,10 +59,10 @@ def ingest_command(
     report = result.report
     print_warnings(log)
     if json_out:
-        print_json({"out": str(out), "rows": len(result.telemetry), "events": len(result.events),
+        print_json({"out": str(out), "rows": result.rows, "events": len(result.events),
                     "meta": meta, **report.to_dict(), "warnings": log.lines})  # fmt: skip
         return
-    out_console.print(ingest_table(out, len(result.telemetry), report.robots))
+    out_console.print(ingest_table(out, result.rows, report.robots))
     out_console.print(
         f"wrote {out}: {report.messages} messages read, {len(result.events)} events, "
         f"{len(log)} warnings",

@@ -8,20 +8,27 @@ then of the first message that does not match, and so on up to `MAX_LAYOUTS` per
 (channel, length); what remains goes through rosbags' deserialiser one message at a
 time. Only the decoded columns are kept, so memory stays bounded on any bag size.
 Messages that cannot be decoded at all are counted (the report says so), never invented.
+
+With a ``spill`` folder the decoded columns are not kept in memory either: each decoded
+block goes to one Arrow IPC stream per channel, and `Collector.store` loads a channel
+back (in file order, exactly as in memory) only when a robot's rows are built
+(docs/decisions.md, "Streaming bags").
 """
 
 from __future__ import annotations
 
 import itertools
-from collections.abc import Callable
-from dataclasses import dataclass, field
+from collections.abc import Callable, Iterator, Mapping
+from dataclasses import dataclass, field, replace
+from pathlib import Path
 
 import numpy as np
+import pyarrow as pa
 
 from aapd_tools.rosio.read import Batch, Channel, types_for
 from aapd_tools.rosio.serde import Encoding, Layout, LayoutError, gather, matches, walk
 
-__all__ = ["ChannelData", "Collector", "Quantity"]
+__all__ = ["FLUSH_BYTES", "ChannelData", "ChannelStore", "Collector", "Quantity"]
 
 FLUSH_BYTES = 64 * 2**20
 MAX_LAYOUTS = 64
@@ -59,6 +66,7 @@ class ChannelData:
         undecoded: messages that could not be decoded.
         reasons: why (first reason per kind).
         missing_paths: quantities none of whose paths exist in the message.
+        decoded: messages decoded (the size of ``log_time`` once loaded).
     """
 
     channel: Channel
@@ -68,6 +76,7 @@ class ChannelData:
     undecoded: int = 0
     reasons: list[str] = field(default_factory=list)
     missing_paths: set[str] = field(default_factory=set)
+    decoded: int = 0
 
 
 def _yaw(qx: np.ndarray, qy: np.ndarray, qz: np.ndarray, qw: np.ndarray) -> np.ndarray:
@@ -168,10 +177,24 @@ class Collector:
     Args:
         wanted: called once per new (topic, type) with its `Channel`; returns the
             quantities to decode, or an empty tuple to only count its messages.
+        spill: a folder for the decoded columns (module docstring); None keeps them in
+            memory.
+        flush_bytes: pending raw bytes that trigger a decode (a block boundary; the
+            results do not depend on it).
     """
 
-    def __init__(self, wanted: Callable[[Channel], tuple[Quantity, ...]]) -> None:
+    def __init__(
+        self,
+        wanted: Callable[[Channel], tuple[Quantity, ...]],
+        *,
+        spill: Path | None = None,
+        flush_bytes: int = FLUSH_BYTES,
+    ) -> None:
         self._wanted_fn = wanted
+        self._spill = spill
+        self._flush_bytes = int(flush_bytes)
+        self._writers: dict[tuple[str, str], pa.ipc.RecordBatchStreamWriter] = {}
+        self.store = ChannelStore(self)
         self.data: dict[tuple[str, str], ChannelData] = {}
         self.quantities: dict[tuple[str, str], tuple[Quantity, ...]] = {}
         self.start_ns: int | None = None
@@ -180,6 +203,7 @@ class Collector:
         self._pending_bytes = 0
         self._layouts: dict[tuple[tuple[str, str], int], list[Layout]] = {}
         self._parts: dict[tuple[str, str], list[tuple[np.ndarray, np.ndarray, dict]]] = {}
+        self._paths: dict[tuple[str, str], Path] = {}
 
     def _key(self, channel: Channel) -> tuple[str, str]:
         key = (channel.topic, channel.msgtype)
@@ -217,7 +241,7 @@ class Collector:
             rows = _rows(batch.buf, mv, batch.start[idx], length)  # [n, L]
             self._pending.setdefault(key, []).append((rows, batch.log_time[idx], base + idx))
             self._pending_bytes += rows.nbytes
-        if self._pending_bytes > FLUSH_BYTES:
+        if self._pending_bytes > self._flush_bytes:
             self.flush()
 
     def flush(self) -> None:
@@ -292,9 +316,27 @@ class Collector:
                             cd.missing_paths.add(q.name)
                         else:
                             out[q.name][i] = value
-        self._parts.setdefault(key, []).append(
-            (times[ok], arrival[ok], {k: v[ok] for k, v in out.items()})
-        )
+        self._keep(key, times[ok], arrival[ok], {k: v[ok] for k, v in out.items()})
+
+    def _keep(
+        self, key: tuple[str, str], times: np.ndarray, arrival: np.ndarray, values: dict
+    ) -> None:
+        """One decoded block of ``key``: kept in memory, or appended to its spill stream."""
+        self.data[key].decoded += int(times.size)
+        if self._spill is None:
+            self._parts.setdefault(key, []).append((times, arrival, values))
+            return
+        cols = {"_t": pa.array(times, pa.int64()), "_a": pa.array(arrival, pa.int64())}
+        for q in self.quantities[key]:
+            v = values[q.name]
+            cols[q.name] = pa.array(v, pa.string() if q.kind == "str" else pa.float64())
+        table = pa.table(cols)
+        writer = self._writers.get(key)
+        if writer is None:
+            path = self._spill / f"{len(self._writers)}.arrows"
+            writer = self._writers[key] = pa.ipc.new_stream(str(path), table.schema)
+            self._paths[key] = path
+        writer.write_table(table)
 
     @staticmethod
     def _undecoded(cd: ChannelData, n: int, why: str) -> None:
@@ -339,14 +381,64 @@ class Collector:
         return any(path in lay.leaves or f"{path}.w" in lay.leaves for lay in layouts)
 
     def finish(self) -> dict[tuple[str, str], ChannelData]:
-        """Decode what is pending and put each channel's columns in file order."""
+        """Decode what is pending and put each channel's columns in file order.
+
+        With a spill folder the returned channels hold counts only (their columns stay on
+        disk: read them through `store`)."""
         self.flush()
+        for w in self._writers.values():
+            w.close()
         for key, parts in self._parts.items():
-            cd = self.data[key]
-            arrival = np.concatenate([p[1] for p in parts])
-            order = np.argsort(arrival, kind="stable")
-            cd.log_time = np.concatenate([p[0] for p in parts])[order]
-            for q in self.quantities[key]:
-                cd.values[q.name] = np.concatenate([p[2][q.name] for p in parts])[order]
+            self._join(self.data[key], parts)
         self._parts.clear()
         return self.data
+
+    def _join(self, cd: ChannelData, parts: list[tuple[np.ndarray, np.ndarray, dict]]) -> None:
+        """Set ``cd``'s columns from its decoded blocks, in file (arrival) order."""
+        arrival = np.concatenate([p[1] for p in parts])
+        order = np.argsort(arrival, kind="stable")
+        cd.log_time = np.concatenate([p[0] for p in parts])[order]
+        for q in self.quantities[(cd.channel.topic, cd.channel.msgtype)]:
+            cd.values[q.name] = np.concatenate([p[2][q.name] for p in parts])[order]
+
+    def load(self, key: tuple[str, str]) -> ChannelData:
+        """One channel with its columns (after `finish`): read back from the spill."""
+        cd = self.data[key]
+        path = self._paths.get(key)
+        if path is None:
+            return cd
+        with pa.OSFile(str(path), "rb") as src:
+            table = pa.ipc.open_stream(src).read_all()
+        parts = [(table.column("_t").to_numpy(), table.column("_a").to_numpy(), {
+            q.name: table.column(q.name).to_numpy(zero_copy_only=False)
+            for q in self.quantities[key]
+        })]  # fmt: skip
+        out = replace(cd, values={})
+        self._join(out, parts)
+        return out
+
+
+class ChannelStore(Mapping[tuple[str, str], ChannelData]):
+    """The channels with their columns: the collector's own, or loaded from its spill
+    on first use and kept until `release` (one robot's channels at a time)."""
+
+    def __init__(self, collector: Collector) -> None:
+        self._c = collector
+        self._cache: dict[tuple[str, str], ChannelData] = {}
+
+    def __getitem__(self, key: tuple[str, str]) -> ChannelData:
+        if self._c._spill is None:
+            return self._c.data[key]
+        if key not in self._cache:
+            self._cache[key] = self._c.load(key)
+        return self._cache[key]
+
+    def __iter__(self) -> Iterator[tuple[str, str]]:
+        return iter(self._c.data)
+
+    def __len__(self) -> int:
+        return len(self._c.data)
+
+    def release(self) -> None:
+        """Drop the loaded columns."""
+        self._cache.clear()

@@ -8,6 +8,7 @@ reported as warnings.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -62,7 +63,7 @@ def _series(cd: ChannelData, names: tuple[str, ...], start: int) -> Series:
 class RobotBuilder:
     """Build robots' rows from decoded channels; collects warnings in ``warnings``."""
 
-    def __init__(self, data: dict[Key, ChannelData], start: int, tmap: TopicMap) -> None:
+    def __init__(self, data: Mapping[Key, ChannelData], start: int, tmap: TopicMap) -> None:
         self.data = data
         self.start = start
         self.tmap = tmap

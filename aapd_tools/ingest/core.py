@@ -42,7 +42,9 @@ Columns:
 from __future__ import annotations
 
 import json
-from collections.abc import Sequence
+import shutil
+import tempfile
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
@@ -53,7 +55,7 @@ import pandas as pd
 
 from aapd_tools import telemetry as tm
 from aapd_tools.errors import IngestError
-from aapd_tools.ingest.collect import ChannelData, Collector
+from aapd_tools.ingest.collect import FLUSH_BYTES, ChannelData, Collector
 from aapd_tools.ingest.columns import RobotBuilder
 from aapd_tools.ingest.plan import AUTO_ROLES, Key, Plan, assign
 from aapd_tools.ingest.topic_map import TopicMap
@@ -66,10 +68,12 @@ __all__ = [
     "MOVING_FROM_KEY",
     "IngestReport",
     "IngestResult",
+    "IngestRun",
     "Span",
     "check_clocks",
     "ingest",
     "moving_meta",
+    "table_of",
 ]
 
 #: Metadata key: JSON {robot: "command" | "controller_state" | "odometry"}.
@@ -164,9 +168,8 @@ def _path_meta(sources: list[Any]) -> dict[str, str]:
 
 
 def _read(
-    paths: Sequence[Path], plan: Plan
-) -> tuple[Collector, dict, int | None, list[str], list[Span]]:
-    collector = Collector(plan.quantities)
+    paths: Sequence[Path], collector: Collector
+) -> tuple[dict, int | None, list[str], list[Span]]:
     warnings: list[str] = []
     meta: dict[str, str] = {}
     spans: list[Span] = []
@@ -211,7 +214,7 @@ def _read(
             expected_total = None
         else:
             expected_total += expected
-    return collector, meta, expected_total, warnings, spans
+    return meta, expected_total, warnings, spans
 
 
 def _clock_text(span: Span) -> str:
@@ -255,11 +258,13 @@ def check_clocks(spans: Sequence[Span]) -> None:
         reach = max(reach, s.last_ns)
 
 
-def _events(data: dict[Key, ChannelData], plan: Plan, start: int) -> pd.DataFrame:
+def _events(
+    data: dict[Key, ChannelData], store: Mapping[Key, ChannelData], plan: Plan, start: int
+) -> pd.DataFrame:
     keys = [k for k, cd in data.items() if "events" in plan.roles(cd.channel)]
     t, robot, kind, detail = [], [], [], []
     for k in keys:
-        cd = data[k]
+        cd = store[k]
         if "ev_kind" not in cd.values:
             continue
         t.append(cd.log_time - start)
@@ -291,11 +296,17 @@ def _events(data: dict[Key, ChannelData], plan: Plan, start: int) -> pd.DataFram
     return pd.DataFrame(out)
 
 
-def _ros1_meta(data: dict[Key, ChannelData], plan: Plan, warnings: list[str]) -> dict[str, str]:
+def _ros1_meta(
+    data: dict[Key, ChannelData], store: Mapping[Key, ChannelData], plan: Plan,
+    warnings: list[str],
+) -> dict[str, str]:  # fmt: skip
     """``aapd.*`` metadata of our ROS 1 bags: JSON in a std_msgs/String on METADATA_TOPIC."""
     out: dict[str, str] = {}
-    for key, cd in data.items():
-        if "meta" not in plan.roles(cd.channel) or "meta_json" not in cd.values:
+    for key, light in data.items():
+        if "meta" not in plan.roles(light.channel):
+            continue
+        cd = store[key]
+        if "meta_json" not in cd.values:
             continue
         for text in cd.values["meta_json"]:
             try:
@@ -375,8 +386,163 @@ def _no_robot(label: str, data: dict[Key, ChannelData], tmap: TopicMap, warns: l
     )
 
 
+def table_of(frames: list[pd.DataFrame]) -> pd.DataFrame:
+    """The telemetry table of robots' frames (`IngestRun.frames`, in their order): one
+    robot's piece of a streamed file, or the whole table."""
+    return _table(frames)
+
+
+class IngestRun:
+    """One recording's ingest in three steps, so that a table can be written (or
+    detected) one robot at a time (docs/decisions.md, "Streaming bags").
+
+    `read` passes over the bags once (decoding the wanted fields; the clocks, the
+    metadata, the topics' roles and robots are known after it), `frames` yields each
+    robot's rows in robot order (`RobotBuilder`, on that robot's channels only), and
+    `finish` gives the events and the report (every warning of the ingest, in the
+    order the in-memory `ingest` gives them). With ``spill=True`` the decoded columns
+    wait in a temporary folder (removed by `close`), so memory holds one robot's
+    channels instead of the recording's.
+
+    Raises (from the steps): IngestError as `ingest`.
+    """
+
+    def __init__(
+        self,
+        paths: Sequence[Path | str] | Path | str,
+        topic_map: TopicMap | None = None,
+        *,
+        spill: bool = False,
+        flush_bytes: int = FLUSH_BYTES,
+    ) -> None:
+        if isinstance(paths, str | Path):
+            paths = [paths]
+        self.files = [Path(p) for p in paths]
+        if not self.files:
+            msg = "no input given"
+            raise IngestError(msg)
+        self.tmap = topic_map or TopicMap()
+        self.plan = Plan(self.tmap, _stem(self.files[0]))
+        self.label = ", ".join(str(p) for p in self.files)
+        self._dir = Path(tempfile.mkdtemp(prefix="aapd-ingest-")) if spill else None
+        self.collector = Collector(self.plan.quantities, spill=self._dir, flush_bytes=flush_bytes)
+        self.meta: dict[str, str] = {}
+        self.robots: dict[str, dict[str, Any]] = {}
+        self._data: dict[Key, ChannelData] = {}
+        self._assignment: dict[str, dict[str, Key]] = {}
+        self._expected: int | None = None
+        self._warnings: list[str] = []
+        self._start = 0
+        self._builder: RobotBuilder | None = None
+
+    def __enter__(self) -> IngestRun:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Remove the spilled columns."""
+        if self._dir is not None:
+            shutil.rmtree(self._dir, ignore_errors=True)
+
+    def read(self) -> dict[str, str]:
+        """Pass over the bags; return the recording's ``aapd.*`` metadata (``meta``)."""
+        with np.errstate(all="ignore"):  # garbage values become NaN/inf and are reported
+            self._read()
+        return self.meta
+
+    def _read(self) -> None:
+        collector, plan, tmap = self.collector, self.plan, self.tmap
+        meta, self._expected, warnings, spans = _read(self.files, collector)
+        check_clocks(spans)
+        data = self._data = collector.finish()
+        if collector.start_ns is None:
+            msg = f"{self.label}: no messages"
+            raise IngestError(msg)
+        meta.update(_ros1_meta(data, collector.store, plan, warnings))
+        collector.store.release()
+        self._warnings = warnings
+        self._start = _start(collector.start_ns, meta)
+        builder = self._builder = RobotBuilder(collector.store, self._start, tmap)
+        for key, cd in data.items():
+            names = {q.name for q in collector.quantities.get(key, ())}
+            for name, path in tmap.fields.items():
+                if name in names and collector.has_path(key, path) is False:
+                    builder.warn(
+                        f"topic map: fields.{name} = {path!r} is not a field of {key[0]}"
+                        f" ({key[1]}); the default field was used"
+                    )
+            if cd.missing_paths:
+                missing = ", ".join(sorted(cd.missing_paths))
+                builder.warn(f"{key[0]}: no field for {missing} in {key[1] or 'its type'}")
+            if cd.undecoded:
+                builder.warn(
+                    f"{cd.channel.topic}: {cd.undecoded} messages not decoded ({cd.reasons[0]})"
+                )
+        self._assignment = assign(data, plan, builder.warn)
+        self.meta = meta or {"aapd.source": self.label}
+
+    def frames(self) -> Iterator[pd.DataFrame]:
+        """Each robot's rows (a frame of `aapd_tools.ingest.columns.RobotBuilder`), in
+        robot order; `table_of` makes a telemetry table of them."""
+        assert self._builder is not None, "read() first"
+        for robot in sorted(self._assignment):
+            with np.errstate(all="ignore"):
+                frame, info = self._builder.robot(robot, self._assignment[robot])
+            self.collector.store.release()
+            if frame is not None:
+                self.robots[robot] = info
+                yield frame
+
+    def finish(self) -> tuple[pd.DataFrame, IngestReport]:
+        """The events table and the report, once every frame was taken.
+
+        Raises:
+            IngestError: no robot has rows (what was seen and looked for).
+        """
+        builder = self._builder
+        assert builder is not None, "read() first"
+        if not self.robots:
+            raise IngestError(_no_robot(self.label, self._data, self.tmap, builder.warnings))
+        _alone(self.robots, builder.warn)
+        with np.errstate(all="ignore"):
+            events = _events(self._data, self.collector.store, self.plan, self._start)
+        self.collector.store.release()
+        role_of: dict[Key, tuple[str | None, str | None]] = {
+            key: (r, role) for r, roles in self._assignment.items() for role, key in roles.items()
+        }
+        topics = []
+        for key, cd in sorted(self._data.items()):
+            owner, role = role_of.get(
+                key, (None, "events" if "events" in self.plan.roles(cd.channel) else None)
+            )
+            topics.append({"topic": key[0], "type": key[1], "messages": cd.count,
+                           "decoded": cd.decoded, "robot": owner, "role": role})  # fmt: skip
+        report = IngestReport(
+            inputs=[str(p) for p in self.files],
+            messages=self.collector.messages,
+            expected_messages=self._expected,
+            start_ns=int(self._start),
+            topics=topics,
+            robots=self.robots,
+            resampling={
+                "method": "hold-last",
+                "rate_hz": SAMPLE_RATE_HZ,
+                "gap_s": {
+                    "pose/twist/cmd_vel": self.tmap.gap_s,
+                    "battery/handshake": self.tmap.slow_gap_s,
+                    "ground_truth/controller_state": None,
+                },
+            },
+            warnings=list(dict.fromkeys(self._warnings + builder.warnings)),  # once each
+        )
+        tm.validate_events(events)
+        return events, report
+
+
 def ingest(paths: Sequence[Path | str], *, topic_map: TopicMap | None = None) -> IngestResult:
-    """Read one recording (one or more bag paths) into a telemetry table.
+    """Read one recording (one or more bag paths) into a telemetry table, in memory.
 
     Args:
         paths: MCAP files, rosbag2 folders, bare ``.db3`` files or ROS 1 ``.bag`` files;
@@ -384,99 +550,16 @@ def ingest(paths: Sequence[Path | str], *, topic_map: TopicMap | None = None) ->
         topic_map: overrides of topics, fields and robot ids (`TopicMap`).
 
     Returns:
-        An `IngestResult` (table, events, metadata, report).
+        An `IngestResult` (table, events, metadata, report). `IngestRun` gives the same
+        one robot at a time (``aapd ingest`` and ``aapd detect`` stream through it).
 
     Raises:
         IngestError: no input, an unreadable input (named), or no odometry/pose topic.
     """
-    with np.errstate(all="ignore"):  # garbage values become NaN/inf and are reported
-        return _ingest(paths, topic_map)
-
-
-def _ingest(paths: Sequence[Path | str], topic_map: TopicMap | None) -> IngestResult:
-    if isinstance(paths, str | Path):
-        paths = [paths]
-    files = [Path(p) for p in paths]
-    if not files:
-        msg = "no input given"
-        raise IngestError(msg)
-    tmap = topic_map or TopicMap()
-    plan = Plan(tmap, _stem(files[0]))
-    collector, meta, expected, warnings, spans = _read(files, plan)
-    check_clocks(spans)
-    data = collector.finish()
-    label = ", ".join(str(p) for p in files)
-    if collector.start_ns is None:
-        msg = f"{label}: no messages"
-        raise IngestError(msg)
-    meta.update(_ros1_meta(data, plan, warnings))
-    start = _start(collector.start_ns, meta)
-    builder = RobotBuilder(data, start, tmap)
-    for key, cd in data.items():
-        names = {q.name for q in collector.quantities.get(key, ())}
-        for name, path in tmap.fields.items():
-            if name in names and collector.has_path(key, path) is False:
-                builder.warn(
-                    f"topic map: fields.{name} = {path!r} is not a field of {key[0]}"
-                    f" ({key[1]}); the default field was used"
-                )
-        if cd.missing_paths:
-            missing = ", ".join(sorted(cd.missing_paths))
-            builder.warn(f"{key[0]}: no field for {missing} in {key[1] or 'its type'}")
-        if cd.undecoded:
-            builder.warn(
-                f"{cd.channel.topic}: {cd.undecoded} messages not decoded ({cd.reasons[0]})"
-            )
-    assignment = assign(data, plan, builder.warn)
-    frames, robots = [], {}
-    for robot in sorted(assignment):
-        frame, info = builder.robot(robot, assignment[robot])
-        if frame is not None:
-            frames.append(frame)
-            robots[robot] = info
-    if not frames:
-        raise IngestError(_no_robot(label, data, tmap, builder.warnings))
-    _alone(robots, builder.warn)
+    with IngestRun(paths, topic_map) as run:
+        run.read()
+        frames = list(run.frames())
+        events, report = run.finish()
     table = _table(frames)
-    events = _events(data, plan, start)
-    topics = []
-    role_of: dict[Key, tuple[str | None, str | None]] = {
-        key: (r, role) for r, roles in assignment.items() for role, key in roles.items()
-    }
-    for key, cd in sorted(data.items()):
-        owner, role = role_of.get(
-            key, (None, "events" if "events" in plan.roles(cd.channel) else None)
-        )
-        topics.append(
-            {
-                "topic": key[0],
-                "type": key[1],
-                "messages": cd.count,
-                "decoded": int(cd.log_time.size),
-                "robot": owner,
-                "role": role,
-            }
-        )
-    report = IngestReport(
-        inputs=[str(p) for p in files],
-        messages=collector.messages,
-        expected_messages=expected,
-        start_ns=int(start),
-        topics=topics,
-        robots=robots,
-        resampling={
-            "method": "hold-last",
-            "rate_hz": SAMPLE_RATE_HZ,
-            "gap_s": {
-                "pose/twist/cmd_vel": tmap.gap_s,
-                "battery/handshake": tmap.slow_gap_s,
-                "ground_truth/controller_state": None,
-            },
-        },
-        warnings=list(dict.fromkeys(warnings + builder.warnings)),  # once each, in order
-    )
-    if not meta:
-        meta = {"aapd.source": label}
     tm.validate(table)
-    tm.validate_events(events)
-    return IngestResult(table, events, meta, report)
+    return IngestResult(table, events, run.meta, report)

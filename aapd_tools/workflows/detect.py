@@ -13,11 +13,12 @@ training fingerprint (`aapd_tools.workflows.detectors.detector_meta`). `summary_
 warnings logged, an error naming it), `span_s` and `judgement` are shared with the
 many-input form, which runs each input as its own job (`aapd_tools.workflows.batch`).
 
-Telemetry Parquet inputs (without ``--annotate``) stream
-(`aapd_tools.workflows.stream_detect`): each is read in time chunks, detected chunk by
-chunk and written in pieces of whole robots, the summaries gathered per piece; the file
-is identical to the in-memory pass, and memory does not grow with the duration
-(docs/decisions.md, "Streaming long recordings"). Bags are read whole.
+With the paper's model (no fitted or peer detector) and without ``--annotate`` every
+input streams (`aapd_tools.workflows.stream_detect`): each is read in time chunks (a bag
+ingested one robot at a time), detected chunk by chunk and written in pieces of whole
+robots, the summaries gathered per piece; the file is identical to the in-memory pass,
+and memory does not grow with the duration (docs/decisions.md, "Streaming long
+recordings", "Streaming bags"). ``stream=False`` reads every input whole.
 """
 
 from __future__ import annotations
@@ -34,7 +35,6 @@ import pandas as pd
 from aapd_tools.atomic import check_outputs
 from aapd_tools.errors import ModelError, OutputError
 from aapd_tools.ingest import load_topic_map
-from aapd_tools.ingest.load import is_telemetry_file
 from aapd_tools.model.config import ModelConfig, ModelWarning
 from aapd_tools.model.detect import concat_timelines, run_detection
 from aapd_tools.model.detectors.aapd import AapdDetector
@@ -253,8 +253,8 @@ def detect_files(
         train: recordings to fit it on first (read with ``topic_map``).
         model: a fitted model file instead.
         params: the detector's parameters (``--set``; not with ``model``).
-        stream: stream telemetry Parquet inputs through the paper's model (module
-            docstring; False: read each whole, as bags are; the same file either way).
+        stream: stream the inputs through the paper's model (module docstring; False:
+            read each whole; the same file either way).
 
     Raises:
         AapdError: an output is refused, an input, the repertoire or the detector
@@ -271,11 +271,15 @@ def detect_files(
     det, rep, want = pick_detector(detector, train=train, model=model, rep=rep, want=want,
                                    order=order, config=config, params=params,
                                    topic_map=tmap, log=log)  # fmt: skip
-    if stream and det is None and annotate is None and all(map(is_telemetry_file, inputs)):
+    # the paper's model streams through every input; a fitted or peer detector takes a
+    # whole table, and --annotate copies the input's messages beside the detections of
+    # the whole timeline, so those read each input in memory
+    if stream and det is None and annotate is None:
         hooks = Hooks(lambda metas, cfg: detections_meta(metas, cfg, want, rep, inputs)
                       | detector_meta(AapdDetector(config=cfg, repertoire=rep)),
                       lambda: _channels(rep, channel), summary_rows, judgement)  # fmt: skip
-        got = stream_files(inputs, out, config, rep, log, hooks, force=force, progress=progress)
+        got = stream_files(inputs, out, config, rep, log, hooks, force=force, progress=progress,
+                           topic_map=tmap)  # fmt: skip
         return DetectResult(
             out, want, got.config.matching, None, got.meta, got.robots,
             shape_metrics(got.summary) if got.summary is not None else None, log.lines,

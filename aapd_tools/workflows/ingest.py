@@ -1,9 +1,13 @@
 """``aapd ingest``'s job: the parts of one recording -> a telemetry Parquet file.
 
 `ingest_files` checks the output before any work (`aapd_tools.atomic.check_outputs`),
-reads the bags with the command's topic map (`aapd_tools.ingest.ingest`, the reader
-`aapd_tools.ingest.load.load_input` uses for ``detect`` and ``train-repertoire``), hands
-every warning to the command's `aapd_tools.warnlog.WarningLog` and stores them in the
+reads the bags with the command's topic map and writes the table one robot at a time
+(`aapd_tools.ingest.core.IngestRun` with its decoded columns spilled to a temporary
+folder, `aapd_tools.ingest.write.telemetry_writer`), so memory holds one robot's
+channels, not the recording (docs/decisions.md, "Streaming bags"); the file, its
+metadata and its warnings are those of the in-memory `aapd_tools.ingest.ingest` (the
+reader `aapd_tools.ingest.load.load_input` uses for ``train-repertoire`` and the rest).
+Every warning goes to the command's `aapd_tools.warnlog.WarningLog` and into the
 table's metadata, so a later ``aapd detect`` on the table still reports them.
 """
 
@@ -11,14 +15,27 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import NamedTuple
+
+import pandas as pd
 
 from aapd_tools.atomic import check_outputs
-from aapd_tools.ingest import IngestResult, ingest, load_topic_map
-from aapd_tools.ingest.core import moving_meta
-from aapd_tools.telemetry import write_table
+from aapd_tools.ingest import IngestReport, load_topic_map
+from aapd_tools.ingest.core import IngestRun, moving_meta, table_of
+from aapd_tools.ingest.write import telemetry_writer
 from aapd_tools.warnlog import WarningLog
 
-__all__ = ["ingest_files"]
+__all__ = ["Ingested", "ingest_files"]
+
+
+class Ingested(NamedTuple):
+    """What `ingest_files` wrote: rows, the events table, the recording's metadata (as
+    read from the bags), the report."""
+
+    rows: int
+    events: pd.DataFrame
+    meta: dict[str, str]
+    report: IngestReport
 
 
 def ingest_files(
@@ -28,11 +45,14 @@ def ingest_files(
     topic_map: Path | None = None,
     force: bool = False,
     log: WarningLog | None = None,
-) -> tuple[IngestResult, dict[str, str]]:
+    flush_bytes: int | None = None,
+) -> tuple[Ingested, dict[str, str]]:
     """Read ``bags`` (parts of one recording) and write the telemetry table to ``out``.
 
+    ``flush_bytes``: raw bytes decoded per block (tests force many block boundaries).
+
     Returns:
-        The ingest result and the metadata written (with the warnings).
+        What was written and the metadata written (with the warnings).
 
     Raises:
         AapdError: the output is refused, the topic map or a bag cannot be read, the
@@ -40,11 +60,27 @@ def ingest_files(
     """
     check_outputs({"--out": out}, inputs=[*bags, topic_map], force=force)
     tmap = load_topic_map(topic_map) if topic_map is not None else None
-    result = ingest(bags, topic_map=tmap)
     log = log if log is not None else WarningLog()
-    log.extend(result.report.warnings)
-    meta = dict(result.meta)
-    meta.setdefault("aapd.source", ", ".join(str(b) for b in bags))
-    meta |= moving_meta(result.report) | log.meta()
-    write_table(result.telemetry, out, meta=meta, force=force)
-    return result, meta
+    size = {} if flush_bytes is None else {"flush_bytes": flush_bytes}
+    with IngestRun(bags, tmap, spill=True, **size) as run:
+        meta = dict(run.read())
+        meta.setdefault("aapd.source", ", ".join(str(b) for b in bags))
+        got: list[IngestReport] = []
+
+        def late() -> dict[str, str]:
+            log.extend(got[0].warnings)
+            return _late(got[0], log)
+
+        rows = 0
+        with telemetry_writer(out, meta=meta, force=force, late_meta=late) as put:
+            for frame in run.frames():
+                put(table_of([frame]))
+                rows += len(frame)
+            events, report = run.finish()
+            got.append(report)
+    return Ingested(rows, events, run.meta, report), meta | _late(report, log)
+
+
+def _late(report: IngestReport, log: WarningLog) -> dict[str, str]:
+    """The metadata known once the last robot is written: moving sources, warnings."""
+    return moving_meta(report) | log.meta()

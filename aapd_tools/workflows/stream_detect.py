@@ -1,8 +1,10 @@
-"""``aapd detect`` over telemetry Parquet files, streaming: memory bounded by the swarm.
+"""``aapd detect`` over recordings, streaming: memory bounded by the swarm.
 
 `stream_files` is the streamed form of `aapd_tools.workflows.detect.detect_files` (which
-calls it, without ``--annotate``, when every input is telemetry Parquet). Each input is
-read in time chunks (`aapd_tools.telemetry_chunks`), detected chunk by chunk
+calls it for the paper's model without ``--annotate``). Each input is read in time
+chunks (`aapd_tools.telemetry_chunks`: a telemetry Parquet file as it is, a bag ingested
+one robot at a time, `aapd_tools.ingest.core.IngestRun`, straight into the chunks:
+docs/decisions.md, "Streaming bags"), detected chunk by chunk
 (`aapd_tools.model.stream`) and written in pieces of whole robots (up to `FLUSH_ROWS`
 rows), the per-robot summary and the metrics' rows, onsets and earliness profile
 gathered per piece and pooled at the end (`aapd_tools.model.metrics.summarise` works on
@@ -18,13 +20,18 @@ module does not import it.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+import json
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import ExitStack, contextmanager
 from pathlib import Path
 from typing import Any, NamedTuple
 
 import pandas as pd
 
 from aapd_tools.errors import ModelError, TelemetryError
+from aapd_tools.ingest.core import IngestRun, table_of
+from aapd_tools.ingest.load import is_telemetry_file
+from aapd_tools.ingest.topic_map import TopicMap
 from aapd_tools.model.config import ModelConfig
 from aapd_tools.model.detect import concat_timelines
 from aapd_tools.model.metrics import MetricsConfig, compute_metrics, has_ground_truth, summarise
@@ -35,7 +42,7 @@ from aapd_tools.telemetry import read_meta
 from aapd_tools.telemetry_chunks import TelemetryChunks
 from aapd_tools.units import NS_PER_S, SAMPLE_PERIOD_S
 from aapd_tools.vocab import Scope
-from aapd_tools.warnlog import WarningLog, from_meta
+from aapd_tools.warnlog import LEGACY_KEYS, META_KEY, WarningLog, from_meta
 from aapd_tools.workflows.inputs import Progress, load_config, run_names
 
 __all__ = ["FLUSH_ROWS", "Hooks", "Streamed", "read_input_meta", "stream_files"]
@@ -88,14 +95,52 @@ def read_input_meta(path: Path) -> dict[str, str]:
         raise TelemetryError(msg) from err
 
 
+class _Input(NamedTuple):
+    """One input, opened: its path, metadata, and for a bag its ingest (read)."""
+
+    path: Path
+    meta: dict[str, str]
+    run: IngestRun | None
+
+
+def _open(path: Path, topic_map: TopicMap | None, stack: ExitStack) -> _Input:
+    """A telemetry Parquet file's metadata, or a bag read once (its decoded columns
+    spilled until its robots are built; `stack` removes them)."""
+    if not path.exists():
+        msg = f"{path}: no such file or folder"
+        raise ModelError(msg)
+    if is_telemetry_file(path):
+        return _Input(path, read_input_meta(path), None)
+    run = stack.enter_context(IngestRun([path], topic_map, spill=True))
+    meta = {k: v for k, v in run.read().items() if k not in (META_KEY, *LEGACY_KEYS)}
+    return _Input(path, meta, run)
+
+
+@contextmanager
+def _chunks(item: _Input, positions: bool) -> Iterator[tuple[TelemetryChunks, list[str]]]:
+    """The input in time chunks and its stored (ingest) warnings."""
+    if item.run is None:
+        with TelemetryChunks.open(item.path, positions=positions) as src:
+            yield src, from_meta(item.meta)
+        return
+    pieces = (table_of([f]) for f in item.run.frames())
+    with TelemetryChunks.from_tables(pieces, item.path, item.meta, positions=positions) as src:
+        report = item.run.finish()[1]
+        item.run.close()  # the decoded columns are spilled into the chunks now
+        yield src, from_meta({META_KEY: json.dumps(report.warnings)})
+
+
 def stream_files(
     inputs: Sequence[Path], out: Path, config: Path | None, rep: Repertoire | None,
     log: WarningLog, hooks: Hooks, *, force: bool = False, progress: Progress | None = None,
+    topic_map: TopicMap | None = None,
 ) -> Streamed:  # fmt: skip
-    """Detect ``inputs`` (telemetry Parquet) into ``out``, streaming (module docstring).
+    """Detect ``inputs`` into ``out``, streaming (module docstring).
 
     Args:
-        inputs: telemetry Parquet files; each file's stem names its run.
+        inputs: telemetry Parquet files or bags (each one recording); each file's stem
+            names its run. Every bag is read once before the first detection (its
+            metadata joins the detections file's); its columns wait on disk.
         out: the detections Parquet file.
         config: model parameters (TOML).
         rep: the learned repertoire (None: order 0).
@@ -105,12 +150,25 @@ def stream_files(
         hooks: the command's pieces (`Hooks`).
         force: replace an existing ``out``.
         progress: wraps the iteration over the inputs.
+        topic_map: the topic map for bags.
 
     Raises:
         AapdError: an input cannot be read or run (a model error names its run).
     """
-    pairs = list(zip(inputs, run_names(inputs), strict=True))
-    metas = [read_input_meta(p) for p in inputs]
+    with ExitStack() as stack:
+        names = run_names(inputs)
+        opened = [_open(p, topic_map, stack) for p in inputs]
+        return _stream(opened, names, out, config, rep, log, hooks, force, progress)
+
+
+def _stream(
+    opened: list[_Input], names: list[str], out: Path, config: Path | None,
+    rep: Repertoire | None, log: WarningLog, hooks: Hooks, force: bool,
+    progress: Progress | None,
+) -> Streamed:  # fmt: skip
+    inputs = [o.path for o in opened]
+    pairs = list(zip(opened, names, strict=True))
+    metas = [o.meta for o in opened]
     configs = [load_config(config, m) for m in metas]
     meta = hooks.describe(metas, configs[0])
     tally = _Tally(hooks.summary)
@@ -125,13 +183,13 @@ def stream_files(
         return log.meta()
 
     with timeline_writer(out, meta=meta, force=force, late_meta=late) as put:
-        for (path, run), m, cfg in items:
+        for (item, run), _m, cfg in items:
             prefix = run if many else ""
-            log.extend(from_meta(m), prefix=prefix)
-            with log.capture(prefix=prefix):
-                chans = hooks.channels()
-                positions = cfg.suppression_scope != Scope.all
-                with TelemetryChunks.open(path, positions=positions) as src:
+            positions = cfg.suppression_scope != Scope.all
+            with _chunks(item, positions) as (src, stored):
+                log.extend(stored, prefix=prefix)
+                with log.capture(prefix=prefix):
+                    chans = hooks.channels()
                     write = _Pieces(put, tally)
                     try:
                         stream_detection(src, write, cfg, rep, chans, run)

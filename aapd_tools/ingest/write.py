@@ -1,0 +1,60 @@
+"""A telemetry Parquet file written one robot at a time (`telemetry_writer`).
+
+`aapd_tools.telemetry.write_table` writes a whole table; ``aapd ingest`` of a long
+recording hands the file one robot's rows at a time (`aapd_tools.ingest.core.IngestRun`),
+each piece validated and written as its own row groups, so the file never has to be
+held whole. The rows of a file are sorted by (robot, t_ns), so the pieces must come in
+robot order. What is known only at the end (the report's per-robot ``moving`` sources,
+every warning) joins the footer's metadata, also inside the Arrow schema stored there
+(``ARROW:schema``, which pyarrow's readers take the metadata from), as the detections
+writer does (`aapd_tools.model.timeline.timeline_writer`). Read back, the file is the
+table `write_table` writes (its categories are rebuilt from the values on reading).
+"""
+
+from __future__ import annotations
+
+import base64
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+import pyarrow.parquet as pq
+
+from aapd_tools.atomic import atomic_file
+from aapd_tools.telemetry import COLUMNS, _meta_bytes, _schema, _to_arrow, validate
+
+__all__ = ["telemetry_writer"]
+
+
+@contextmanager
+def telemetry_writer(
+    path: Path | str,
+    *,
+    meta: dict[str, Any] | None = None,
+    force: bool = False,
+    late_meta: Callable[[], Mapping[str, Any]] | None = None,
+) -> Iterator[Callable[[pd.DataFrame], None]]:
+    """Write a telemetry table piece by piece; the file appears atomically when the
+    block ends without error (module docstring).
+
+    Yields a function taking one piece (a telemetry table of whole robots, in robot
+    order after the previous piece's). ``late_meta`` is called when the block ends; its
+    keys join ``meta`` in the footer.
+    """
+    schema = _schema(COLUMNS).with_metadata(_meta_bytes(meta))
+    with atomic_file(path, force=force) as tmp:
+        with pq.ParquetWriter(tmp, schema, compression="zstd", write_statistics=True) as w:
+
+            def put(df: pd.DataFrame) -> None:
+                validate(df)
+                w.write_table(_to_arrow(df, COLUMNS, meta))
+
+            yield put
+            if late_meta is not None:
+                full = _meta_bytes({**(meta or {}), **late_meta()})
+                stored = _schema(COLUMNS).with_metadata(full).serialize()
+                kv = {k.decode(): v.decode() for k, v in full.items()}
+                kv["ARROW:schema"] = base64.b64encode(stored.to_pybytes()).decode()
+                w.add_key_value_metadata(kv)
