@@ -180,7 +180,7 @@ class Collector:
         spill: a folder for the decoded columns (module docstring); None keeps them in
             memory.
         flush_bytes: pending raw bytes that trigger a decode (a block boundary; the
-            results do not depend on it).
+            results do not depend on it); default `FLUSH_BYTES`.
     """
 
     def __init__(
@@ -188,11 +188,11 @@ class Collector:
         wanted: Callable[[Channel], tuple[Quantity, ...]],
         *,
         spill: Path | None = None,
-        flush_bytes: int = FLUSH_BYTES,
+        flush_bytes: int | None = None,
     ) -> None:
         self._wanted_fn = wanted
         self._spill = spill
-        self._flush_bytes = int(flush_bytes)
+        self._flush_bytes = int(FLUSH_BYTES if flush_bytes is None else flush_bytes)
         self._writers: dict[tuple[str, str], pa.ipc.RecordBatchStreamWriter] = {}
         self.store = ChannelStore(self)
         self.data: dict[tuple[str, str], ChannelData] = {}

@@ -55,7 +55,7 @@ import pandas as pd
 
 from aapd_tools import telemetry as tm
 from aapd_tools.errors import IngestError
-from aapd_tools.ingest.collect import FLUSH_BYTES, ChannelData, Collector
+from aapd_tools.ingest.collect import ChannelData, Collector
 from aapd_tools.ingest.columns import RobotBuilder
 from aapd_tools.ingest.plan import AUTO_ROLES, Key, Plan, assign
 from aapd_tools.ingest.topic_map import TopicMap
@@ -413,7 +413,7 @@ class IngestRun:
         topic_map: TopicMap | None = None,
         *,
         spill: bool = False,
-        flush_bytes: int = FLUSH_BYTES,
+        flush_bytes: int | None = None,
     ) -> None:
         if isinstance(paths, str | Path):
             paths = [paths]

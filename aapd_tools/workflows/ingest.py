@@ -61,8 +61,7 @@ def ingest_files(
     check_outputs({"--out": out}, inputs=[*bags, topic_map], force=force)
     tmap = load_topic_map(topic_map) if topic_map is not None else None
     log = log if log is not None else WarningLog()
-    size = {} if flush_bytes is None else {"flush_bytes": flush_bytes}
-    with IngestRun(bags, tmap, spill=True, **size) as run:
+    with IngestRun(bags, tmap, spill=True, flush_bytes=flush_bytes) as run:
         meta = dict(run.read())
         meta.setdefault("aapd.source", ", ".join(str(b) for b in bags))
         got: list[IngestReport] = []

@@ -28,6 +28,7 @@ from typing import Any, NamedTuple
 
 import pandas as pd
 
+from aapd_tools import telemetry_chunks
 from aapd_tools.errors import ModelError, TelemetryError
 from aapd_tools.ingest.core import IngestRun, table_of
 from aapd_tools.ingest.load import is_telemetry_file
@@ -119,12 +120,15 @@ def _open(path: Path, topic_map: TopicMap | None, stack: ExitStack) -> _Input:
 @contextmanager
 def _chunks(item: _Input, positions: bool) -> Iterator[tuple[TelemetryChunks, list[str]]]:
     """The input in time chunks and its stored (ingest) warnings."""
+    size = telemetry_chunks.CHUNK_SAMPLES
     if item.run is None:
-        with TelemetryChunks.open(item.path, positions=positions) as src:
+        with TelemetryChunks.open(item.path, chunk_samples=size, positions=positions) as src:
             yield src, from_meta(item.meta)
         return
     pieces = (table_of([f]) for f in item.run.frames())
-    with TelemetryChunks.from_tables(pieces, item.path, item.meta, positions=positions) as src:
+    with TelemetryChunks.from_tables(
+        pieces, item.path, item.meta, chunk_samples=size, positions=positions
+    ) as src:
         report = item.run.finish()[1]
         item.run.close()  # the decoded columns are spilled into the chunks now
         yield src, from_meta({META_KEY: json.dumps(report.warnings)})
