@@ -256,25 +256,20 @@ class TelemetryChunks:
         raise TelemetryError(msg)
 
     def chunks(self) -> Iterator[Chunk]:
-        """The chunks from the first grid point to the last, in time order (none empty of
-        grid points; a chunk inside a gap has no rows)."""
+        """The chunks holding rows, in time order, each over its own grid range (gaps
+        inside included). A chunk without rows is skipped: a grid point where every
+        robot is absent computes nothing (the in-memory pass leaves such points out:
+        docs/decisions.md, "Clocks"), and a recording whose clock jumps by years would
+        otherwise be millions of empty chunks (docs/decisions.md, "Streaming bags")."""
         if self.n_rows == 0:
             return
         c = self.chunk_samples
         cats = pd.Index(self.robots, dtype=object)
-        for b in range(self.k_first // c, self.k_last // c + 1):
+        for b in sorted(self._files):
             lo, hi = max(b * c, self.k_first), min((b + 1) * c, self.k_last + 1)
-            f = self._files.get(b)
-            if f is None:
-                data = {"robot": np.empty(0, dtype=np.int32)} | {
-                    k: np.empty(0, dtype=np.int64 if k == "t_ns" else bool if k == "moving"
-                                else np.float64)
-                    for k in self.kept
-                }  # fmt: skip
-            else:
-                with pa.OSFile(str(f), "rb") as src:
-                    tbl = pa.ipc.open_stream(src).read_all()
-                data = {k: tbl.column(k).to_numpy() for k in tbl.column_names}
+            with pa.OSFile(str(self._files[b]), "rb") as src:
+                tbl = pa.ipc.open_stream(src).read_all()
+            data = {k: tbl.column(k).to_numpy() for k in tbl.column_names}
             order = np.lexsort((data["t_ns"], data["robot"]))
             out = {k: v[order] for k, v in data.items()}
             out["robot"] = pd.Categorical.from_codes(out["robot"], categories=cats)

@@ -27,9 +27,9 @@ after.
 
 Bar (issue 15): 8 h at N = 20: peak RSS ≤ 1 GB, time within ±20 % of 32 × the
 15-minute figure. Run: ``python benchmarks/bench_long.py [--durations 900,28800]
-[--robots 20] [--seed 1] [--format mcap] [--in-memory]`` (``--in-memory`` also runs each
-duration through the in-memory path, the old behaviour, and checks the tables are
-equal).
+[--robots 20] [--seed 1] [--format mcap] [--workdir DIR] [--in-memory]``
+(``--in-memory`` also runs each duration through the in-memory path, the old behaviour,
+and checks the tables are equal; ``--workdir`` keeps the recordings for the next run).
 """
 
 from __future__ import annotations
@@ -92,12 +92,16 @@ def _aapd(*args: str) -> None:
 
 
 def _simulate(n: int, seed: int, duration: float, folder: Path, fmt: str, slice_s: float) -> Path:
-    out = folder / f"d{int(duration)}"
+    out = folder / f"d{int(duration)}_{fmt}"
     direct = fmt == "parquet" or duration <= slice_s
+    done = sorted(out.glob(f"*-r0.{fmt}")) if out.is_dir() else []
+    if done:  # --workdir: made by an earlier run
+        print(f"  reusing {done[0]}", flush=True)
+        return done[0]
     t0 = time.perf_counter()
     _aapd("simulate", "--scenario", "single-degrading", "--robots", str(n), "--seed", str(seed),
           "--duration", str(duration), "--format", fmt if direct else "parquet",
-          "--out", str(out))  # fmt: skip
+          "--out", str(out), "--force")  # fmt: skip
     how = f"aapd simulate --format {fmt if direct else 'parquet'}"
     print(f"  simulated {duration:.0f} s ({how}) in {time.perf_counter() - t0:.1f} s wall",
           flush=True)  # fmt: skip
@@ -171,6 +175,7 @@ def main() -> None:
     ap.add_argument("--format", choices=("parquet", "mcap"), default="parquet")
     ap.add_argument("--slice", type=float, default=3600.0,
                     help="MCAP recordings longer than this are written in slices (s)")  # fmt: skip
+    ap.add_argument("--workdir", help="keep (and reuse) the recordings in this folder")
     ap.add_argument(
         "--in-memory", action="store_true", help="also run the in-memory path (the baseline)"
     )
@@ -182,7 +187,7 @@ def main() -> None:
     print("load average (1, 5, 15 min) before: {:.2f} {:.2f} {:.2f}".format(*os.getloadavg()))
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
-        folder = Path(tmp)
+        folder = Path(args.workdir or tmp)
         inputs = [_simulate(args.robots, args.seed, d, folder, args.format, args.slice)
                   for d in durations]  # fmt: skip
         for d, inp in zip(durations, inputs, strict=True):

@@ -174,3 +174,18 @@ def test_detect_streams_a_split_folder(tmp_path):
     pd.testing.assert_frame_equal(got, want)
     assert meta == ref_meta and res.warnings == ref.warnings and res.robots == ref.robots
     assert any("joins late" in w for w in res.warnings)
+
+
+def test_detect_streams_a_robot_on_another_clock(tmp_path):
+    """30 years between two robots of one bag: the chunks between them are skipped (not
+    ~10^8 empty chunks), and the result is the in-memory one."""
+    year = 365 * 24 * 3600 * 10**9
+    later = [(t, ty, s + 30 * year, m) for t, ty, s, m in robot_msgs("tb3_1", 40)]
+    bag = write_mcap(tmp_path / "mixed.mcap", robot_msgs("tb3_0", 40) + robot_msgs("tb3_2", 40)
+                     + later)  # fmt: skip
+    res = detect_files([bag], tmp_path / "s.parquet")
+    ref = detect_files([bag], tmp_path / "m.parquet", stream=False)
+    assert res.timeline is None
+    pd.testing.assert_frame_equal(read_timeline(tmp_path / "s.parquet")[0],
+                                  read_timeline(tmp_path / "m.parquet")[0])  # fmt: skip
+    assert res.warnings == ref.warnings and res.robots == ref.robots
