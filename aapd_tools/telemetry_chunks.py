@@ -82,6 +82,9 @@ class TelemetryChunks:
         self.n_rows = 0
         self._dir = Path(tempfile.mkdtemp(prefix="aapd-chunks-"))
         self._files: dict[int, Path] = {}
+        self._has, self._first, self._last = {}, {}, None  # filled by the rows
+        self._kmin, self._kmax = np.iinfo(np.int64).max, np.iinfo(np.int64).min
+        self._tmin, self._tmax = self._kmin, self._kmax
 
     @classmethod
     def open(
@@ -196,10 +199,6 @@ class TelemetryChunks:
     ) -> None:
         if len(df) == 0:
             return
-        if self.n_rows == 0:
-            self._has, self._first, self._last = {}, {}, None
-            self._kmin, self._kmax = np.iinfo(np.int64).max, np.iinfo(np.int64).min
-            self._tmin, self._tmax = self._kmin, self._kmax
         names = np.asarray(df["robot"].cat.categories, dtype=object)[df["robot"].cat.codes]
         t = df["t_ns"].to_numpy()
         self._check_order(str(names[0]), int(t[0]))

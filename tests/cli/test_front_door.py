@@ -199,6 +199,7 @@ def test_an_os_error_while_writing_is_one_line_and_leaves_nothing(capsys, bags, 
 
     mp = pytest.MonkeyPatch()
     mp.setattr(pq, "write_table", full)
+    mp.setattr(pq.ParquetWriter, "write_table", full)  # the streamed path writes in pieces
     try:
         code, _, err = aapd(capsys, "detect", bags["long"], "--out", tmp_path / "d.parquet")
     finally:
