@@ -9,14 +9,16 @@ finite value of each) and spills the rows into one Arrow IPC stream per time chu
 ``chunk_samples`` grid points (a temporary folder, removed on close). `chunks` then
 yields the chunks in time order, each a table sorted by (robot, t_ns). Peak memory: one
 batch plus one chunk (N robots × chunk length), whatever the recording's duration
-(docs/decisions.md, "Streaming long recordings").
+(docs/decisions.md, "Streaming long recordings"). `TelemetryChunks.from_tables` spills
+tables of whole robots the same way (a bag, ingested one robot at a time:
+docs/decisions.md, "Streaming bags").
 """
 
 from __future__ import annotations
 
 import shutil
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 from types import TracebackType
 from typing import NamedTuple
@@ -80,6 +82,9 @@ class TelemetryChunks:
         self.n_rows = 0
         self._dir = Path(tempfile.mkdtemp(prefix="aapd-chunks-"))
         self._files: dict[int, Path] = {}
+        self._has, self._first, self._last = {}, {}, None  # filled by the rows
+        self._kmin, self._kmax = np.iinfo(np.int64).max, np.iinfo(np.int64).min
+        self._tmin, self._tmax = self._kmin, self._kmax
 
     @classmethod
     def open(
@@ -127,6 +132,35 @@ class TelemetryChunks:
         except (OSError, pa.ArrowException) as err:
             msg = f"{self.path}: not a readable Parquet file ({err})"
             raise TelemetryError(msg) from err
+        self._seal()
+
+    @classmethod
+    def from_tables(
+        cls, tables: Iterable[pd.DataFrame], name: Path | str, meta: dict[str, str], *,
+        chunk_samples: int = CHUNK_SAMPLES, positions: bool = False,
+    ) -> TelemetryChunks:  # fmt: skip
+        """Spill telemetry tables of whole robots, in robot order (one robot at a time
+        from a bag, `aapd_tools.ingest.core.IngestRun`), as `open` spills a file;
+        ``name`` names the recording in errors, ``meta`` is its metadata."""
+        self = cls(Path(name), chunk_samples, positions)
+        self.meta = dict(meta)
+        try:
+            writers: dict[int, pa.ipc.RecordBatchStreamWriter] = {}
+            try:
+                for df in tables:
+                    self._check(df)
+                    self._take_df(df, writers)
+            finally:
+                for w in writers.values():
+                    w.close()
+            self._seal()
+        except BaseException:
+            self.close()
+            raise
+        return self
+
+    def _seal(self) -> None:
+        """The whole-recording facts, once every row is spilled."""
         if self.n_rows:
             self.k_first, self.k_last = int(self._kmin), int(self._kmax)
             self.t_first, self.t_last = int(self._tmin), int(self._tmax)
@@ -147,16 +181,24 @@ class TelemetryChunks:
         """Check one batch, update the whole-recording facts, spill its rows by chunk."""
         try:
             df = _from_arrow(table, COLUMNS)
+        except TelemetryError as err:
+            msg = f"{self.path}: not a telemetry table: {err}"
+            raise TelemetryError(msg) from err
+        self._check(df)
+        self._take_df(df, writers)
+
+    def _check(self, df: pd.DataFrame) -> None:
+        try:
             validate(df)
         except TelemetryError as err:
             msg = f"{self.path}: not a telemetry table: {err}"
             raise TelemetryError(msg) from err
+
+    def _take_df(
+        self, df: pd.DataFrame, writers: dict[int, pa.ipc.RecordBatchStreamWriter]
+    ) -> None:
         if len(df) == 0:
             return
-        if self.n_rows == 0:
-            self._has, self._first, self._last = {}, {}, None
-            self._kmin, self._kmax = np.iinfo(np.int64).max, np.iinfo(np.int64).min
-            self._tmin, self._tmax = self._kmin, self._kmax
         names = np.asarray(df["robot"].cat.categories, dtype=object)[df["robot"].cat.codes]
         t = df["t_ns"].to_numpy()
         self._check_order(str(names[0]), int(t[0]))
@@ -213,25 +255,20 @@ class TelemetryChunks:
         raise TelemetryError(msg)
 
     def chunks(self) -> Iterator[Chunk]:
-        """The chunks from the first grid point to the last, in time order (none empty of
-        grid points; a chunk inside a gap has no rows)."""
+        """The chunks holding rows, in time order, each over its own grid range (gaps
+        inside included). A chunk without rows is skipped: a grid point where every
+        robot is absent computes nothing (the in-memory pass leaves such points out:
+        docs/decisions.md, "Clocks"), and a recording whose clock jumps by years would
+        otherwise be millions of empty chunks (docs/decisions.md, "Streaming bags")."""
         if self.n_rows == 0:
             return
         c = self.chunk_samples
         cats = pd.Index(self.robots, dtype=object)
-        for b in range(self.k_first // c, self.k_last // c + 1):
+        for b in sorted(self._files):
             lo, hi = max(b * c, self.k_first), min((b + 1) * c, self.k_last + 1)
-            f = self._files.get(b)
-            if f is None:
-                data = {"robot": np.empty(0, dtype=np.int32)} | {
-                    k: np.empty(0, dtype=np.int64 if k == "t_ns" else bool if k == "moving"
-                                else np.float64)
-                    for k in self.kept
-                }  # fmt: skip
-            else:
-                with pa.OSFile(str(f), "rb") as src:
-                    tbl = pa.ipc.open_stream(src).read_all()
-                data = {k: tbl.column(k).to_numpy() for k in tbl.column_names}
+            with pa.OSFile(str(self._files[b]), "rb") as src:
+                tbl = pa.ipc.open_stream(src).read_all()
+            data = {k: tbl.column(k).to_numpy() for k in tbl.column_names}
             order = np.lexsort((data["t_ns"], data["robot"]))
             out = {k: v[order] for k, v in data.items()}
             out["robot"] = pd.Categorical.from_codes(out["robot"], categories=cats)
