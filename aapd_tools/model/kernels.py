@@ -332,8 +332,8 @@ def admit_all(buf, pos, robots, length, pops, cpops, xs, ids, count, next_id, s,
 
 
 @njit(cache=True)
-def update(pops, cpops, xs, n, windows, cwindows, ws_dev, ws_sums, self_i, others, yt, n_y,
-           s_w, g_w, k_w, s_y, g_y, k_y, k1, k2hat, k3, joint, prune, y_known, y_arg, y_val,
+def update(pops, cpops, xs, n, windows, cwindows, ws_dev, ws_sums, ws_ph, self_i, others, yt,
+           n_y, s_w, g_w, k_w, s_y, g_y, k_y, k1, k2hat, k3, joint, prune, y_known, y_arg, y_val,
            y_best, y_max):  # fmt: skip
     """One Eq. (2) step for one robot's X, compacting survivors in place.
 
@@ -341,7 +341,8 @@ def update(pops, cpops, xs, n, windows, cwindows, ws_dev, ws_sums, self_i, other
         pops: [cap, dim, l] paratopes (first ``n`` used), ``cpops`` prefix sums,
             ``xs`` [cap] populations.
         windows: [R, dim, |W|] every robot's W, ``cwindows`` their prefix sums.
-        ws_dev, ws_sums: the windows' deviations and sums (`suppression.WindowSet`).
+        ws_dev, ws_sums, ws_ph: the windows' deviations, sums and phase layout
+            (`suppression.WindowSet`).
         self_i: this robot's row in ``windows``; ``others``: rows whose W suppress.
         yt: repertoire Y in `rows_layout` [dim, l, ≥ n_y] (first ``n_y`` ŷ used).
         y_known, y_arg, y_val: [cap] per population (old order): its best-matching ŷ
@@ -373,8 +374,8 @@ def update(pops, cpops, xs, n, windows, cwindows, ws_dev, ws_sums, self_i, other
         if prune and ub < 0.0:
             continue
         limit = ub / k2hat if k2hat > 0.0 else np.inf
-        supp = suppression(p, cp, windows, cwindows, ws_dev, ws_sums, others, s_w, g_w, k_w,
-                           joint, limit, prune)  # fmt: skip
+        supp = suppression(p, cp, windows, cwindows, ws_dev, ws_sums, ws_ph, others, s_w, g_w,
+                           k_w, joint, limit, prune)  # fmt: skip
         if supp < 0.0:
             continue
         base = xs[i] + ms - k2hat * supp - k3
@@ -414,8 +415,8 @@ def update(pops, cpops, xs, n, windows, cwindows, ws_dev, ws_sums, self_i, other
 
 @njit(cache=True)
 def update_robots(rows, k2hats, optr, oidx, pops, cpops, xs, ids, count, y_known, y_arg, y_val,
-                  windows, cwindows, ws_dev, ws_sums, yt, n_y, s_w, g_w, k_w, s_y, g_y, k_y, k1,
-                  k3, joint):  # fmt: skip
+                  windows, cwindows, ws_dev, ws_sums, ws_ph, yt, n_y, s_w, g_w, k_w, s_y, g_y,
+                  k_y, k1, k3, joint):  # fmt: skip
     """`update` for every robot computing at this sample, compacting X in place.
 
     Args:
@@ -434,9 +435,9 @@ def update_robots(rows, k2hats, optr, oidx, pops, cpops, xs, ids, count, y_known
         r = rows[ii]
         n = count[r]
         others = oidx[optr[ii] : optr[ii + 1]]
-        keep = update(pops[r], cpops[r], xs[r], n, windows, cwindows, ws_dev, ws_sums, r, others,
-                      yt, n_y, s_w, g_w, k_w, s_y, g_y, k_y, k1, k2hats[ii], k3, joint, True,
-                      y_known[r], y_arg[r], y_val[r], y_best, y_max)  # fmt: skip
+        keep = update(pops[r], cpops[r], xs[r], n, windows, cwindows, ws_dev, ws_sums, ws_ph, r,
+                      others, yt, n_y, s_w, g_w, k_w, s_y, g_y, k_y, k1, k2hats[ii], k3, joint,
+                      True, y_known[r], y_arg[r], y_val[r], y_best, y_max)  # fmt: skip
         m = 0
         for i in range(n):
             if keep[i]:
@@ -477,11 +478,11 @@ def warm_up() -> None:
             np.array([0], dtype=i64), np.array([0.1]), np.array([0, 1], dtype=i64),
             np.array([1], dtype=i64), a.copy(), ca.copy(), np.ones((2, 4)),
             np.zeros((2, 4), dtype=i64), np.ones(2, dtype=i64), np.zeros((2, 4), dtype=np.bool_),
-            np.zeros((2, 4), dtype=i64), np.zeros((2, 4)), w, cw, ws.dev, ws.sums,
+            np.zeros((2, 4), dtype=i64), np.zeros((2, 4)), w, cw, ws.dev, ws.sums, ws.phases,
             rows_layout(a[0]), 1, 1.0, 1, 0, 1.0, 1, 2, 0.1, 0.1, joint,
         )  # fmt: skip
         update(
-            a[0].copy(), ca[0].copy(), np.zeros(4), 1, w, cw, ws.dev, ws.sums, 0,
+            a[0].copy(), ca[0].copy(), np.zeros(4), 1, w, cw, ws.dev, ws.sums, ws.phases, 0,
             np.array([1], dtype=i64),
             rows_layout(a[0]), 1, 1.0, 1, 0, 1.0, 1, 2, 0.1, 0.1, 0.1, joint, True,
             np.zeros(4, dtype=np.bool_), np.zeros(4, dtype=i64), np.zeros(4),

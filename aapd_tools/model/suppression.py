@@ -7,7 +7,11 @@ N ≥ 100 (docs/decisions.md, "Batched suppression kernel", has the profile).
 lists the offsets that pass the sum bound first and then sums their residuals four at a
 time, each in its own chain, adding the same terms in the same order as `spec_one`
 (dimension outer, sample inner, G over offsets in offset order), so each m(p_i, W_j) is
-`spec_one`'s bit for bit.
+`spec_one`'s bit for bit. `spec_lanes` (joint reading, k = 0: the paper's window
+matching) runs over the offsets instead, on W laid out by phase (`WindowSet.phases`), so
+one pass adds the same sample to every offset's chain in SIMD lanes; it replaces
+`spec_pair` in the suppression sum wherever it applies (docs/decisions.md, "Suppression
+over offsets in SIMD lanes").
 
 `suppression` keeps the monitor's decisions and makes them cheaper:
 
@@ -37,10 +41,11 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-__all__ = ["WindowSet", "spec_pair", "suppression", "window_set"]
+__all__ = ["WindowSet", "spec_lanes", "spec_pair", "suppression", "window_set"]
 
 _LB_EPS = 1e-9  # taken off every lower bound (rounding of D, S and the residuals)
 _EPS = 1e-9  # the sum bound's rounding margin (as in `kernels`)
+_LANES = 8  # `spec_lanes` runs over offsets in multiples of this (AVX-512 doubles)
 
 
 class WindowSet(NamedTuple):
@@ -51,12 +56,16 @@ class WindowSet(NamedTuple):
         cwindows: [R, dim, |W| + 1] their prefix sums.
         dev: [dim, n_full, R] D_W(o) = Σ_n |W[o + n] − S_W(o)/l| per full-overlap offset.
         sums: [dim, n_full, R] S_W(o) = Σ_n W[o + n].
+        phases: [R, dim, g, Q] W[g·q + φ] at [φ, q] (zero past |W|), the layout
+            `spec_lanes` reads: sample n of every offset o = g·io is then one run
+            [φ = n mod g, n div g + io] over io.
     """
 
     windows: np.ndarray
     cwindows: np.ndarray
     dev: np.ndarray
     sums: np.ndarray
+    phases: np.ndarray
 
 
 def window_set(windows: np.ndarray, cwindows: np.ndarray, l: int, g: int) -> WindowSet:
@@ -66,7 +75,11 @@ def window_set(windows: np.ndarray, cwindows: np.ndarray, l: int, g: int) -> Win
     dev = np.empty((dim, n_full, n_r))
     sums = np.empty((dim, n_full, n_r))
     _deviations(windows, cwindows, l, g, dev, sums)
-    return WindowSet(windows, cwindows, dev, sums)
+    q = -(-big // g) + _LANES  # room for the last run of lanes
+    pad = np.zeros((n_r, dim, q * g))
+    pad[:, :, :big] = windows
+    phases = np.ascontiguousarray(pad.reshape(n_r, dim, q, g).transpose(0, 1, 3, 2))
+    return WindowSet(windows, cwindows, dev, sums, phases)
 
 
 @njit(cache=True)
@@ -231,6 +244,106 @@ def spec_pair(a, b, ca, cb, s, g, k, joint, todo, r):
 
 
 @njit(cache=True)
+def lane_table(l, g, q):
+    """`spec_lanes`' start of sample n in a `WindowSet.phases` row: (n mod g)·Q + n div g."""
+    tab = np.empty(l, dtype=np.uint64)
+    for n in range(l):
+        tab[n] = (n % g) * q + n // g
+    return tab
+
+
+@njit(cache=True)
+def spec_lanes(wph, cw, p, cp, s, g, n_off, tab, r, lbv):
+    """m(W, p) of Eq. (1), joint reading, every offset a full overlap (k = 0): equal to
+    ``kernels.spec_one`` (and `spec_pair`) bit for bit.
+
+    ``wph`` [dim, g, Q] is W in `WindowSet.phases` layout, ``cw`` its prefix sums, ``tab``
+    `lane_table`; ``r`` [≥ n_off + 8] and ``lbv`` [≥ n_off] are scratch. The offsets
+    between the first and the last that pass `spec_one`'s sum bound are summed side by
+    side: for each sample n (dimension outer, sample inner, as `spec_one`) one
+    contiguous run over the offsets adds |W[o + n] − p[n]| to each offset's residual,
+    ten samples per pass (written out: the additions stay in `spec_one`'s order, one
+    chain per offset), so the run compiles to SIMD lanes. An offset that fails the sum
+    bound, or whose residual reaches s·dim, gives G = 0 as in `spec_one` (a partial
+    residual only grows, so stopping once every residual has reached it is exact).
+    """
+    dim = p.shape[0]
+    l = p.shape[1]
+    lim = s * dim
+    lo = n_off
+    hi = 0
+    for io in range(n_off):
+        o = io * g
+        lb = 0.0
+        for d in range(dim):
+            lb += abs((cw[d, o + l] - cw[d, o]) - cp[d, l])
+        lbv[io] = lb
+        if lb < lim + _EPS:
+            lo = min(lo, io)
+            hi = io + 1
+    if hi == 0:
+        return 0.0
+    top = lo + (hi - lo + _LANES - 1) // _LANES * _LANES
+    for io in range(lo, top):
+        r[io] = 0.0
+    flat = wph.ravel()
+    pf = p.ravel()
+    ugq = np.uint64(g * wph.shape[2])
+    ul = np.uint64(l)
+    for d in range(dim):
+        ud = np.uint64(d)
+        n = 0
+        while n + 10 <= l:  # unsigned indices: no negative-index wraparound to check
+            i0 = ud * ul + np.uint64(n)
+            b0, b1, b2, b3, b4 = pf[i0], pf[i0 + 1], pf[i0 + 2], pf[i0 + 3], pf[i0 + 4]
+            b5, b6, b7, b8, b9 = pf[i0 + 5], pf[i0 + 6], pf[i0 + 7], pf[i0 + 8], pf[i0 + 9]
+            s0 = ud * ugq + tab[n]
+            s1 = ud * ugq + tab[n + 1]
+            s2 = ud * ugq + tab[n + 2]
+            s3 = ud * ugq + tab[n + 3]
+            s4 = ud * ugq + tab[n + 4]
+            s5 = ud * ugq + tab[n + 5]
+            s6 = ud * ugq + tab[n + 6]
+            s7 = ud * ugq + tab[n + 7]
+            s8 = ud * ugq + tab[n + 8]
+            s9 = ud * ugq + tab[n + 9]
+            for io in range(lo, top):
+                u = np.uint64(io)
+                x = r[u] + abs(flat[s0 + u] - b0)
+                x = x + abs(flat[s1 + u] - b1)
+                x = x + abs(flat[s2 + u] - b2)
+                x = x + abs(flat[s3 + u] - b3)
+                x = x + abs(flat[s4 + u] - b4)
+                x = x + abs(flat[s5 + u] - b5)
+                x = x + abs(flat[s6 + u] - b6)
+                x = x + abs(flat[s7 + u] - b7)
+                x = x + abs(flat[s8 + u] - b8)
+                r[u] = x + abs(flat[s9 + u] - b9)
+            n += 10
+        while n < l:
+            bv = pf[ud * ul + np.uint64(n)]
+            s0 = ud * ugq + tab[n]
+            for io in range(lo, top):
+                u = np.uint64(io)
+                r[u] = r[u] + abs(flat[s0 + u] - bv)
+            n += 1
+        if d < dim - 1:
+            live = False
+            for io in range(lo, hi):
+                live = live or r[io] < lim
+            if not live:
+                return 0.0  # every G is 0 (spec_one's early exit)
+    acc = 0.0
+    for io in range(lo, hi):
+        x = r[io]
+        if x < lim and lbv[io] < lim + _EPS:
+            gv = s - x / dim
+            if gv > 0.0:
+                acc += gv
+    return acc / n_off
+
+
+@njit(cache=True)
 def _lower_bounds(p, cp, dev, sums, s, n_off, joint, u, out):
     """A lower bound of m(W_j, p) for every robot j into ``out`` [R] (module docstring).
 
@@ -274,13 +387,13 @@ def _lower_bounds(p, cp, dev, sums, s, n_off, joint, u, out):
 
 
 @njit(cache=True)
-def suppression(p, cp, windows, ws_cw, ws_dev, ws_sums, others, s_w, g_w, k_w, joint, limit,
-                prune):  # fmt: skip
+def suppression(p, cp, windows, ws_cw, ws_dev, ws_sums, ws_ph, others, s_w, g_w, k_w, joint,
+                limit, prune):  # fmt: skip
     """Σ_j m(p, W_j) over ``others`` (index order), or -1 when x_i is sure to fall below 0.
 
     Args:
         p, cp: the paratope [dim, l] and its prefix sums.
-        windows, ws_cw, ws_dev, ws_sums: the `WindowSet` of this computation.
+        windows, ws_cw, ws_dev, ws_sums, ws_ph: the `WindowSet` of this computation.
         others: rows whose W suppress.
         limit: with ``prune``, a sum above it removes the population (-1 is returned).
     """
@@ -314,13 +427,19 @@ def suppression(p, cp, windows, ws_cw, ws_dev, ws_sums, others, s_w, g_w, k_w, j
     else:
         order = np.arange(n_o)
     todo = np.empty(n_off * dim, dtype=np.int64)  # spec_pair scratch
-    r = np.empty(n_off * dim)
+    r = np.empty(n_off * dim + _LANES)
+    lanes = joint and (n_off - 1) * g_w + len_p <= len_w  # every offset a full overlap
+    tab = lane_table(len_p, g_w, ws_ph.shape[3])
+    lbs_scr = np.empty(n_off)
     acc = 0.0  # exact sum in pruning order (the order kernels.update used)
     rest = lb_total  # bounds of the windows not yet scored
     for jj in range(n_o):
         ii = order[jj]
         j = others[ii]
-        v = spec_pair(windows[j], p, ws_cw[j], cp, s_w, g_w, k_w, joint, todo, r)
+        if lanes:
+            v = spec_lanes(ws_ph[j], ws_cw[j], p, cp, s_w, g_w, n_off, tab, r, lbs_scr)
+        else:
+            v = spec_pair(windows[j], p, ws_cw[j], cp, s_w, g_w, k_w, joint, todo, r)
         vals[ii] = v
         acc += v
         rest -= lbs[ii]

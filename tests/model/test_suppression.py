@@ -14,7 +14,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from aapd_tools.model import kernels
-from aapd_tools.model.suppression import spec_pair, suppression, window_set
+from aapd_tools.model.suppression import lane_table, spec_lanes, spec_pair, suppression, window_set
 
 
 def _swarm(seed: int, n_r: int, dim: int, l: int, big: int, cap: int):
@@ -65,6 +65,7 @@ def test_spec_pair_and_unpruned_sum_are_spec_one_bit_for_bit(seed, dim, l, g, k,
     n_off = (w.shape[2] - l + k) // g + 1
     todo = np.empty(n_off * dim, dtype=np.int64)
     r = np.empty(n_off * dim)
+    r2, lbv = np.empty(n_off + 8), np.empty(n_off)
     ws = window_set(w, cw, l, g)
     others = np.array([0, 2, 3, 5], dtype=np.int64)
     for p in pops[1]:
@@ -72,26 +73,78 @@ def test_spec_pair_and_unpruned_sum_are_spec_one_bit_for_bit(seed, dim, l, g, k,
         want = [kernels.spec_one(w[j], p, cw[j], cp, s, g, k, joint, False) for j in range(6)]
         got = [spec_pair(w[j], p, cw[j], cp, s, g, k, joint, todo, r) for j in range(6)]
         assert got == want  # exact
+        if joint and k == 0:  # every offset a full overlap: the SIMD-lane kernel too
+            tab = lane_table(l, g, ws.phases.shape[3])
+            lanes = [spec_lanes(ws.phases[j], cw[j], p, cp, s, g, n_off, tab, r2, lbv)
+                     for j in range(6)]  # fmt: skip
+            assert lanes == want
         total = 0.0
         for j in others:
             total += want[j]
-        got_sum = suppression(p, cp, w, cw, ws.dev, ws.sums, others, s, g, k, joint, np.inf, False)
+        got_sum = suppression(p, cp, w, cw, ws.dev, ws.sums, ws.phases, others, s, g, k, joint,
+                              np.inf, False)  # fmt: skip
         assert got_sum == total
         for frac in (0.3, 0.9, 1.0, 1.1, 3.0):
             limit = total * frac
-            pruned = suppression(p, cp, w, cw, ws.dev, ws.sums, others, s, g, k, joint, limit, True)
+            pruned = suppression(p, cp, w, cw, ws.dev, ws.sums, ws.phases, others, s, g, k, joint,
+                                 limit, True)  # fmt: skip
             if pruned < 0.0:
                 assert total > limit * (1.0 - 1e-9) - 1e-9  # removed only when it must be
             else:
                 assert pruned == total
 
 
-@pytest.mark.parametrize(
-    ("seed", "dim", "joint", "k"),
-    [(1, 3, True, 0), (2, 3, False, 0), (3, 1, True, 0), (4, 3, True, 2), (5, 1, False, 1)],
+def _lanes_case(seed: int, dim: int, l: int, g: int, s_per_sample: float):
+    """(spec_lanes, spec_one) for a paratope of one robot against five windows."""
+    w, pops, _ = _swarm(seed, 5, dim, l, 4 * l + 3 * g, 4)
+    cw = kernels.prefix(w)
+    s = s_per_sample * l
+    ws = window_set(w, cw, l, g)
+    n_off = (w.shape[2] - l) // g + 1
+    tab = lane_table(l, g, ws.phases.shape[3])
+    r, lbv = np.empty(n_off + 8), np.empty(n_off)
+    out = []
+    for p in pops[0]:
+        cp = kernels.prefix(p)
+        for j in range(5):
+            want = kernels.spec_one(w[j], p, cw[j], cp, s, g, 0, True, False)
+            out.append((spec_lanes(ws.phases[j], cw[j], p, cp, s, g, n_off, tab, r, lbv), want))
+    return out
+
+
+@settings(max_examples=80, deadline=None)
+@given(
+    st.integers(0, 2**31),
+    st.sampled_from([1, 2, 3]),
+    st.integers(1, 41),
+    st.integers(1, 7),
+    st.floats(0.02, 1.0),
 )
-def test_update_robots_equals_the_one_pair_kernel_on_random_swarms(seed, dim, joint, k):
-    n_r, l, big, cap, g, s = 24, 6, 36, 12, 2, 3.0
+def test_spec_lanes_is_spec_one_bit_for_bit(seed, dim, l, g, s_per_sample):
+    """The SIMD-lane kernel (joint, k = 0): every offset's G, the sum-bound skip, the early
+    exit and the ten-sample passes with their remainder (l from 1 to 41)."""
+    for got, want in _lanes_case(seed, dim, l, g, s_per_sample):
+        assert got == want  # exact
+
+
+def test_spec_lanes_sees_both_zero_and_positive_matches():
+    """The paper's shape (l = 30, g = 5, three dimensions) over thresholds from tight to
+    loose: equal to spec_one, with matches that score 0 and matches that score > 0."""
+    vals = []
+    for seed, s_per in enumerate((0.02, 0.05, 0.1, 0.2)):
+        vals += _lanes_case(seed, 3, 30, 5, s_per)
+    assert all(got == want for got, want in vals)
+    assert any(w == 0.0 for _, w in vals) and any(w > 0.0 for _, w in vals)
+
+
+@pytest.mark.parametrize(
+    ("seed", "dim", "joint", "k", "l"),
+    [(1, 3, True, 0, 6), (2, 3, False, 0, 6), (3, 1, True, 0, 6), (4, 3, True, 2, 6),
+     (5, 1, False, 1, 6), (6, 3, True, 0, 23), (7, 1, True, 0, 30)],
+)  # fmt: skip
+def test_update_robots_equals_the_one_pair_kernel_on_random_swarms(seed, dim, joint, k, l):
+    n_r, big, cap, g = 24, 6 * l, 12, 2
+    s = 3.0 * l / 6
     w, pops, xs = _swarm(seed, n_r, dim, l, big, cap)
     cw = kernels.prefix(w)
     rng = np.random.default_rng(seed + 100)
@@ -115,8 +168,8 @@ def test_update_robots_equals_the_one_pair_kernel_on_random_swarms(seed, dim, jo
     yv = np.zeros((n_r, cap))
     yt = kernels.rows_layout(np.zeros((1, dim, l)))
     kernels.update_robots(rows, k2hats, optr, oidx, p2, kernels.prefix(pops), x2, ids, c2, yk,
-                          ya, yv, w, cw, ws.dev, ws.sums, yt, 0, s, g, k, 1.0, 1, 0, k1, k3,
-                          joint)  # fmt: skip
+                          ya, yv, w, cw, ws.dev, ws.sums, ws.phases, yt, 0, s, g, k, 1.0, 1, 0, k1,
+                          k3, joint)  # fmt: skip
     removed = kept = 0
     for r in range(n_r):
         if r not in want:
