@@ -5,11 +5,15 @@ Parquet (``aapd simulate --format parquet``, seed ``--seed``), then ``aapd detec
 on it in a fresh process (order 0, both channels), ``--repeats`` times. Printed per N:
 the best wall time, the CPU time of that process (steadier on shared cores), its peak
 RSS (VmHWM), and the ratios to the N = 20 figure measured in this run (the baseline)
-beside N²/20² (what an all-pairs suppression term alone would give).
+beside N²/20² (what an all-pairs suppression term alone would give). A swarm too large
+for the paper's start lines (N > 231) starts on lines behind ``sim.swarm.fitting_start_y``
+(``--set start_y=…``; docs/decisions.md, "Placing a 500-robot swarm"); the load average
+is printed before and after.
 
 ``--baseline-src DIR`` also runs each detection with the package at DIR (e.g. a
-checkout of main: ``git archive main | tar -x -C DIR``) alternately with this one and
-prints the speed-up (the old code's CPU time over ours) on the same inputs.
+checkout of main: ``git archive main | tar -x -C DIR``) alternately with this one,
+prints the speed-up (the old code's CPU time over ours) on the same inputs and whether
+the written detections are equal (``DataFrame.equals``).
 
 Bar (issue 15, docs/design.md §8): N = 200 in ≤ 5 s. Run:
 ``python benchmarks/bench_swarm_size.py [--sizes 20,50,100,200,500] [--repeats 2]
@@ -58,16 +62,37 @@ def _detect(inp: Path, out: Path, src: str | None) -> tuple[float, float, float,
     return wall, float(cpu), float(rss), json.loads(res.stdout)
 
 
+def _start_y(n: int) -> float:
+    """The paper's 2.0 m, or the first start_y whose lines hold ``n`` robots."""
+    from aapd_tools.sim import make_arena
+    from aapd_tools.sim.models import RobotModel
+    from aapd_tools.sim.swarm import fitting_start_y
+
+    return fitting_start_y(n, make_arena("empty"), RobotModel().radius_m)
+
+
 def _simulate(n: int, seed: int, duration: float, folder: Path) -> Path:
     out = folder / f"n{n}"
+    y = _start_y(n)
+    extra = [] if y == 2.0 else ["--set", f"start_y={y:g}"]
     subprocess.run(
         [sys.executable, "-c", "from aapd_tools.cli.main import main; main()", "simulate",
          "--scenario",
          "single-degrading", "--robots", str(n), "--seed", str(seed), "--duration",
-         str(duration), "--format", "parquet", "--out", str(out)],
+         str(duration), "--format", "parquet", "--out", str(out), *extra],
         check=True, capture_output=True,
     )  # fmt: skip
-    return next(out.glob("*.parquet"))
+    return next(out.glob("*[0-9].parquet"))
+
+
+def _load() -> str:
+    return "load average " + " ".join(f"{x:.2f}" for x in os.getloadavg())
+
+
+def _same(a: Path, b: Path) -> bool:
+    import pandas as pd
+
+    return bool(pd.read_parquet(a).equals(pd.read_parquet(b)))
 
 
 def main() -> None:
@@ -80,12 +105,15 @@ def main() -> None:
     args = ap.parse_args()
     sizes = [int(s) for s in args.sizes.split(",")]
     print(f"single-degrading, {args.duration:.0f} s, seed {args.seed}, order 0, both channels")
-    print("machine: 2 cores, possibly shared; CPU time is the steadier figure")
+    print(f"machine: {os.cpu_count()} cores, possibly shared; CPU time is the steadier figure;"
+          f" {_load()}")  # fmt: skip
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         for n in sizes:
             inp = _simulate(n, args.seed, args.duration, folder)
+            if _start_y(n) != 2.0:
+                print(f"  N = {n}: start_y = {_start_y(n):g} m (the paper's lines hold 231)")
             ours, old = [], []
             for _ in range(args.repeats):
                 ours.append(_detect(inp, folder / "ours.parquet", None))
@@ -96,13 +124,14 @@ def main() -> None:
             if old:
                 row["old_cpu"] = min(r[1] for r in old)
                 row["old_rss"] = min(r[2] for r in old)
-                row["same"] = old[0][3]["robots"] == ours[0][3]["robots"]
+                row["same"] = _same(folder / "old.parquet", folder / "ours.parquet")
             rows.append(row)
             print(f"  N = {n}: wall {row['wall']:.2f} s, CPU {row['cpu']:.2f} s, "
                   f"RSS {row['rss']:.0f} MB", flush=True)  # fmt: skip
     base = rows[0]
+    print(f"\n{_load()}")
     print(f"\n| N | wall s | CPU s | peak RSS MB | CPU / N={base['n']} | RSS / N={base['n']} "
-          f"| (N/{base['n']})² |" + (" old CPU s | speed-up | same summary |"
+          f"| (N/{base['n']})² |" + (" old CPU s | speed-up | same detections |"
                                      if args.baseline_src else ""))  # fmt: skip
     print("|---|---|---|---|---|---|---|" + ("---|---|---|" if args.baseline_src else ""))
     for r in rows:

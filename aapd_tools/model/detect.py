@@ -439,27 +439,36 @@ def assemble_timeline(
     def cat(codes, cats):
         return pd.Categorical.from_codes(codes, categories=pd.Index(cats, dtype=object))
 
-    diag = np.concatenate(parts["_diag"])
+    robot = np.concatenate(parts["robot"])
+    channel = np.concatenate(parts["channel"])
+    t_ns = np.concatenate(parts["t_ns"]).astype(np.int64)
+    # sorted by (robot, channel, t_ns), stably: the order sort_values(kind="stable") gives
+    # on these codes, without building the table twice
+    order = np.lexsort((t_ns, channel, robot))
+
+    def col(name, dtype):
+        return np.concatenate(parts[name])[order].astype(dtype)
+
+    diag = np.concatenate(parts["_diag"])[order]
     used = sorted({int(c) for c in np.unique(diag) if c >= 0})
     remap = np.full(len(_DIAG_NAMES) + 1, -1, dtype=np.int32)
     remap[used] = np.arange(len(used))
     data = {
         "run": cat(np.zeros(n_all, dtype=np.int32), [run]),
-        "robot": cat(np.concatenate(parts["robot"]), list(names)),
-        "channel": cat(np.concatenate(parts["channel"]), chan_cats),
-        "t_ns": np.concatenate(parts["t_ns"]).astype(np.int64),
+        "robot": cat(robot[order], list(names)),
+        "channel": cat(channel[order], chan_cats),
+        "t_ns": t_ns[order],
     }
     for c in ("computed", "detected", "onset"):
-        data[c] = np.concatenate(parts[c]).astype(bool)
+        data[c] = col(c, bool)
     for c in ("n_populations", "population_id"):
-        data[c] = np.concatenate(parts[c]).astype(np.int64)
-    data["x"] = np.concatenate(parts["x"]).astype(np.float64)
-    data["d_est"] = np.concatenate(parts["d_est"]).astype(np.float64)
+        data[c] = col(c, np.int64)
+    data["x"] = col("x", np.float64)
+    data["d_est"] = col("d_est", np.float64)
     data["diagnosis"] = cat(remap[diag], [_DIAG_NAMES[i] for i in used])
     for c in ("d_true", "d_l", "d_r", "d_s"):
-        data[c] = np.concatenate(parts[c]).astype(np.float64)
-    df = pd.DataFrame(data)[[c.name for c in DETECTION_COLUMNS]]
-    return df.sort_values(["robot", "channel", "t_ns"], kind="stable").reset_index(drop=True)
+        data[c] = col(c, np.float64)
+    return pd.DataFrame(data)[[c.name for c in DETECTION_COLUMNS]]
 
 
 def concat_timelines(frames: Sequence[pd.DataFrame]) -> pd.DataFrame:

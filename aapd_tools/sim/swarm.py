@@ -22,7 +22,36 @@ from aapd_tools.sim.scenario import Scenario
 from aapd_tools.units import SAMPLE_PERIOD_S
 from aapd_tools.vocab import Algorithm, AvoidMode, BatteryRule, NestRange, RangeNoise
 
-__all__ = ["StepConstants", "SwarmState"]
+__all__ = ["START_PITCH_M", "StepConstants", "SwarmState", "fitting_start_y"]
+
+START_PITCH_M = 0.3  # m, closest start spacing and line distance (bodies 0.2 m wide)
+
+
+def _start_lines(n: int, arena: Arena, radius_m: float) -> tuple[int, int, float]:
+    """(robots per start line, lines, usable line width m) for ``n`` robots."""
+    width = arena.size_m - 4 * radius_m
+    per_line = min(n, int(width / START_PITCH_M) + 1)
+    return per_line, -(-n // per_line), width
+
+
+def fitting_start_y(n: int, arena: Arena, radius_m: float) -> float:
+    """The smallest ``start_y`` (m, in steps of 0.05 m from the paper's 2.0 m) whose start
+    lines hold ``n`` robots: 2.0 when they fit there (N ≤ 231 in the 10 m arena).
+
+    A swarm larger than the paper's start area needs ``--set start_y=…`` (a scenario
+    setting): its lines then reach further into the arena (docs/decisions.md, "Placing a
+    500-robot swarm"). Only the arena's edge is checked, as for the paper's lines.
+    """
+    _, lines, _ = _start_lines(n, arena, radius_m)
+    k = 0
+    while _behind(2.0 + 0.05 * k, lines) < 2 * radius_m:
+        k += 1
+    return round(2.0 + 0.05 * k, 2)
+
+
+def _behind(start_y: float, lines: int) -> float:
+    """y (m) of the last start line behind ``start_y``."""
+    return start_y - (lines - 1) * START_PITCH_M
 
 
 def _first_order_alpha(tau_s: float) -> float:
@@ -87,12 +116,12 @@ class SwarmState:
         """
         R, _, N = d_init.shape
         rad = model.radius_m
-        pitch = 0.3  # m, closest start spacing (bodies 0.2 m wide)
-        width = arena.size_m - 4 * rad
-        per_line = min(N, int(width / pitch) + 1)
-        lines = -(-N // per_line)
-        if sc.start_y - (lines - 1) * pitch < 2 * rad:
-            msg = f"{N} robots do not fit on start lines behind y = {sc.start_y} m"
+        pitch = START_PITCH_M
+        per_line, lines, width = _start_lines(N, arena, rad)
+        if _behind(sc.start_y, lines) < 2 * rad:
+            fit = fitting_start_y(N, arena, rad)
+            hint = f"--set start_y={fit:g} fits them" if fit < arena.size_m else "too many"
+            msg = f"{N} robots do not fit on start lines behind y = {sc.start_y} m ({hint})"
             raise SimError(msg)
         spacing = min(sc.start_spacing_m, width / max(per_line - 1, 1))
         col = np.arange(N) % per_line
