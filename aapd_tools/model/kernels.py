@@ -29,7 +29,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from aapd_tools.model.suppression import spec_pair, suppression, window_set
+from aapd_tools.model.suppression import lane_table, spec_lanes, spec_pair, suppression, window_set
 
 __all__ = [
     "admit",
@@ -332,17 +332,17 @@ def admit_all(buf, pos, robots, length, pops, cpops, xs, ids, count, next_id, s,
 
 
 @njit(cache=True)
-def update(pops, cpops, xs, n, windows, cwindows, ws_dev, ws_sums, ws_ph, self_i, others, yt,
-           n_y, s_w, g_w, k_w, s_y, g_y, k_y, k1, k2hat, k3, joint, prune, y_known, y_arg, y_val,
-           y_best, y_max):  # fmt: skip
+def update(pops, cpops, xs, n, windows, cwindows, ws_dev, ws_sums, ws_ph, ws_ts, self_i, others,
+           yt, n_y, s_w, g_w, k_w, s_y, g_y, k_y, k1, k2hat, k3, joint, prune, y_known, y_arg,
+           y_val, y_best, y_max):  # fmt: skip
     """One Eq. (2) step for one robot's X, compacting survivors in place.
 
     Args:
         pops: [cap, dim, l] paratopes (first ``n`` used), ``cpops`` prefix sums,
             ``xs`` [cap] populations.
         windows: [R, dim, |W|] every robot's W, ``cwindows`` their prefix sums.
-        ws_dev, ws_sums, ws_ph: the windows' deviations, sums and phase layout
-            (`suppression.WindowSet`).
+        ws_dev, ws_sums, ws_ph, ws_ts: the windows' deviations, sums, phase layout and
+            robot-first sums (`suppression.WindowSet`).
         self_i: this robot's row in ``windows``; ``others``: rows whose W suppress.
         yt: repertoire Y in `rows_layout` [dim, l, ≥ n_y] (first ``n_y`` ŷ used).
         y_known, y_arg, y_val: [cap] per population (old order): its best-matching ŷ
@@ -365,17 +365,23 @@ def update(pops, cpops, xs, n, windows, cwindows, ws_dev, ws_sums, ws_ph, self_i
     cself = cwindows[self_i]
     n_off = (windows.shape[2] - pops.shape[2] + k_w) // g_w + 1
     todo = np.empty(n_off * pops.shape[1], dtype=np.int64)  # spec_pair scratch
-    rbuf = np.empty(n_off * pops.shape[1])
+    rbuf = np.empty(n_off * pops.shape[1] + 8)
+    lbv = np.empty(n_off)
+    lanes = joint and (n_off - 1) * g_w + pops.shape[2] <= windows.shape[2]  # all full overlaps
+    tab = lane_table(pops.shape[2], g_w, ws_ph.shape[3])
     for i in range(n):
         p = pops[i]
         cp = cpops[i]
-        ms = spec_pair(wself, p, cself, cp, s_w, g_w, k_w, joint, todo, rbuf)
+        if lanes:
+            ms = spec_lanes(ws_ph[self_i], ws_ts[self_i], p, cp, s_w, g_w, n_off, tab, rbuf, lbv)
+        else:
+            ms = spec_pair(wself, p, cself, cp, s_w, g_w, k_w, joint, todo, rbuf)
         ub = xs[i] + ms * (1.0 + k1 * y_cap) - k3  # max m(p, Y) <= s_Y
         if prune and ub < 0.0:
             continue
         limit = ub / k2hat if k2hat > 0.0 else np.inf
-        supp = suppression(p, cp, windows, cwindows, ws_dev, ws_sums, ws_ph, others, s_w, g_w,
-                           k_w, joint, limit, prune)  # fmt: skip
+        supp = suppression(p, cp, windows, cwindows, ws_dev, ws_sums, ws_ph, ws_ts, others, s_w,
+                           g_w, k_w, joint, limit, prune)  # fmt: skip
         if supp < 0.0:
             continue
         base = xs[i] + ms - k2hat * supp - k3
@@ -415,8 +421,8 @@ def update(pops, cpops, xs, n, windows, cwindows, ws_dev, ws_sums, ws_ph, self_i
 
 @njit(cache=True)
 def update_robots(rows, k2hats, optr, oidx, pops, cpops, xs, ids, count, y_known, y_arg, y_val,
-                  windows, cwindows, ws_dev, ws_sums, ws_ph, yt, n_y, s_w, g_w, k_w, s_y, g_y,
-                  k_y, k1, k3, joint):  # fmt: skip
+                  windows, cwindows, ws_dev, ws_sums, ws_ph, ws_ts, yt, n_y, s_w, g_w, k_w, s_y,
+                  g_y, k_y, k1, k3, joint):  # fmt: skip
     """`update` for every robot computing at this sample, compacting X in place.
 
     Args:
@@ -435,9 +441,9 @@ def update_robots(rows, k2hats, optr, oidx, pops, cpops, xs, ids, count, y_known
         r = rows[ii]
         n = count[r]
         others = oidx[optr[ii] : optr[ii + 1]]
-        keep = update(pops[r], cpops[r], xs[r], n, windows, cwindows, ws_dev, ws_sums, ws_ph, r,
-                      others, yt, n_y, s_w, g_w, k_w, s_y, g_y, k_y, k1, k2hats[ii], k3, joint,
-                      True, y_known[r], y_arg[r], y_val[r], y_best, y_max)  # fmt: skip
+        keep = update(pops[r], cpops[r], xs[r], n, windows, cwindows, ws_dev, ws_sums, ws_ph,
+                      ws_ts, r, others, yt, n_y, s_w, g_w, k_w, s_y, g_y, k_y, k1, k2hats[ii], k3,
+                      joint, True, y_known[r], y_arg[r], y_val[r], y_best, y_max)  # fmt: skip
         m = 0
         for i in range(n):
             if keep[i]:
@@ -479,11 +485,12 @@ def warm_up() -> None:
             np.array([1], dtype=i64), a.copy(), ca.copy(), np.ones((2, 4)),
             np.zeros((2, 4), dtype=i64), np.ones(2, dtype=i64), np.zeros((2, 4), dtype=np.bool_),
             np.zeros((2, 4), dtype=i64), np.zeros((2, 4)), w, cw, ws.dev, ws.sums, ws.phases,
+            ws.tsums,
             rows_layout(a[0]), 1, 1.0, 1, 0, 1.0, 1, 2, 0.1, 0.1, joint,
         )  # fmt: skip
         update(
-            a[0].copy(), ca[0].copy(), np.zeros(4), 1, w, cw, ws.dev, ws.sums, ws.phases, 0,
-            np.array([1], dtype=i64),
+            a[0].copy(), ca[0].copy(), np.zeros(4), 1, w, cw, ws.dev, ws.sums, ws.phases, ws.tsums,
+            0, np.array([1], dtype=i64),
             rows_layout(a[0]), 1, 1.0, 1, 0, 1.0, 1, 2, 0.1, 0.1, 0.1, joint, True,
             np.zeros(4, dtype=np.bool_), np.zeros(4, dtype=i64), np.zeros(4),
             np.zeros(4, dtype=i64), np.zeros(4),

@@ -411,7 +411,8 @@ class Monitor:
             kernels.update_robots(
                 comp.astype(np.int64), k2hats, optr, oidx, ch.pops, ch.cpops, ch.xs, ch.ids,
                 ch.count, ch.y_known, ch.y_arg, ch.y_val, windows, cwindows, ws.dev, ws.sums,
-                ws.phases, ch.yt, ch.n_y, w.s, w.g, w.k, y.s, y.g, y.k, cc.k1, cc.k3, cfg.joint,
+                ws.phases, ws.tsums, ch.yt, ch.n_y, w.s, w.g, w.k, y.s, y.g, y.k, cc.k1, cc.k3,
+                cfg.joint,
             )  # fmt: skip
         else:
             for i, r in enumerate(comp):

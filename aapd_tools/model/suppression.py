@@ -59,6 +59,7 @@ class WindowSet(NamedTuple):
         phases: [R, dim, g, Q] W[g·q + φ] at [φ, q] (zero past |W|), the layout
             `spec_lanes` reads: sample n of every offset o = g·io is then one run
             [φ = n mod g, n div g + io] over io.
+        tsums: [R, dim, n_full] ``sums`` robot first (`spec_lanes` reads one robot's).
     """
 
     windows: np.ndarray
@@ -66,6 +67,7 @@ class WindowSet(NamedTuple):
     dev: np.ndarray
     sums: np.ndarray
     phases: np.ndarray
+    tsums: np.ndarray
 
 
 def window_set(windows: np.ndarray, cwindows: np.ndarray, l: int, g: int) -> WindowSet:
@@ -79,7 +81,8 @@ def window_set(windows: np.ndarray, cwindows: np.ndarray, l: int, g: int) -> Win
     pad = np.zeros((n_r, dim, q * g))
     pad[:, :, :big] = windows
     phases = np.ascontiguousarray(pad.reshape(n_r, dim, q, g).transpose(0, 1, 3, 2))
-    return WindowSet(windows, cwindows, dev, sums, phases)
+    tsums = np.ascontiguousarray(sums.transpose(2, 0, 1))
+    return WindowSet(windows, cwindows, dev, sums, phases, tsums)
 
 
 @njit(cache=True)
@@ -253,12 +256,13 @@ def lane_table(l, g, q):
 
 
 @njit(cache=True)
-def spec_lanes(wph, cw, p, cp, s, g, n_off, tab, r, lbv):
+def spec_lanes(wph, tsw, p, cp, s, g, n_off, tab, r, lbv):
     """m(W, p) of Eq. (1), joint reading, every offset a full overlap (k = 0): equal to
     ``kernels.spec_one`` (and `spec_pair`) bit for bit.
 
-    ``wph`` [dim, g, Q] is W in `WindowSet.phases` layout, ``cw`` its prefix sums, ``tab``
-    `lane_table`; ``r`` [≥ n_off + 8] and ``lbv`` [≥ n_off] are scratch. The offsets
+    ``wph`` [dim, g, Q] is W in `WindowSet.phases` layout, ``tsw`` [dim, n_off] its
+    segment sums (`WindowSet.tsums`), ``tab`` `lane_table`; ``r`` [≥ n_off + 8] and
+    ``lbv`` [≥ n_off] are scratch. The offsets
     between the first and the last that pass `spec_one`'s sum bound are summed side by
     side: for each sample n (dimension outer, sample inner, as `spec_one`) one
     contiguous run over the offsets adds |W[o + n] − p[n]| to each offset's residual,
@@ -270,15 +274,16 @@ def spec_lanes(wph, cw, p, cp, s, g, n_off, tab, r, lbv):
     dim = p.shape[0]
     l = p.shape[1]
     lim = s * dim
+    for io in range(n_off):
+        lbv[io] = 0.0
+    for d in range(dim):  # the sum bound of every offset, in lanes too
+        sp = cp[d, l]
+        for io in range(n_off):
+            lbv[io] += abs(tsw[d, io] - sp)
     lo = n_off
     hi = 0
     for io in range(n_off):
-        o = io * g
-        lb = 0.0
-        for d in range(dim):
-            lb += abs((cw[d, o + l] - cw[d, o]) - cp[d, l])
-        lbv[io] = lb
-        if lb < lim + _EPS:
+        if lbv[io] < lim + _EPS:
             lo = min(lo, io)
             hi = io + 1
     if hi == 0:
@@ -387,13 +392,13 @@ def _lower_bounds(p, cp, dev, sums, s, n_off, joint, u, out):
 
 
 @njit(cache=True)
-def suppression(p, cp, windows, ws_cw, ws_dev, ws_sums, ws_ph, others, s_w, g_w, k_w, joint,
-                limit, prune):  # fmt: skip
+def suppression(p, cp, windows, ws_cw, ws_dev, ws_sums, ws_ph, ws_ts, others, s_w, g_w, k_w,
+                joint, limit, prune):  # fmt: skip
     """Σ_j m(p, W_j) over ``others`` (index order), or -1 when x_i is sure to fall below 0.
 
     Args:
         p, cp: the paratope [dim, l] and its prefix sums.
-        windows, ws_cw, ws_dev, ws_sums, ws_ph: the `WindowSet` of this computation.
+        windows, ws_cw, ws_dev, ws_sums, ws_ph, ws_ts: the `WindowSet` of this computation.
         others: rows whose W suppress.
         limit: with ``prune``, a sum above it removes the population (-1 is returned).
     """
@@ -437,7 +442,7 @@ def suppression(p, cp, windows, ws_cw, ws_dev, ws_sums, ws_ph, others, s_w, g_w,
         ii = order[jj]
         j = others[ii]
         if lanes:
-            v = spec_lanes(ws_ph[j], ws_cw[j], p, cp, s_w, g_w, n_off, tab, r, lbs_scr)
+            v = spec_lanes(ws_ph[j], ws_ts[j], p, cp, s_w, g_w, n_off, tab, r, lbs_scr)
         else:
             v = spec_pair(windows[j], p, ws_cw[j], cp, s_w, g_w, k_w, joint, todo, r)
         vals[ii] = v

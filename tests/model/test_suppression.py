@@ -75,19 +75,19 @@ def test_spec_pair_and_unpruned_sum_are_spec_one_bit_for_bit(seed, dim, l, g, k,
         assert got == want  # exact
         if joint and k == 0:  # every offset a full overlap: the SIMD-lane kernel too
             tab = lane_table(l, g, ws.phases.shape[3])
-            lanes = [spec_lanes(ws.phases[j], cw[j], p, cp, s, g, n_off, tab, r2, lbv)
+            lanes = [spec_lanes(ws.phases[j], ws.tsums[j], p, cp, s, g, n_off, tab, r2, lbv)
                      for j in range(6)]  # fmt: skip
             assert lanes == want
         total = 0.0
         for j in others:
             total += want[j]
-        got_sum = suppression(p, cp, w, cw, ws.dev, ws.sums, ws.phases, others, s, g, k, joint,
-                              np.inf, False)  # fmt: skip
+        got_sum = suppression(p, cp, w, cw, ws.dev, ws.sums, ws.phases, ws.tsums, others, s, g,
+                              k, joint, np.inf, False)  # fmt: skip
         assert got_sum == total
         for frac in (0.3, 0.9, 1.0, 1.1, 3.0):
             limit = total * frac
-            pruned = suppression(p, cp, w, cw, ws.dev, ws.sums, ws.phases, others, s, g, k, joint,
-                                 limit, True)  # fmt: skip
+            pruned = suppression(p, cp, w, cw, ws.dev, ws.sums, ws.phases, ws.tsums, others, s,
+                                 g, k, joint, limit, True)  # fmt: skip
             if pruned < 0.0:
                 assert total > limit * (1.0 - 1e-9) - 1e-9  # removed only when it must be
             else:
@@ -108,7 +108,8 @@ def _lanes_case(seed: int, dim: int, l: int, g: int, s_per_sample: float):
         cp = kernels.prefix(p)
         for j in range(5):
             want = kernels.spec_one(w[j], p, cw[j], cp, s, g, 0, True, False)
-            out.append((spec_lanes(ws.phases[j], cw[j], p, cp, s, g, n_off, tab, r, lbv), want))
+            got = spec_lanes(ws.phases[j], ws.tsums[j], p, cp, s, g, n_off, tab, r, lbv)
+            out.append((got, want))
     return out
 
 
@@ -168,8 +169,8 @@ def test_update_robots_equals_the_one_pair_kernel_on_random_swarms(seed, dim, jo
     yv = np.zeros((n_r, cap))
     yt = kernels.rows_layout(np.zeros((1, dim, l)))
     kernels.update_robots(rows, k2hats, optr, oidx, p2, kernels.prefix(pops), x2, ids, c2, yk,
-                          ya, yv, w, cw, ws.dev, ws.sums, ws.phases, yt, 0, s, g, k, 1.0, 1, 0, k1,
-                          k3, joint)  # fmt: skip
+                          ya, yv, w, cw, ws.dev, ws.sums, ws.phases, ws.tsums, yt, 0, s, g, k, 1.0,
+                          1, 0, k1, k3, joint)  # fmt: skip
     removed = kept = 0
     for r in range(n_r):
         if r not in want:
