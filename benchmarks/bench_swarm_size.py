@@ -46,15 +46,19 @@ print("BENCH", time.process_time(), int(hwm.split()[1]) / 1024, file=sys.stderr)
 """
 
 
+ROOT = Path(__file__).resolve().parents[1]  # this checkout's package root
+
+
 def _detect(inp: Path, out: Path, src: str | None) -> tuple[float, float, float, dict]:
-    """(wall s, CPU s, peak RSS MB, the --json summary) of one ``aapd detect`` process."""
-    env = dict(os.environ)
-    if src is not None:
-        env["PYTHONPATH"] = src
+    """(wall s, CPU s, peak RSS MB, the --json summary) of one ``aapd detect`` process
+    with the package at ``src`` (None: this checkout). The child runs in the input's
+    folder: ``python -c`` puts its working directory first on sys.path, so a package
+    root there would shadow PYTHONPATH."""
+    env = dict(os.environ, PYTHONPATH=src or str(ROOT))
     t0 = time.perf_counter()
     res = subprocess.run(
         [sys.executable, "-c", _CHILD, str(inp), str(out)],
-        capture_output=True, text=True, env=env, check=True,
+        capture_output=True, text=True, env=env, check=True, cwd=inp.parent,
     )  # fmt: skip
     wall = time.perf_counter() - t0
     line = [ln for ln in res.stderr.splitlines() if ln.startswith("BENCH")][-1]
@@ -63,7 +67,10 @@ def _detect(inp: Path, out: Path, src: str | None) -> tuple[float, float, float,
 
 
 def _start_y(n: int) -> float:
-    """The paper's 2.0 m, or the first start_y whose lines hold ``n`` robots."""
+    """The paper's 2.0 m, or the first start_y whose lines hold ``n`` robots (this
+    checkout's simulator)."""
+    if str(ROOT) not in sys.path:
+        sys.path.insert(0, str(ROOT))
     from aapd_tools.sim import make_arena
     from aapd_tools.sim.models import RobotModel
     from aapd_tools.sim.swarm import fitting_start_y
@@ -80,7 +87,7 @@ def _simulate(n: int, seed: int, duration: float, folder: Path) -> Path:
          "--scenario",
          "single-degrading", "--robots", str(n), "--seed", str(seed), "--duration",
          str(duration), "--format", "parquet", "--out", str(out), *extra],
-        check=True, capture_output=True,
+        check=True, capture_output=True, cwd=folder, env=dict(os.environ, PYTHONPATH=str(ROOT)),
     )  # fmt: skip
     return next(out.glob("*[0-9].parquet"))
 

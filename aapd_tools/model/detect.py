@@ -468,7 +468,7 @@ def assemble_timeline(
     data["diagnosis"] = cat(remap[diag], [_DIAG_NAMES[i] for i in used])
     for c in ("d_true", "d_l", "d_r", "d_s"):
         data[c] = col(c, np.float64)
-    return pd.DataFrame(data)[[c.name for c in DETECTION_COLUMNS]]
+    return pd.DataFrame({c.name: data[c.name] for c in DETECTION_COLUMNS}, copy=False)
 
 
 def concat_timelines(frames: Sequence[pd.DataFrame]) -> pd.DataFrame:
@@ -487,4 +487,4 @@ def concat_timelines(frames: Sequence[pd.DataFrame]) -> pd.DataFrame:
                 [f[col.name].to_numpy() if col.name in f else np.full(len(f), np.nan)
                  for f in frames]
             )  # fmt: skip
-    return pd.DataFrame(data)
+    return pd.DataFrame(data, copy=False)

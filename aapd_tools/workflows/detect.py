@@ -354,8 +354,9 @@ def summary_rows(
     for (run, robot, ch), n_detected, n_computed in zip(
         sums.index, sums["detected"].to_numpy(), sums["computed"].to_numpy(), strict=True
     ):
-        on = by_key.get((run, robot, ch), onsets.iloc[:0])
-        diag = on["diagnosis"].astype(object).dropna()
+        on = by_key.get((run, robot, ch))  # None: no onset (most robots; no pandas work)
+        n_on = 0 if on is None else len(on)
+        diag = None if on is None else on["diagnosis"].astype(object).dropna()
         n = int(n_computed)
         rows.append(
             {
@@ -364,11 +365,11 @@ def summary_rows(
                 "channel": str(ch),
                 "computations": n,
                 "judged": n >= min_computations,
-                "verdict": verdict(n, len(on), min_computations).value,
-                "detections": len(on),
-                "first_onset_s": float(on["t_ns"].iloc[0]) / NS_PER_S if len(on) else None,
+                "verdict": verdict(n, n_on, min_computations).value,
+                "detections": n_on,
+                "first_onset_s": float(on["t_ns"].iloc[0]) / NS_PER_S if n_on else None,
                 "time_detected_s": samples_to_s(n_detected),
-                "diagnosis": str(diag.mode().iloc[0]) if len(diag) else None,
+                "diagnosis": str(diag.mode().iloc[0]) if diag is not None and len(diag) else None,
                 "d_est": low.get((run, robot, ch)),
             }
         )
