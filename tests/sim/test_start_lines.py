@@ -25,13 +25,14 @@ def test_a_500_robot_swarm_refused_at_the_papers_start_runs_at_the_fitting_one()
         simulate("single-degrading", seed=1, robots=500, duration_s=1.0)
     over = {"start_y": str(fitting_start_y(500, ARENA, RAD))}
     res = simulate("single-degrading", seed=1, robots=500, duration_s=1.0, overrides=over)[0]
-    first = res.telemetry.groupby("robot", observed=True).first()
+    first = res.telemetry.groupby("robot", observed=True).first()  # the start positions
     assert len(first) == 500
-    y = np.sort(first["y"].unique())
-    assert y.min() >= 2 * RAD - 0.05 and y.max() <= 4.7 + 0.05  # 1 s of driving at most
+    assert first["y"].min() >= 2 * RAD - 1e-9 and first["y"].max() == pytest.approx(4.7)
+    assert first["x"].min() >= 2 * RAD - 1e-9 and first["x"].max() <= 10 - 2 * RAD + 1e-9
     xy = first[["x", "y"]].to_numpy()
     gaps = np.linalg.norm(xy[:, None] - xy[None], axis=-1) + np.eye(500) * 9
-    assert gaps.min() >= START_PITCH_M - 2 * 0.22  # bodies apart after the first second
+    assert gaps.min() == pytest.approx(START_PITCH_M)  # 16 lines 0.3 m apart, none overlap
+    assert np.unique(first["y"].round(6)).size == 16
 
 
 def test_too_many_robots_for_any_start_y_say_so() -> None:
