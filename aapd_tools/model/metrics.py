@@ -240,6 +240,7 @@ def compute_metrics(
     beta: float = 1.0,
     count_from: str | int = FIRST_COMPUTATION,
     min_computations: int = MIN_COMPUTATIONS,
+    summary: bool = True,
 ) -> Metrics:
     """Ψ_T, Ψ_F, δ, onset counts, F_β and diagnosis accuracy of a detections timeline.
 
@@ -252,6 +253,8 @@ def compute_metrics(
         beta: β of F_β.
         count_from: ``"first-computation"`` or ``0`` (see `MetricsConfig`).
         min_computations: fewer computations per row: not judged (`MetricsConfig`).
+        summary: False leaves ``summary`` empty (a caller pooling pieces of a timeline
+            summarises the pooled rows itself).
 
     Returns:
         The `Metrics` (rows, onsets, summary per channel).
@@ -279,7 +282,8 @@ def compute_metrics(
     onsets = onsets.sort_values(["run", "robot", "channel", "t_ns"], ignore_index=True)
     gt = bool(np.isfinite(sev).any())
     limit = _limit(b, counted, faulty, sev)
-    return Metrics(rows, onsets, cfg, gt, summarise(rows, onsets, cfg, limit), limit)
+    pooled = summarise(rows, onsets, cfg, limit) if summary else {}
+    return Metrics(rows, onsets, cfg, gt, pooled, limit)
 
 
 def _limit(b: _Blocks, counted: np.ndarray, faulty: np.ndarray, sev: np.ndarray) -> pd.DataFrame:

@@ -367,7 +367,7 @@ def summary_rows(
                 "judged": n >= min_computations,
                 "verdict": verdict(n, n_on, min_computations).value,
                 "detections": n_on,
-                "first_onset_s": float(on["t_ns"].iloc[0]) / NS_PER_S if n_on else None,
+                "first_onset_s": None if on is None else float(on["t_ns"].iloc[0]) / NS_PER_S,
                 "time_detected_s": samples_to_s(n_detected),
                 "diagnosis": str(diag.mode().iloc[0]) if diag is not None and len(diag) else None,
                 "d_est": low.get((run, robot, ch)),

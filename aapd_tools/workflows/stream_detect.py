@@ -186,7 +186,7 @@ class _Tally:
         self.n_rows += len(df)
         self.robots.extend(self._summary(df))
         self.truth = self.truth or has_ground_truth(df)
-        m = compute_metrics(df)
+        m = compute_metrics(df, summary=False)  # summarised once, pooled (`summary`)
         self.rows.append(m.rows)
         self.onsets.append(m.onsets)
         self.limits.append(m.limit)
