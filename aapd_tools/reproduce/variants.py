@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 from aapd_tools.model.config import ModelConfig
-from aapd_tools.model.profiles import profile_config
+from aapd_tools.model.profiles import profile_config, profile_path
 
 if TYPE_CHECKING:
     from aapd_tools.reproduce.context import Context
@@ -129,10 +129,25 @@ VARIANTS: tuple[Variant, ...] = (
         trains=False,
     ),
     Variant(
+        "Y_N",
+        "a normal-behaviour repertoire damping Eq. (2)'s stimulation (the committed motor Y_N "
+        "of healthy paratopes, k_N 3, s_N 0.75; §Future Work; docs/decisions.md, "
+        '"Normal-behaviour repertoire")',
+        {"normal_repertoire": str(profile_path("normal").parent / "normal-yn.parquet"),
+         "motor": {"kn": 3.0, "sn": 0.75}},  # fmt: skip
+    ),
+    Variant(
         "tuned",
         "the tuned profile (`--profile tuned`, aapd_tools/data/tuned.toml; docs/decisions.md, "
         '"Tuned profile")',
         profile="tuned",
+    ),
+    Variant(
+        "tuned + Y_N",
+        "the normal profile (`--profile normal`, aapd_tools/data/normal.toml): tuned, the motor "
+        "thresholds moved earlier (k3 0.81, F 0.6), the committed Y_N damping "
+        '(docs/decisions.md, "Normal-behaviour repertoire")',
+        profile="normal",
     ),
 )
 
