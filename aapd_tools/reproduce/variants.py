@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 from aapd_tools.model.config import ModelConfig
-from aapd_tools.model.profiles import profile_config, profile_path
+from aapd_tools.model.profiles import profile_config
 
 if TYPE_CHECKING:
     from aapd_tools.reproduce.context import Context
@@ -133,8 +133,10 @@ VARIANTS: tuple[Variant, ...] = (
         "a normal-behaviour repertoire damping Eq. (2)'s stimulation (the committed motor Y_N "
         "of healthy paratopes, k_N 3, s_N 0.75; §Future Work; docs/decisions.md, "
         '"Normal-behaviour repertoire")',
-        {"normal_repertoire": str(profile_path("normal").parent / "normal-yn.parquet"),
-         "motor": {"kn": 3.0, "sn": 0.75}},  # fmt: skip
+        {
+            "normal_repertoire": profile_config("normal").normal_repertoire,
+            "motor": {"kn": 3.0, "sn": 0.75},
+        },
     ),
     Variant(
         "tuned",
