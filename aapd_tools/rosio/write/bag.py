@@ -14,6 +14,11 @@ ROS 1 in the latched `METADATA_TOPIC` message. The simulator's bag writers
 (`aapd_tools.sim.output`) pass a replicate's Parquet metadata, so its bag and its
 Parquet file carry the same ``aapd.*`` keys.
 
+Memory: every format is encoded and written one time slice of the recording at a time
+(`encode_slices`), so beyond the tables it holds about one slice and one chunk, whatever
+the duration; the bytes are those of the whole-table path (docs/decisions.md, "Bags
+written in time slices").
+
 Outputs are atomic (temporary sibling, then rename) and byte-identical for equal inputs.
 """
 
@@ -30,9 +35,14 @@ from aapd_tools.atomic import atomic_dir, atomic_file, check_writable
 from aapd_tools.errors import OutputError
 from aapd_tools.rosio.well_known import BAG_EPOCH_NS, METADATA_RECORD
 from aapd_tools.rosio.write.mcap_writer import McapRos2Writer, McapSummary
-from aapd_tools.rosio.write.rosbag1_writer import write_rosbag1
+from aapd_tools.rosio.write.rosbag1_writer import write_rosbag1_slices
 from aapd_tools.rosio.write.rosbag2_writer import metadata_yaml, qos_yaml, storage_name
-from aapd_tools.rosio.write.telemetry import encode_tables, plan_topics
+from aapd_tools.rosio.write.telemetry import (
+    DEFAULT_SLICE_NS,
+    encode_slices,
+    plan_bag,
+    plan_topics,
+)
 from aapd_tools.telemetry import SCHEMA_VERSION
 from aapd_tools.units import SAMPLE_RATE_HZ
 
@@ -65,8 +75,13 @@ def write_mcap(
     meta: Mapping[str, str],
     rosbag2_storage: str | None = None,
     chunk_size: int = 1 << 20,
+    slice_ns: int = DEFAULT_SLICE_NS,
 ) -> McapSummary:
     """Encode the tables and write one MCAP file (ros2 profile) to a binary stream.
+
+    Messages are encoded and written one time slice at a time (`encode_slices`), so
+    the memory beyond the tables is about one slice, whatever the recording's length;
+    the bytes do not depend on ``slice_ns``.
 
     Args:
         telemetry: the telemetry table.
@@ -77,19 +92,26 @@ def write_mcap(
             directory: also write the ``rosbag2`` Metadata record rosbag2's MCAP storage
             carries.
         chunk_size: uncompressed bytes per chunk.
+        slice_ns: the time slice encoded at once (ns).
     """
     topics = plan_topics(telemetry, events)
-    blocks = encode_tables(telemetry, events, "cdr")
+    slices = encode_slices(telemetry, events, "cdr", slice_ns)  # validates, lazily
     writer = McapRos2Writer(stream, chunk_size=chunk_size)
     qos = {"offered_qos_profiles": qos_yaml()}
     ids = {t.name: writer.add_channel(t.name, t.typename, metadata=qos) for t in topics}
-    for b in blocks:
-        writer.add_messages(ids[b.topic], b.log_time, b.data)
     writer.add_metadata(METADATA_RECORD, meta)
     if rosbag2_storage is not None:
         types = {t.name: t.typename for t in topics}
-        _, inner = metadata_yaml(rosbag2_storage, writer.planned(), types, meta)
+        plan = plan_bag(telemetry, events)
+        planned = McapSummary(
+            sum(plan.topic_counts.values()), plan.start_ns, plan.end_ns, plan.topic_counts, 0
+        )
+        _, inner = metadata_yaml(rosbag2_storage, planned, types, meta)
         writer.add_metadata("rosbag2", {"serialized_metadata": inner})
+    for blocks in slices:
+        for b in blocks:
+            writer.add_messages(ids[b.topic], b.log_time, b.data)
+        writer.flush()
     return writer.finish()
 
 
@@ -136,8 +158,9 @@ def write_bag(
             text, _ = metadata_yaml(name, summary, types, strings)
             (tmp / "metadata.yaml").write_text(text, encoding="utf-8")
     else:
+        slices = encode_slices(telemetry, events, "ros1")  # validates
         topics = plan_topics(telemetry, events)
-        blocks = encode_tables(telemetry, events, "ros1")
+        start = plan_bag(telemetry, events).start_ns or BAG_EPOCH_NS
         with atomic_file(path) as tmp, tmp.open("wb") as stream:
-            write_rosbag1(stream, topics, blocks, strings)
+            write_rosbag1_slices(stream, topics, slices, strings, start)
     return path

@@ -17,6 +17,12 @@ its Message Indexes (one per channel, channel id order), DataEnd (with the data-
 CRC), and a summary: Schemas, Channels, Statistics, Chunk Indexes, Metadata Indexes,
 Summary Offsets, Footer (with summary CRC), magic.
 
+Streaming: `flush` sorts the messages queued so far and writes every chunk they fill;
+only the partial last chunk (under ``chunk_size`` bytes) and the summary's indexes stay
+in memory. A caller that queues one time slice at a time (each slice's log times above
+the previous one's) writes exactly the bytes of queuing everything and calling `finish`
+once (docs/decisions.md, "Bags written in time slices").
+
 Choices the spec leaves open: messages are in non-decreasing log time across the whole
 file (ties in channel id order, then insertion order); a chunk is closed once its
 uncompressed records exceed ``chunk_size`` bytes (1 MiB, as mcap's writer and
@@ -102,11 +108,15 @@ class McapRos2Writer:
 
         with McapRos2Writer(path) as w:
             cid = w.add_channel("/tb3_0/odom", "nav_msgs/msg/Odometry")
-            w.add_messages(cid, log_time_ns, data)  # data [n, size] uint8
             w.add_metadata("aapd", {"aapd.seed": "1"})
+            for t, data in slices:  # in time order
+                w.add_messages(cid, t, data)  # data [n, size] uint8
+                w.flush()
 
-    Everything is held in memory and written by `finish` (called by ``__exit__`` when no
-    exception occurred), so the output is sorted globally by log time.
+    Schemas, channels and metadata are written by the first `flush` (or `finish`, called
+    by ``__exit__`` when no exception occurred) and cannot be added afterwards. Between
+    flushes the queued messages are held in memory; each flush's messages must not be
+    earlier than the previous flush's.
 
     Args:
         output: a path (must not exist) or a binary stream positioned at offset 0.
@@ -140,6 +150,24 @@ class McapRos2Writer:
         self._metadata: list[Metadata] = []
         self._blocks: list[_Block] = []
         self._summary: McapSummary | None = None
+        # streaming state, set by `_begin`
+        self._out: BinaryIO | None = None
+        self._owned: BinaryIO | None = None
+        self._rb = RecordBuilder()
+        self._pos = 0
+        self._crc = 0
+        self._metadata_indexes: list[MetadataIndex] = []
+        self._chunk_indexes: list[ChunkIndex] = []
+        self._counts = np.zeros(1, dtype=np.int64)  # [channels + 1] messages written
+        self._start: int | None = None
+        self._end: int | None = None
+        empty = np.zeros(0, dtype=np.int64)
+        self._pending: tuple[list[bytes], np.ndarray, np.ndarray, np.ndarray] = (
+            [],
+            empty,
+            empty,
+            empty,
+        )
 
     def __enter__(self) -> McapRos2Writer:
         return self
@@ -147,8 +175,15 @@ class McapRos2Writer:
     def __exit__(self, exc_type, exc, tb) -> None:
         if exc_type is None:
             self.finish()
+        elif self._owned is not None:
+            self._owned.close()
 
     # -- registration -----------------------------------------------------------------
+
+    def _check_open(self) -> None:
+        if self._out is not None or self._summary is not None:
+            msg = "schemas, channels and metadata must be added before the first flush"
+            raise OutputError(msg)
 
     def add_schema(self, typename: str, text: str | None = None) -> int:
         """Register a ``ros2msg`` schema once per type; return its id.
@@ -159,6 +194,7 @@ class McapRos2Writer:
                 default generated from the rosbags type store (`msgdef`).
         """
         if typename not in self._schemas:
+            self._check_open()
             data = (text if text is not None else msgdef(typename, "cdr")[0]).encode()
             sid = len(self._schemas) + 1
             self._schemas[typename] = Schema(id=sid, name=typename, encoding="ros2msg", data=data)
@@ -170,8 +206,9 @@ class McapRos2Writer:
         """Register a topic (``cdr`` encoding) and its type's schema; return the channel id.
 
         Raises:
-            OutputError: the topic is registered already.
+            OutputError: the topic is registered already, or the writing has begun.
         """
+        self._check_open()
         if topic in self._topics:
             msg = f"topic {topic!r} is registered already"
             raise OutputError(msg)
@@ -189,6 +226,7 @@ class McapRos2Writer:
 
     def add_metadata(self, name: str, data: Mapping[str, str]) -> None:
         """Add a Metadata record (string keys and values), written before the chunks."""
+        self._check_open()
         items = {str(k): str(v) for k, v in sorted(data.items())}
         self._metadata.append(Metadata(name=name, metadata=items))
 
@@ -225,8 +263,10 @@ class McapRos2Writer:
 
     def planned(self) -> McapSummary:
         """What the file will hold if finished now (``chunk_count`` is 0: not yet known)."""
-        counts = dict.fromkeys(self._channels, 0)
-        start, end = None, None
+        counts = {
+            cid: int(self._counts[cid]) if cid < self._counts.size else 0 for cid in self._channels
+        }
+        start, end = self._start, self._end
         for b in self._blocks:
             counts[b.channel] += int(b.log_time.size)
             lo, hi = int(b.log_time.min()), int(b.log_time.max())
@@ -246,23 +286,63 @@ class McapRos2Writer:
             return lz4.frame.compress(data)
         return data
 
+    def _emit(self, data: bytes) -> int:
+        """Write bytes of the data section; return their offset."""
+        assert self._out is not None
+        start = self._pos
+        self._out.write(data)
+        self._crc = zlib.crc32(data, self._crc)
+        self._pos += len(data)
+        return start
+
+    def _begin(self) -> None:
+        """Open the output; write magic, Header, Schemas, Channels and Metadata."""
+        if isinstance(self._output, (str, Path)):
+            path = Path(self._output)
+            try:
+                self._owned = path.open("xb")
+            except OSError as err:
+                msg = f"{path}: cannot create the MCAP file ({err.strerror or err})"
+                raise OutputError(msg) from err
+            self._out = self._owned
+        else:
+            self._out = self._output
+        rb = self._rb
+        self._emit(MCAP_MAGIC)
+        self._emit(record_bytes(rb, Header(profile="ros2", library=f"aapd-tools {__version__}")))
+        for schema in self._schemas.values():
+            self._emit(record_bytes(rb, schema))
+        for channel in self._channels.values():
+            self._emit(record_bytes(rb, channel))
+        for meta in self._metadata:
+            data = record_bytes(rb, meta)
+            start = self._emit(data)
+            self._metadata_indexes.append(
+                MetadataIndex(offset=start, length=len(data), name=meta.name)
+            )
+        self._counts = np.zeros(len(self._channels) + 1, dtype=np.int64)
+
     def _records(self) -> tuple[list[bytes], np.ndarray, np.ndarray, np.ndarray]:
-        """All Message records in file order: (records, log_time, channel, record size)."""
+        """The queued Message records in file order: (records, log_time, channel, size)."""
         if not self._blocks:
             empty = np.zeros(0, dtype=np.int64)
             return [], empty, empty, empty
         log = np.concatenate([b.log_time for b in self._blocks])  # [M]
         chan = np.concatenate([np.full(b.log_time.size, b.channel, np.int64) for b in self._blocks])
         order = np.lexsort((chan, log))  # stable: ties keep insertion order
+        if self._end is not None and log[order[0]] < self._end:
+            msg = "MCAP messages of a flush must not be earlier than the previous flush's"
+            raise OutputError(msg)
         # sequence = index of the message on its channel, in file order
         sorted_chan = chan[order]
         by_chan = np.argsort(sorted_chan, kind="stable")
         counts = np.bincount(sorted_chan, minlength=len(self._channels) + 1)
-        first = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        first = np.concatenate([[0], np.cumsum(counts)[:-1]]) - self._counts
         seq_sorted = np.empty(order.size, dtype=np.int64)
         seq_sorted[by_chan] = np.arange(order.size) - first[sorted_chan[by_chan]]
         seq = np.empty_like(seq_sorted)
         seq[order] = seq_sorted
+        self._counts += counts
         mats: list[np.ndarray] = []
         at = 0
         for b in self._blocks:
@@ -280,94 +360,89 @@ class McapRos2Writer:
             rec[:, _MSG_HEADER_SIZE:] = b.data
             mats.append(rec)
             at += n
+        self._blocks.clear()
         records, sizes = gather_records(mats, order)
+        lo, hi = int(log[order[0]]), int(log[order[-1]])
+        self._start = lo if self._start is None else self._start
+        self._end = hi
         return records, log[order], sorted_chan, sizes
 
-    def finish(self) -> McapSummary:
-        """Write the whole file; return what it holds. Idempotent."""
+    def flush(self) -> None:
+        """Write the queued messages: every chunk they fill; keep the partial last one.
+
+        Raises:
+            OutputError: a queued message is earlier than one flushed already.
+        """
         if self._summary is not None:
-            return self._summary
-        if isinstance(self._output, (str, Path)):
-            path = Path(self._output)
-            try:
-                stream = path.open("xb")
-            except OSError as err:
-                msg = f"{path}: cannot create the MCAP file ({err.strerror or err})"
-                raise OutputError(msg) from err
-            with stream:
-                self._summary = self._write(stream)
-        else:
-            self._summary = self._write(self._output)
-        self._blocks.clear()
-        return self._summary
-
-    def _write(self, out: BinaryIO) -> McapSummary:
-        rb = RecordBuilder()
-        pos = 0
-        crc = 0
-
-        def emit(data: bytes) -> int:
-            nonlocal pos, crc
-            start = pos
-            out.write(data)
-            crc = zlib.crc32(data, crc)
-            pos += len(data)
-            return start
-
-        emit(MCAP_MAGIC)
-        emit(record_bytes(rb, Header(profile="ros2", library=f"aapd-tools {__version__}")))
-        for schema in self._schemas.values():
-            emit(record_bytes(rb, schema))
-        for channel in self._channels.values():
-            emit(record_bytes(rb, channel))
-        metadata_indexes = []
-        for meta in self._metadata:
-            data = record_bytes(rb, meta)
-            start = emit(data)
-            metadata_indexes.append(MetadataIndex(offset=start, length=len(data), name=meta.name))
-
+            msg = "the MCAP file is finished"
+            raise OutputError(msg)
+        if self._out is None:
+            self._begin()
         records, log, chan, sizes = self._records()
-        chunk_indexes: list[ChunkIndex] = []
+        if not records:
+            return
+        p_rec, p_log, p_chan, p_size = self._pending
+        records = p_rec + records
+        log, chan = np.concatenate([p_log, log]), np.concatenate([p_chan, chan])
+        sizes = np.concatenate([p_size, sizes])
         ends = np.cumsum(sizes)  # [M] end of record i in a virtual concatenation
         m = len(records)
         a = 0
         while a < m:
             base = int(ends[a - 1]) if a else 0
             # close the chunk after the first record that takes it past chunk_size
-            b = min(int(np.searchsorted(ends, base + self._chunk_size, side="right")) + 1, m)
-            chunk_indexes.append(
-                self._write_chunk(emit, records[a:b], log[a:b], chan[a:b], ends[a:b] - base)
+            j = int(np.searchsorted(ends, base + self._chunk_size, side="right"))
+            if j >= m:
+                break  # not full yet: wait for more messages or `finish`
+            self._write_chunk(
+                records[a : j + 1], log[a : j + 1], chan[a : j + 1], ends[a : j + 1] - base
             )
-            a = b
+            a = j + 1
+        self._pending = (records[a:], log[a:], chan[a:], sizes[a:])
 
-        emit(record_bytes(rb, DataEnd(data_section_crc=crc)))
+    def finish(self) -> McapSummary:
+        """Flush, write the last chunk and the summary; return what the file holds. Idempotent."""
+        if self._summary is not None:
+            return self._summary
+        try:
+            self.flush()
+            self._summary = self._finish()
+        finally:
+            if self._owned is not None:
+                self._owned.close()
+        return self._summary
 
-        counts = np.bincount(chan, minlength=len(self._channels) + 1) if m else None
+    def _finish(self) -> McapSummary:
+        rb = self._rb
+        records, log, chan, sizes = self._pending
+        if records:
+            self._write_chunk(records, log, chan, np.cumsum(sizes))
+        self._pending = ([], log[:0], chan[:0], sizes[:0])
+        self._emit(record_bytes(rb, DataEnd(data_section_crc=self._crc)))
+        m = int(self._counts.sum())
         stats = Statistics(
             message_count=m,
             schema_count=len(self._schemas),
             channel_count=len(self._channels),
             attachment_count=0,
             metadata_count=len(self._metadata),
-            chunk_count=len(chunk_indexes),
-            message_start_time=int(log.min()) if m else 0,
-            message_end_time=int(log.max()) if m else 0,
-            channel_message_counts={
-                cid: int(counts[cid]) if counts is not None else 0 for cid in self._channels
-            },
+            chunk_count=len(self._chunk_indexes),
+            message_start_time=self._start or 0,
+            message_end_time=self._end or 0,
+            channel_message_counts={cid: int(self._counts[cid]) for cid in self._channels},
         )
-        out.write(
+        assert self._out is not None
+        self._out.write(
             summary_bytes(
                 rb,
-                pos,
+                self._pos,
                 schemas=self._schemas.values(),
                 channels=self._channels.values(),
                 statistics=stats,
-                chunk_indexes=chunk_indexes,
-                metadata_indexes=metadata_indexes,
+                chunk_indexes=self._chunk_indexes,
+                metadata_indexes=self._metadata_indexes,
             )
         )
-
         topic_counts = {
             ch.topic: stats.channel_message_counts[cid] for cid, ch in self._channels.items()
         }
@@ -376,11 +451,11 @@ class McapRos2Writer:
             stats.message_start_time,
             stats.message_end_time,
             topic_counts,
-            len(chunk_indexes),
+            len(self._chunk_indexes),
         )
 
-    def _write_chunk(self, emit, records, log, chan, ends) -> ChunkIndex:
-        """Write one Chunk and its Message Indexes; return its Chunk Index."""
+    def _write_chunk(self, records, log, chan, ends) -> None:
+        """Write one Chunk and its Message Indexes; keep its Chunk Index."""
         data = b"".join(records)
         compressed = self._compress(data)
         head = chunk_head(
@@ -392,6 +467,15 @@ class McapRos2Writer:
             len(compressed),
         )
         offsets_in_chunk = np.concatenate([[0], ends[:-1]]).astype(np.uint64)  # [k]
-        return write_chunk(
-            emit, head, compressed, self._compression, len(data), chan, log, offsets_in_chunk
+        self._chunk_indexes.append(
+            write_chunk(
+                self._emit,
+                head,
+                compressed,
+                self._compression,
+                len(data),
+                chan,
+                log,
+                offsets_in_chunk,
+            )
         )

@@ -24,7 +24,7 @@ from __future__ import annotations
 import bz2
 import json
 import struct
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import BinaryIO
 
@@ -37,7 +37,7 @@ from aapd_tools.rosio.well_known import BAG_EPOCH_NS, METADATA_TOPIC
 from aapd_tools.rosio.write.records import MessageBlock, Topic, gather_records
 from aapd_tools.units import NS_PER_S
 
-__all__ = ["ROS1_COMPRESSION", "write_rosbag1", "write_rosbag1_file"]
+__all__ = ["ROS1_COMPRESSION", "write_rosbag1", "write_rosbag1_file", "write_rosbag1_slices"]
 
 ROS1_COMPRESSION = ("none", "bz2")
 
@@ -161,65 +161,101 @@ def _index_records(log: np.ndarray, conn: np.ndarray, offsets: np.ndarray) -> tu
     return b"".join(parts), counts
 
 
-def _write(
-    out: BinaryIO,
-    topics: Sequence[tuple[str, str, bool]],
-    blocks: Sequence[MessageBlock],
-    compression: str,
-) -> None:
-    conn_of = {topic: cid for cid, (topic, _, _) in enumerate(topics)}
-    conn_records = [
-        _connection_record(cid, topic, typename, latching)
-        for cid, (topic, typename, latching) in enumerate(topics)
-    ]
-    records, log, conn, sizes = _message_records(blocks, conn_of)
-    out.write(ROSBAG1_MAGIC)
-    out.write(b"\x00" * 4096)  # bag header placeholder, rewritten at the end
-    pos = len(ROSBAG1_MAGIC) + 4096
-    chunk_infos: list[bytes] = []
-    prefix = b"".join(conn_records)
-    ends = np.cumsum(sizes) + len(prefix)  # [M] end of record i in the first chunk's frame
-    m = len(records)
-    a = 0
-    while a < m:
-        base = int(ends[a - 1]) if a else 0
-        b = min(int(np.searchsorted(ends, base + _CHUNK_THRESHOLD, side="right")) + 1, m)
-        head = prefix if a == 0 else b""
-        data = head + b"".join(records[a:b])
-        starts = ends[a:b] - sizes[a:b] - base  # [k] record offsets in the chunk
+class _Ros1Stream:
+    """The container of `write_rosbag1`, written as slices of messages arrive.
+
+    Each `add` merges one slice by (time, connection) and writes every chunk it fills; the
+    partial last chunk waits for the next slice or `close`. Slices in time order give the
+    bytes of one slice holding everything (docs/decisions.md, "Bags written in time
+    slices").
+    """
+
+    def __init__(
+        self, out: BinaryIO, topics: Sequence[tuple[str, str, bool]], compression: str
+    ) -> None:
+        self._out = out
+        self._topics = topics
+        self._compression = compression
+        self._conn_of = {topic: cid for cid, (topic, _, _) in enumerate(topics)}
+        self._conn_records = [
+            _connection_record(cid, topic, typename, latching)
+            for cid, (topic, typename, latching) in enumerate(topics)
+        ]
+        self._prefix = b"".join(self._conn_records)  # leads the first chunk
+        self._chunk_infos: list[bytes] = []
+        empty = np.zeros(0, dtype=np.int64)
+        self._pending: tuple[list[bytes], np.ndarray, np.ndarray, np.ndarray]
+        self._pending = ([], empty, empty, empty)
+        out.write(ROSBAG1_MAGIC)
+        out.write(b"\x00" * 4096)  # bag header placeholder, rewritten at the end
+        self._pos = len(ROSBAG1_MAGIC) + 4096
+
+    def add(self, blocks: Sequence[MessageBlock]) -> None:
+        """Merge one time slice of messages; write the chunks it fills."""
+        records, log, conn, sizes = _message_records(blocks, self._conn_of)
+        p_rec, p_log, p_conn, p_size = self._pending
+        records = p_rec + records
+        log, conn = np.concatenate([p_log, log]), np.concatenate([p_conn, conn])
+        sizes = np.concatenate([p_size, sizes])
+        lead = 0 if self._chunk_infos else len(self._prefix)
+        ends = np.cumsum(sizes) + lead  # [M] end of record i in the next chunk's frame
+        m = len(records)
+        a = 0
+        while a < m:
+            base = int(ends[a - 1]) if a else 0
+            j = int(np.searchsorted(ends, base + _CHUNK_THRESHOLD, side="right"))
+            if j >= m:
+                break  # not full: wait for the next slice or `close`
+            b = j + 1
+            self._chunk(records[a:b], log[a:b], conn[a:b], ends[a:b] - sizes[a:b] - base)
+            a = b
+        self._pending = (records[a:], log[a:], conn[a:], sizes[a:])
+
+    def _chunk(self, records: list[bytes], log, conn, starts) -> None:
+        """Write one Chunk (records at offsets ``starts``), its Index Data; keep its info."""
+        head = b"" if self._chunk_infos else self._prefix
+        data = head + b"".join(records)
+        compression = self._compression
         packed = bz2.compress(data, 9) if compression == "bz2" else data
-        chunk_pos = pos
+        chunk_pos = self._pos
         rec = _record(
             _OP_CHUNK, [("compression", compression.encode()), ("size", _u32(len(data)))], packed
         )
-        index, counts = _index_records(log[a:b], conn[a:b], starts)
-        out.write(rec)
-        out.write(index)
-        pos += len(rec) + len(index)
+        index, counts = _index_records(log, conn, starts)
+        self._out.write(rec)
+        self._out.write(index)
+        self._pos += len(rec) + len(index)
         fields = [
             ("ver", _u32(1)),
             ("chunk_pos", struct.pack("<Q", chunk_pos)),
-            ("start_time", _time(log[a:b].min())),
-            ("end_time", _time(log[a:b].max())),
+            ("start_time", _time(log.min())),
+            ("end_time", _time(log.max())),
             ("count", _u32(len(counts))),
         ]
         body = b"".join(_u32(cid) + _u32(n) for cid, n in counts.items())
-        chunk_infos.append(_record(_OP_CHUNK_INFO, fields, body))
-        a = b
-    index_pos = pos
-    out.write(b"".join(conn_records))
-    out.write(b"".join(chunk_infos))
-    header = _header(
-        _OP_BAG_HEADER,
-        [
-            ("index_pos", struct.pack("<Q", index_pos)),
-            ("conn_count", _u32(len(topics))),
-            ("chunk_count", _u32(len(chunk_infos))),
-        ],
-    )
-    pad = 4096 - len(header) - 4
-    out.seek(len(ROSBAG1_MAGIC))
-    out.write(header + _u32(pad) + b" " * pad)
+        self._chunk_infos.append(_record(_OP_CHUNK_INFO, fields, body))
+
+    def close(self) -> None:
+        """Write the last chunk, the index section and the bag header."""
+        records, log, conn, sizes = self._pending
+        if records:
+            lead = 0 if self._chunk_infos else len(self._prefix)
+            self._chunk(records, log, conn, np.cumsum(sizes) - sizes + lead)
+        index_pos = self._pos
+        out = self._out
+        out.write(b"".join(self._conn_records))
+        out.write(b"".join(self._chunk_infos))
+        header = _header(
+            _OP_BAG_HEADER,
+            [
+                ("index_pos", struct.pack("<Q", index_pos)),
+                ("conn_count", _u32(len(self._topics))),
+                ("chunk_count", _u32(len(self._chunk_infos))),
+            ],
+        )
+        pad = 4096 - len(header) - 4
+        out.seek(len(ROSBAG1_MAGIC))
+        out.write(header + _u32(pad) + b" " * pad)
 
 
 def write_rosbag1(
@@ -242,22 +278,56 @@ def write_rosbag1(
     Returns:
         topic -> message count (the metadata topic included).
     """
+    start = min((int(b.log_time.min()) for b in blocks), default=BAG_EPOCH_NS)
+    return write_rosbag1_slices(stream, topics, [blocks], meta, start, compression=compression)
+
+
+def write_rosbag1_slices(
+    stream: BinaryIO,
+    topics: Sequence[Topic],
+    slices: Iterable[Sequence[MessageBlock]],
+    meta: Mapping[str, str],
+    start_ns: int,
+    *,
+    compression: str = "none",
+) -> dict[str, int]:
+    """`write_rosbag1` of messages given one time slice at a time (in time order).
+
+    Args:
+        stream: the output (seekable).
+        topics: every topic, in connection order.
+        slices: the messages, slice by slice (`encode_slices(..., "ros1")`); each slice's
+            times not below the previous slice's.
+        meta: ``aapd.*`` strings for the latched metadata message.
+        start_ns: the bag's first message time (``BAG_EPOCH_NS`` when it has none): the
+            metadata message's stamp.
+        compression: chunk compression, one of `ROS1_COMPRESSION`.
+
+    Returns:
+        topic -> message count (the metadata topic included).
+    """
     if compression not in ROS1_COMPRESSION:
         msg = f"unknown ROS 1 chunk compression {compression!r} (none or bz2)"
         raise OutputError(msg)
-    start = min((int(b.log_time.min()) for b in blocks), default=BAG_EPOCH_NS)
     payload = json.dumps(dict(sorted(meta.items())), sort_keys=True)
     lay = compile_layout(_TYPE_STRING, "ros1", {"data": payload})
     meta_block = MessageBlock(
-        METADATA_TOPIC, np.array([start], dtype=np.int64), lay.template.reshape(1, -1)
+        METADATA_TOPIC, np.array([start_ns], dtype=np.int64), lay.template.reshape(1, -1)
     )
     # the latched metadata connection comes first, so its message leads the bag
     all_topics = [(METADATA_TOPIC, _TYPE_STRING, True)]
     all_topics += [(t.name, t.typename, False) for t in topics]
-    _write(stream, all_topics, [*blocks, meta_block], compression)
+    writer = _Ros1Stream(stream, all_topics, compression)
     counts = {METADATA_TOPIC: 1, **dict.fromkeys([t.name for t in topics], 0)}
-    for b in blocks:
-        counts[b.topic] += int(b.log_time.size)
+    first = True
+    for blocks in slices:
+        writer.add([*blocks, meta_block] if first else blocks)
+        first = False
+        for b in blocks:
+            counts[b.topic] += int(b.log_time.size)
+    if first:
+        writer.add([meta_block])
+    writer.close()
     return counts
 
 

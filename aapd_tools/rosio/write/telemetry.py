@@ -36,6 +36,7 @@ headers get ``seq`` = the message's index on its topic.
 from __future__ import annotations
 
 from collections.abc import Iterator
+from typing import NamedTuple
 
 import numpy as np
 import pandas as pd
@@ -60,7 +61,20 @@ from aapd_tools.rosio.well_known import (
 )
 from aapd_tools.rosio.write.records import MessageBlock, Topic
 
-__all__ = ["CMD_VEL_LINEAR_MPS", "encode_tables", "plan_topics", "quaternion_z"]
+__all__ = [
+    "CMD_VEL_LINEAR_MPS",
+    "DEFAULT_SLICE_NS",
+    "BagPlan",
+    "encode_slices",
+    "encode_tables",
+    "plan_bag",
+    "plan_topics",
+    "quaternion_z",
+]
+
+#: Time slice `encode_slices` encodes at once by default: 2 minutes of recording
+#: (docs/decisions.md, "Bags written in time slices").
+DEFAULT_SLICE_NS = 120_000_000_000
 
 #: Forward speed (m/s) published on cmd_vel while a robot is commanded to move.
 CMD_VEL_LINEAR_MPS = 0.22
@@ -129,10 +143,11 @@ def _robot_blocks(
     rows: slice,
     encoding: Encoding,
     gt: bool,
+    seq0: int = 0,
 ) -> Iterator[MessageBlock]:
     t = cols["t_ns"][rows] + BAG_EPOCH_NS  # [n] ns since the Unix epoch
     n = t.shape[0]
-    seq = np.arange(n, dtype=np.int64)
+    seq = np.arange(seq0, seq0 + n, dtype=np.int64)  # index on the topic
     base = f"{robot}/base_footprint"
     c = {k: v[rows] for k, v in cols.items()}
 
@@ -202,30 +217,56 @@ def _robot_blocks(
         yield MessageBlock(topic, t[sel], lay.encode(sel.size, values, stamp_ns=t[sel]))
 
 
-def _event_blocks(events: pd.DataFrame, encoding: Encoding) -> Iterator[MessageBlock]:
-    if len(events) == 0:
-        return
+class _Events(NamedTuple):
+    """The events table as arrays: times, ROS 1 ``seq`` and (robot, kind, detail) codes."""
+
+    t: np.ndarray  # [n_events] int64 ns since the Unix epoch
+    seq: np.ndarray  # [n_events] index in time order (ties in row order)
+    keys: np.ndarray  # [n_events, 3] category codes of robot, kind, detail
+    names: tuple[np.ndarray, ...]  # categories of robot, kind, detail
+
+
+def _event_arrays(events: pd.DataFrame) -> _Events:
     t = events["t_ns"].to_numpy().astype(np.int64) + BAG_EPOCH_NS  # [n_events]
     order = np.argsort(t, kind="stable")  # seq follows time order
     seq = np.empty_like(order)
     seq[order] = np.arange(order.size)
-    parts = {}
-    for name in ("robot", "kind", "detail"):
-        s = events[name]
-        parts[name] = s.cat.codes.to_numpy().astype(np.int64)
-        parts[f"{name}_names"] = np.asarray(s.cat.categories, dtype=object)
-    keys = np.stack([parts["robot"], parts["kind"], parts["detail"]], axis=1)  # [n, 3]
-    uniq, inverse = np.unique(keys, axis=0, return_inverse=True)
+    cols = [events[name] for name in ("robot", "kind", "detail")]
+    keys = np.stack([s.cat.codes.to_numpy().astype(np.int64) for s in cols], axis=1)
+    if keys.size == 0:
+        keys = np.zeros((0, 3), dtype=np.int64)
+    names = tuple(np.asarray(s.cat.categories, dtype=object) for s in cols)
+    return _Events(t, seq, keys, names)
+
+
+def _event_blocks(ev: _Events, rows: np.ndarray, encoding: Encoding) -> Iterator[MessageBlock]:
+    """The events ``rows`` (ascending row numbers), one block per distinct text."""
+    if rows.size == 0:
+        return
+    uniq, inverse = np.unique(ev.keys[rows], axis=0, return_inverse=True)
     inverse = inverse.reshape(-1)
     for g, key in enumerate(uniq):
-        sel = np.flatnonzero(inverse == g)
+        sel = rows[np.flatnonzero(inverse == g)]
         strings = {
-            name: "" if key[i] < 0 else str(parts[f"{name}_names"][key[i]])
+            name: "" if key[i] < 0 else str(ev.names[i][key[i]])
             for i, name in enumerate(("robot", "kind", "detail"))
         }
         lay = compile_layout(TYPE_SWARM_EVENT, encoding, {**_header(""), **strings})
-        data = lay.encode(sel.size, _seq(encoding, seq[sel]), stamp_ns=t[sel])
-        yield MessageBlock(EVENTS_TOPIC, t[sel], data)
+        data = lay.encode(sel.size, _seq(encoding, ev.seq[sel]), stamp_ns=ev.t[sel])
+        yield MessageBlock(EVENTS_TOPIC, ev.t[sel], data)
+
+
+def _columns(telemetry: pd.DataFrame) -> dict[str, np.ndarray]:
+    cols: dict[str, np.ndarray] = {
+        "t_ns": telemetry["t_ns"].to_numpy().astype(np.int64),
+        "moving": telemetry["moving"].to_numpy().astype(bool),
+        "state_code": telemetry["state"].cat.codes.to_numpy().astype(np.int64),
+    }
+    for name in ("x", "y", "theta", "v", "omega", "power", "gamma", "battery"):
+        cols[name] = _floats(telemetry, name)
+    for name in ("d_l", "d_r", "d_s"):
+        cols[name] = _floats(telemetry, name)
+    return cols
 
 
 def encode_tables(
@@ -248,18 +289,104 @@ def encode_tables(
     tm.validate(telemetry)
     tm.validate_events(events)
     gt = _has_ground_truth(telemetry)
-    cols: dict[str, np.ndarray] = {
-        "t_ns": telemetry["t_ns"].to_numpy().astype(np.int64),
-        "moving": telemetry["moving"].to_numpy().astype(bool),
-        "state_code": telemetry["state"].cat.codes.to_numpy().astype(np.int64),
-    }
-    for name in ("x", "y", "theta", "v", "omega", "power", "gamma", "battery"):
-        cols[name] = _floats(telemetry, name)
-    for name in ("d_l", "d_r", "d_s"):
-        cols[name] = _floats(telemetry, name)
+    cols = _columns(telemetry)
     state_names = np.asarray(telemetry["state"].cat.categories, dtype=object)
     blocks: list[MessageBlock] = []
     for robot, rows in _robots(telemetry):
         blocks.extend(_robot_blocks(robot, cols, state_names, rows, encoding, gt))
-    blocks.extend(_event_blocks(events, encoding))
+    blocks.extend(_event_blocks(_event_arrays(events), np.arange(len(events)), encoding))
     return blocks
+
+
+def encode_slices(
+    telemetry: pd.DataFrame,
+    events: pd.DataFrame,
+    encoding: Encoding,
+    slice_ns: int = DEFAULT_SLICE_NS,
+) -> Iterator[list[MessageBlock]]:
+    """`encode_tables` one time slice at a time: memory bounded by a slice, not the table.
+
+    Slice k holds every row and event with ``t0 + k·slice_ns <= t_ns < t0 + (k+1)·slice_ns``
+    (``t0`` the earliest time of both tables), in the block order `encode_tables` uses,
+    with the same ROS 1 ``seq`` numbers; slices without messages are skipped. Merging
+    each slice by (log time, topic order) and writing them one after the other gives
+    exactly the file `encode_tables` gives (docs/decisions.md, "Bags written in time
+    slices").
+
+    Raises:
+        TelemetryError: a table breaks its contract.
+        ValueError: ``slice_ns`` is not positive.
+    """
+    if slice_ns < 1:
+        msg = f"slice_ns must be positive, got {slice_ns}"
+        raise ValueError(msg)
+    tm.validate(telemetry)  # here, not at the first slice: errors before any output
+    tm.validate_events(events)
+    return _slices(telemetry, events, encoding, slice_ns)
+
+
+def _slices(
+    telemetry: pd.DataFrame, events: pd.DataFrame, encoding: Encoding, slice_ns: int
+) -> Iterator[list[MessageBlock]]:
+    gt = _has_ground_truth(telemetry)
+    cols = _columns(telemetry)
+    state_names = np.asarray(telemetry["state"].cat.categories, dtype=object)
+    robots = _robots(telemetry)
+    ev = _event_arrays(events)
+    t_all = cols["t_ns"]
+    ev_t = ev.t - BAG_EPOCH_NS  # [n_events] back on the table's clock
+    starts = [int(x.min()) for x in (t_all, ev_t) if x.size]
+    if not starts:
+        return
+    t0 = min(starts)
+    ev_order = np.argsort(ev_t, kind="stable")
+    ev_sorted = ev_t[ev_order]
+    # only the slices holding something (a clock jump of years is not millions of slices)
+    used = np.unique((np.concatenate([t_all, ev_t]) - t0) // slice_ns)
+    for k in used.tolist():
+        lo = t0 + k * slice_ns
+        hi = lo + slice_ns
+        blocks: list[MessageBlock] = []
+        for robot, rows in robots:
+            a, b = np.searchsorted(t_all[rows], [lo, hi], side="left")
+            if b > a:
+                part = slice(rows.start + int(a), rows.start + int(b))
+                blocks.extend(
+                    _robot_blocks(robot, cols, state_names, part, encoding, gt, seq0=int(a))
+                )
+        a, b = np.searchsorted(ev_sorted, [lo, hi], side="left")
+        blocks.extend(_event_blocks(ev, np.sort(ev_order[a:b]), encoding))
+        yield blocks
+
+
+class BagPlan(NamedTuple):
+    """What a bag of the tables will hold, known before any message is encoded.
+
+    Attributes:
+        topic_counts: topic -> number of messages, in `plan_topics` order.
+        start_ns: earliest message time (ns since the Unix epoch; 0 if no messages).
+        end_ns: latest message time (0 if no messages).
+    """
+
+    topic_counts: dict[str, int]
+    start_ns: int
+    end_ns: int
+
+
+def plan_bag(telemetry: pd.DataFrame, events: pd.DataFrame) -> BagPlan:
+    """Message counts and time range of the bag `encode_tables` would make."""
+    counts = dict.fromkeys((t.name for t in plan_topics(telemetry, events)), 0)
+    for robot, rows in _robots(telemetry):
+        for suffix in ROBOT_TOPICS:
+            name = robot_topic(robot, suffix)
+            if name in counts:
+                counts[name] = rows.stop - rows.start
+    if events is not None:
+        counts[EVENTS_TOPIC] = len(events)
+    times = [telemetry["t_ns"].to_numpy().astype(np.int64)]
+    if events is not None:
+        times.append(events["t_ns"].to_numpy().astype(np.int64))
+    t = np.concatenate(times)
+    if t.size == 0:
+        return BagPlan(counts, 0, 0)
+    return BagPlan(counts, int(t.min()) + BAG_EPOCH_NS, int(t.max()) + BAG_EPOCH_NS)
