@@ -11,14 +11,9 @@ the figure). The peak RSS is the process's high-water mark (`resource.getrusage`
 across exec). With ``--format mcap`` each bag's ``aapd ingest BAG --out T.parquet`` is
 measured the same way (after a warm-up ingest of the shortest bag).
 
-MCAP: ``aapd simulate --format mcap`` holds every encoded message of the recording in
-memory before writing (about 3 GB per simulated hour at N = 20), so an 8-h bag cannot be
-simulated on this 23 GB machine shared with other jobs. Recordings longer than
-``--slice`` seconds are therefore simulated as Parquet (the same table: the bag writer
-encodes the table row by row) and written as MCAP one slice at a time
-(`aapd_tools.rosio.write.write_bag`, each slice a complete MCAP file), the slices joined
-into one MCAP file chunk by chunk (`aapd_tools.rosio.write.copy_mcap`): the same topics,
-messages, log times and ``aapd.*`` metadata as the simulator's own bag, one file.
+MCAP: the recording is ``aapd simulate --format mcap`` itself (the bag writer streams,
+one time slice at a time: docs/decisions.md, "Bags written in time slices"); the
+simulate process's CPU time and peak RSS are printed too.
 
 Printed per duration: rows, detect CPU s, wall s, whole-process CPU s, peak RSS MB,
 the CPU ratio to the 15-minute figure measured in this run (the baseline) beside the
@@ -39,7 +34,6 @@ import os
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 _CHILD = """
@@ -86,59 +80,40 @@ print("BENCH", cpu, wall, ru.ru_utime + ru.ru_stime, rss, info["rows"], file=sys
 """
 
 
-def _aapd(*args: str) -> None:
-    subprocess.run([sys.executable, "-c", "from aapd_tools.cli.main import main; main()",
-                    *args], check=True, capture_output=True)  # fmt: skip
+_SIM_CHILD = """
+import resource, sys, time
+from aapd_tools.cli.main import main
+sys.argv = ["aapd", *sys.argv[1:]]
+c0, w0 = time.process_time(), time.perf_counter()
+try:
+    main()
+except SystemExit as e:
+    if e.code:
+        raise
+cpu, wall = time.process_time() - c0, time.perf_counter() - w0
+hwm = [ln for ln in open("/proc/self/status") if ln.startswith("VmHWM")][0]
+print("BENCH", cpu, wall, int(hwm.split()[1]) / 1024, file=sys.stderr)
+"""
 
 
-def _simulate(n: int, seed: int, duration: float, folder: Path, fmt: str, slice_s: float) -> Path:
+def _simulate(n: int, seed: int, duration: float, folder: Path, fmt: str) -> Path:
     out = folder / f"d{int(duration)}_{fmt}"
-    direct = fmt == "parquet" or duration <= slice_s
     done = sorted(out.glob(f"*-r0.{fmt}")) if out.is_dir() else []
     if done:  # --workdir: made by an earlier run
         print(f"  reusing {done[0]}", flush=True)
         return done[0]
-    t0 = time.perf_counter()
-    _aapd("simulate", "--scenario", "single-degrading", "--robots", str(n), "--seed", str(seed),
-          "--duration", str(duration), "--format", fmt if direct else "parquet",
-          "--out", str(out), "--force")  # fmt: skip
-    how = f"aapd simulate --format {fmt if direct else 'parquet'}"
-    print(f"  simulated {duration:.0f} s ({how}) in {time.perf_counter() - t0:.1f} s wall",
-          flush=True)  # fmt: skip
-    if direct:
-        return next(p for p in out.glob(f"*.{fmt}") if not p.name.endswith(".events.parquet"))
-    t0 = time.perf_counter()
-    bag = _sliced_mcap(next(out.glob("*-r0.parquet")), slice_s)
-    print(f"  wrote {bag.name} in {slice_s:.0f}-s slices in {time.perf_counter() - t0:.1f} s"
-          f" wall ({bag.stat().st_size / 2**20:.0f} MB)", flush=True)  # fmt: skip
-    return bag
-
-
-def _sliced_mcap(table_path: Path, slice_s: float) -> Path:
-    """The telemetry file as one MCAP bag, written slice by slice (module docstring)."""
-    from aapd_tools.rosio.write import copy_mcap, write_bag
-    from aapd_tools.rosio.write.mcap_copy import Additions
-    from aapd_tools.sim.output import events_path
-    from aapd_tools.telemetry import read_events, read_table
-
-    table, meta = read_table(table_path)
-    events, _ = read_events(events_path(table_path))
-    step = round(slice_s * 1e9)
-    parts = []
-    for k, lo in enumerate(range(0, int(table["t_ns"].max()) + 1, step)):
-        rows = table[(table["t_ns"] >= lo) & (table["t_ns"] < lo + step)]
-        evs = events[(events["t_ns"] >= lo) & (events["t_ns"] < lo + step)]
-        part = table_path.with_name(f"part{k:03d}.mcap")
-        write_bag(rows.reset_index(drop=True), evs.reset_index(drop=True), part, fmt="mcap",
-                  meta=meta)  # fmt: skip
-        parts.append(part)
-    del table, events
-    bag = table_path.with_suffix(".mcap")
-    with bag.open("wb") as out:
-        copy_mcap(parts, out, lambda start, metadata: Additions(channels=()))
-    for part in parts:
-        part.unlink()
-    return bag
+    res = subprocess.run(
+        [sys.executable, "-c", _SIM_CHILD, "simulate", "--scenario", "single-degrading",
+         "--robots", str(n), "--seed", str(seed), "--duration", str(duration),
+         "--format", fmt, "--out", str(out), "--force"],
+        capture_output=True, text=True, check=True,
+    )  # fmt: skip
+    line = [ln for ln in res.stderr.splitlines() if ln.startswith("BENCH")][-1]
+    cpu, wall, rss = (float(x) for x in line.split()[1:])
+    path = next(p for p in out.glob(f"*-r0.{fmt}"))
+    print(f"  aapd simulate --format {fmt} {duration:.0f} s: CPU {cpu:.1f} s (wall {wall:.1f} s),"
+          f" peak RSS {rss:.0f} MB, {path.stat().st_size / 2**20:.0f} MB", flush=True)  # fmt: skip
+    return path
 
 
 def _detect(
@@ -173,8 +148,6 @@ def main() -> None:
     ap.add_argument("--robots", type=int, default=20)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--format", choices=("parquet", "mcap"), default="parquet")
-    ap.add_argument("--slice", type=float, default=3600.0,
-                    help="MCAP recordings longer than this are written in slices (s)")  # fmt: skip
     ap.add_argument("--workdir", help="keep (and reuse) the recordings in this folder")
     ap.add_argument(
         "--in-memory", action="store_true", help="also run the in-memory path (the baseline)"
@@ -188,7 +161,8 @@ def main() -> None:
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(args.workdir or tmp)
-        inputs = [_simulate(args.robots, args.seed, d, folder, args.format, args.slice)
+        folder.mkdir(parents=True, exist_ok=True)
+        inputs = [_simulate(args.robots, args.seed, d, folder, args.format)
                   for d in durations]  # fmt: skip
         for d, inp in zip(durations, inputs, strict=True):
             cpu, wall, proc, rss, n = _detect(inputs[0], inp, folder / "det.parquet")

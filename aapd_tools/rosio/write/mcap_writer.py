@@ -3,7 +3,7 @@
 `mcap.writer.Writer.add_message` runs Python code per message, and a 15-minute, 20-robot
 bag has hundreds of thousands (docs/decisions.md, "Bulk bag writing"). `McapRos2Writer`
 takes whole blocks of messages (a byte matrix
-``[n, size]`` per call), sorts every message of the file by (log time, channel) once,
+``[n, size]`` per call), sorts the queued messages by (log time, channel) per flush,
 builds the Message records' 31-byte headers as a numpy structured array, and writes fixed
 size chunks with their Message Index records computed by numpy. The rare records
 (header, schemas, channels, metadata, statistics, chunk indexes, footer) go through
