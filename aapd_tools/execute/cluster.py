@@ -5,8 +5,9 @@
 - without a scheduler address it starts a `distributed.LocalCluster` of ``workers``
   worker processes with one thread each (a task is single-threaded numpy/numba work:
   threads in one process would share the GIL), no dashboard, listening on 127.0.0.1
-  only; the cluster lives until `close`. The kernels are warmed in this process first,
-  so the package's numba cache is complete and every worker's slot is seeded from it
+  only, with `LOCAL_CONFIG` set while it lives (Dask's defaults cost a third more CPU
+  per task here); the cluster lives until `close`. The kernels are warmed in this
+  process first, so the package's numba cache is complete and every worker's slot is seeded from it
   (one compilation per machine, not one per worker);
 - with ``scheduler="tcp://HOST:8786"`` it joins a running cluster (``dask scheduler`` /
   ``dask worker``, or dask-jobqueue on SLURM/PBS) and leaves it running on `close`.
@@ -34,16 +35,32 @@ import uuid
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
+import dask
 from distributed import Client, LocalCluster, WorkerPlugin, as_completed
 from distributed.scheduler import KilledWorker
 
 from aapd_tools.errors import ExecutorError
 from aapd_tools.execute.worker import THREAD_ENV, WARMERS, prepare, warm
 
-__all__ = ["CONNECT_TIMEOUT_S", "DaskExecutor", "WorkerSetup"]
+__all__ = ["CONNECT_TIMEOUT_S", "LOCAL_CONFIG", "DaskExecutor", "WorkerSetup"]
 
 #: How long to wait for a scheduler given by address.
 CONNECT_TIMEOUT_S = 20
+
+#: Dask settings of a LocalCluster this executor starts (its nannies copy them to the
+#: workers): glibc's own malloc tuning instead of Dask's ``MALLOC_TRIM_THRESHOLD_`` (which
+#: turns off the dynamic mmap threshold, so every numpy temporary is mapped, zeroed and
+#: unmapped afresh), no statistical profiler (it stops the task's thread 100 times a
+#: second for the dashboard we do not start), and the event loops' monitors ticking
+#: about once a second instead of 10-50 times (docs/decisions.md, "Dask LocalCluster
+#: overhead").
+LOCAL_CONFIG: dict[str, Any] = {
+    "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "2s",
+    "distributed.worker.memory.monitor-interval": "1s",
+}
 
 
 class WorkerSetup(WorkerPlugin):
@@ -86,6 +103,7 @@ class DaskExecutor:
         self.workers = max(1, int(workers))
         self._client: Client | None = None
         self._cluster: LocalCluster | None = None
+        self._config: Any = None  # the dask.config.set of LOCAL_CONFIG while a cluster lives
         if scheduler is not None:  # fail now, before any work, on a bad address
             client = self._get()
             self.workers = max(1, sum(client.nthreads().values()))
@@ -101,22 +119,28 @@ class DaskExecutor:
                 raise ExecutorError(msg) from err
         else:
             warm(self.warm)  # compiled once here, the workers' slots are seeded from it
-            self._cluster = LocalCluster(
-                n_workers=self.workers,
-                threads_per_worker=1,
-                processes=True,
-                host="127.0.0.1",
-                dashboard_address=None,
-                # the scheduler's HTTP server (health, metrics) still starts: on a free
-                # port, not 8787 (taken by any other cluster on the machine: a warning)
-                scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
-                silence_logs=logging.ERROR,
-                env=dict(THREAD_ENV),
-            )
+            # set while the cluster lives: a nanny restarting a dead worker reads it again
+            self._config = dask.config.set(LOCAL_CONFIG)
+            self._cluster = self._local_cluster()
             client = Client(self._cluster)
         client.register_plugin(WorkerSetup(self.warm))
         self._client = client
         return client
+
+    def _local_cluster(self) -> LocalCluster:
+        """The LocalCluster of the module docstring (inside ``LOCAL_CONFIG``)."""
+        return LocalCluster(
+            n_workers=self.workers,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address=None,
+            # the scheduler's HTTP server (health, metrics) still starts: on a free
+            # port, not 8787 (taken by any other cluster on the machine: a warning)
+            scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+            silence_logs=logging.ERROR,
+            env=dict(THREAD_ENV),
+        )
 
     def map_unordered(
         self, fn: Callable[[Any], Any], items: Sequence[Any]
@@ -156,6 +180,9 @@ class DaskExecutor:
         if self._cluster is not None:
             self._cluster.close()
             self._cluster = None
+        if self._config is not None:
+            self._config.__exit__(None, None, None)
+            self._config = None
 
 
 def _allowed_failures() -> int:

@@ -40,9 +40,15 @@ def fail(x: int) -> dict:
 
 
 def worker_env(_: int) -> dict:
-    """What a prepared worker runs with."""
+    """What a prepared worker runs with (the Dask settings: None outside Dask)."""
+    import sys
+
+    dask = sys.modules.get("dask")
     return {
         "threads": os.environ.get("NUMBA_NUM_THREADS"),
         "cache": os.environ.get("NUMBA_CACHE_DIR"),
         "pid": os.getpid(),
+        "malloc_trim": os.environ.get("MALLOC_TRIM_THRESHOLD_"),
+        "profile": dask.config.get("distributed.worker.profile.enabled") if dask else None,
+        "tick": dask.config.get("distributed.admin.tick.interval") if dask else None,
     }

@@ -71,6 +71,12 @@ def test_workers_are_prepared(dask_ex):
     assert len(caches) == len(by_pid)  # one cache slot per worker process
 
 
+def test_local_cluster_workers_run_without_dask_overheads(dask_ex):
+    # glibc's own malloc tuning, no profiler, slow ticks (cluster.LOCAL_CONFIG)
+    envs = [res for _, res in dask_ex.map_unordered(worker_env, [0, 1, 2, 3])]
+    assert {(e["malloc_trim"], e["profile"], e["tick"]) for e in envs} == {(None, False, "1s")}
+
+
 def test_cache_and_progress_work_the_same_on_dask(dask_ex, tmp_path):
     cache = Cache(tmp_path)
     done: list[int] = []
@@ -91,6 +97,7 @@ def test_a_worker_killed_mid_task_has_its_task_rerun(dask_ex, tmp_path):
     dask_ex._get().wait_for_workers(2, timeout=120)  # the nanny's replacement
     envs = [e for _, e in dask_ex.map_unordered(worker_env, range(8))]
     assert {e["threads"] for e in envs} == {"1"} and all(e["cache"] for e in envs)  # set up too
+    assert {(e["malloc_trim"], e["profile"]) for e in envs} == {(None, False)}
 
 
 def test_an_exception_in_a_task_reaches_the_caller(dask_ex):
