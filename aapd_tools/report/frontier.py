@@ -23,8 +23,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
 
 from aapd_tools.model.earliness import LIMIT_DELTAS, curve_key
 from aapd_tools.model.timeline import CHANNELS
@@ -105,6 +103,11 @@ def draw_frontier(data: ReportData, path: Path) -> Path | None:
     chans = [ch for ch in CHANNELS if any(g.channel == ch for g in groups)]
     if not chans or not data.ground_truth:
         return None
+    # matplotlib loads on the first figure, as in `aapd_tools.report.figures` (it is
+    # ~0.4 s of CPU, and `aapd detect` imports this package for its number format)
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
     fig = Figure(figsize=(4.2 * len(chans) + 0.6, 4.0), dpi=DPI)
     FigureCanvasAgg(fig)
     axes = fig.subplots(1, len(chans), squeeze=False)[0]

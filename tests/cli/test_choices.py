@@ -38,3 +38,16 @@ def test_help_loads_no_library_module():
     )
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert r.stderr == "", r.stderr
+
+
+def test_detect_loads_no_matplotlib():
+    # `aapd detect` prints numbers through aapd_tools.report.format but never draws:
+    # matplotlib (~0.4 s of CPU per run) loads on the first figure only
+    code = (
+        "import sys\n"
+        "import aapd_tools.cli.batch, aapd_tools.cli.tables, aapd_tools.workflows.batch\n"
+        "import aapd_tools.report\n"
+        "sys.stderr.write(' '.join(m for m in sys.modules if m.startswith('matplotlib')))\n"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert r.stderr == "", r.stderr[:200]
