@@ -103,10 +103,8 @@ def draw_frontier(data: ReportData, path: Path) -> Path | None:
     chans = [ch for ch in CHANNELS if any(g.channel == ch for g in groups)]
     if not chans or not data.ground_truth:
         return None
-    # matplotlib loads on the first figure, as in `aapd_tools.report.figures` (it is
-    # ~0.4 s of CPU, and `aapd detect` imports this package for its number format)
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
+    from matplotlib.backends.backend_agg import FigureCanvasAgg  # loads on the first figure
+    from matplotlib.figure import Figure  # (`aapd detect` imports this module, never draws)
 
     fig = Figure(figsize=(4.2 * len(chans) + 0.6, 4.0), dpi=DPI)
     FigureCanvasAgg(fig)
