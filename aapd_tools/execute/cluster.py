@@ -6,7 +6,8 @@
   worker processes with one thread each (a task is single-threaded numpy/numba work:
   threads in one process would share the GIL), no dashboard, listening on 127.0.0.1
   only, with `LOCAL_CONFIG` set while it lives (Dask's defaults cost a third more CPU
-  per task here); the cluster lives until `close`. The kernels are warmed in this
+  per task here: docs/decisions.md, "Dask LocalCluster overhead"); the cluster lives
+  until `close`. The kernels are warmed in this
   process first, so the package's numba cache is complete and every worker's slot is seeded from it
   (one compilation per machine, not one per worker);
 - with ``scheduler="tcp://HOST:8786"`` it joins a running cluster (``dask scheduler`` /
@@ -47,13 +48,13 @@ __all__ = ["CONNECT_TIMEOUT_S", "LOCAL_CONFIG", "DaskExecutor", "WorkerSetup"]
 #: How long to wait for a scheduler given by address.
 CONNECT_TIMEOUT_S = 20
 
-#: Dask settings of a LocalCluster this executor starts (its nannies copy them to the
-#: workers): glibc's own malloc tuning instead of Dask's ``MALLOC_TRIM_THRESHOLD_`` (which
-#: turns off the dynamic mmap threshold, so every numpy temporary is mapped, zeroed and
-#: unmapped afresh), no statistical profiler (it stops the task's thread 100 times a
-#: second for the dashboard we do not start), and the event loops' monitors ticking
-#: about once a second instead of 10-50 times (docs/decisions.md, "Dask LocalCluster
-#: overhead").
+#: Dask settings of a LocalCluster this executor starts, set while it lives (a nanny
+#: reads them again to restart a worker): glibc's own malloc tuning instead of Dask's
+#: ``MALLOC_TRIM_THRESHOLD_`` (which turns off the dynamic mmap threshold, so every numpy
+#: temporary is mapped, zeroed and unmapped afresh), no statistical profiler (it stops
+#: the task's thread 100 times a second for the dashboard we do not start), and the
+#: event loops' monitors ticking about once a second instead of 10-50 times
+#: (docs/decisions.md, "Dask LocalCluster overhead").
 LOCAL_CONFIG: dict[str, Any] = {
     "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
     "distributed.worker.profile.enabled": False,
