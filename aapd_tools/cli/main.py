@@ -11,6 +11,7 @@ module is imported here by name: one that cannot be imported is an error.
 
 from __future__ import annotations
 
+import gc
 import sys
 from typing import Any
 
@@ -119,4 +120,7 @@ def main(argv: list[str] | None = None) -> None:
     except typer.Abort:
         sys.stderr.write("error: aborted\n")
         raise SystemExit(130) from None
+    finally:  # the process ends: no collection pass over the run's objects at exit
+        if argv is None:  # (docs/decisions.md, "A 200-robot detect in seconds")
+            gc.freeze()
     raise SystemExit(code if isinstance(code, int) else 0)

@@ -126,12 +126,15 @@ class _Channel:
             self.normal.reset(r)
 
     def room(self) -> None:
-        """Make room for one more member in every X (grow by doubling)."""
+        """Make room for one more member in every X (grow by doubling; the new half's
+        zero pages are touched only when a member lands there)."""
         if int(self.count.max(initial=0)) < self.xs.shape[1]:
             return
         for name in ("pops", "cpops", "xs", "ids", "y_known", "y_arg", "y_val"):
             arr = getattr(self, name)
-            setattr(self, name, np.concatenate([arr, np.zeros_like(arr)], axis=1))
+            grown = np.zeros((arr.shape[0], 2 * arr.shape[1], *arr.shape[2:]), arr.dtype)
+            grown[:, : arr.shape[1]] = arr
+            setattr(self, name, grown)
 
     def append(self, vals: np.ndarray, robots: np.ndarray) -> None:
         """Append ``vals`` [robot_sel, dim, c] for the robots ``robots``."""

@@ -15,10 +15,11 @@ row, to the in-memory pass (tests/model/test_stream.py):
 - the timeline rows of a chunk hold the latest earlier computation of each robot and
   channel until the chunk's first; they are spilled per robot to Arrow IPC streams in
   a temporary folder, and at the end each robot's rows (both channels) are assembled,
-  sorted (robot, channel, t_ns) and handed to ``write`` one robot at a time.
+  sorted (robot, channel, t_ns) and handed to ``write`` one robot at a time (or a few
+  consecutive robots at once, ``rows_per_write``).
 
 Peak memory: one chunk of telemetry and its computations, the monitor, and one robot's
-timeline at the end (docs/decisions.md, "Streaming long recordings").
+timeline (or ``rows_per_write`` rows) at the end (docs/decisions.md, "Streaming long recordings").
 """
 
 from __future__ import annotations
@@ -103,14 +104,18 @@ def stream_detection(
     run: str = "run",
     *,
     engine: str = Engine.numba,
+    rows_per_write: int = 0,
 ) -> ChannelPlan:
     """Run the monitor over ``source`` chunk by chunk; ``write`` each robot's timeline.
 
     Args:
         source: the recording (validated telemetry, robots sorted).
-        write: called once per robot, in robot order, with its detections rows (both
-            channels); their concatenation is `run_detection`'s timeline.
+        write: called with the detections rows (both channels) of whole robots, in
+            robot order; their concatenation is `run_detection`'s timeline.
         config, repertoire, channels, run, engine: as `run_detection`.
+        rows_per_write: each ``write`` gets consecutive robots until their rows reach
+            this many (one table assembled for all of them: fewer, larger pieces cost
+            less per row); 0: one robot per ``write``.
 
     Returns:
         The channel plan.
@@ -150,8 +155,12 @@ def stream_detection(
                 spill.add(timeline_parts(table, comps, plan.channels, robots, held, est))
         finally:
             spill.close()
-        for i in range(len(robots)):
-            write(assemble_timeline(spill.read(i), run, robots, plan.channels))
+        for group in spill.groups(rows_per_write):
+            parts = spill.read(group[0])
+            for i in group[1:]:
+                for c, arrays in spill.read(i).items():
+                    parts[c].extend(arrays)
+            write(assemble_timeline(parts, run, robots, plan.channels))
     finally:
         shutil.rmtree(folder, ignore_errors=True)
     return plan
@@ -163,6 +172,7 @@ class _Spill:
     def __init__(self, folder: Path, n_robots: int) -> None:
         self.paths = [folder / f"{i}.arrows" for i in range(n_robots)]
         self.writers: dict[int, pa.ipc.RecordBatchStreamWriter] = {}
+        self.rows = [0] * n_robots
 
     def add(self, parts: Mapping[str, list[np.ndarray]]) -> None:
         by_robot: dict[int, list[int]] = {}
@@ -174,10 +184,24 @@ class _Spill:
             if i not in self.writers:
                 self.writers[i] = pa.ipc.new_stream(str(self.paths[i]), tbl.schema)
             self.writers[i].write_table(tbl)
+            self.rows[i] += len(tbl)
 
     def close(self) -> None:
         for w in self.writers.values():
             w.close()
+
+    def groups(self, rows: int) -> list[list[int]]:
+        """The robots in order, in runs of consecutive robots until their rows reach
+        ``rows`` (each alone: 0)."""
+        out: list[list[int]] = []
+        n = rows
+        for i, k in enumerate(self.rows):
+            if n >= rows:
+                out.append([])
+                n = 0
+            out[-1].append(i)
+            n += k
+        return out
 
     def read(self, i: int) -> dict[str, list[np.ndarray]]:
         """Robot ``i``'s rows as `timeline_parts` (one array per column; none: empty)."""

@@ -196,7 +196,8 @@ def _stream(
                     chans = hooks.channels()
                     write = _Pieces(put, tally)
                     try:
-                        stream_detection(src, write, cfg, rep, chans, run)
+                        stream_detection(src, write, cfg, rep, chans, run,
+                                         rows_per_write=FLUSH_ROWS)  # fmt: skip
                     except ModelError as err:
                         raise ModelError(f"{run}: {err}") from None
                     write.flush()
