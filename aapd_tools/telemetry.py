@@ -357,7 +357,7 @@ def _from_arrow(table: pa.Table, columns: tuple[Column, ...]) -> pd.DataFrame:
             data[c.name] = col.to_numpy(zero_copy_only=False).astype(bool)
         else:
             data[c.name] = col.to_numpy(zero_copy_only=False).astype(np.int64)
-    return pd.DataFrame(data)
+    return pd.DataFrame(data, copy=False)  # fresh arrays: no copy, no block stacking
 
 
 def read_meta(path: Path | str) -> dict[str, str]:

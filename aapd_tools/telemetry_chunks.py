@@ -272,4 +272,4 @@ class TelemetryChunks:
             order = np.lexsort((data["t_ns"], data["robot"]))
             out = {k: v[order] for k, v in data.items()}
             out["robot"] = pd.Categorical.from_codes(out["robot"], categories=cats)
-            yield Chunk(lo, hi, pd.DataFrame(out))
+            yield Chunk(lo, hi, pd.DataFrame(out, copy=False))

@@ -22,7 +22,15 @@ from typing import Any, NamedTuple
 
 import typer
 
-from aapd_tools.cli.common import bar, fail, new_log, out_console, print_json, print_warnings
+from aapd_tools.cli.common import (
+    bar,
+    fail,
+    new_log,
+    out_console,
+    print_json,
+    print_warnings,
+    settle,
+)
 
 __all__ = [
     "GoldenOptions",
@@ -151,6 +159,7 @@ def detect_file_command(
     from aapd_tools.workflows.detect import detect_files
     from aapd_tools.workflows.golden import records, settings_of
 
+    settle()
     check_outputs({"--out": out, "--annotate": annotate, "--write-golden": gold.write},
                   inputs=[*inputs, *_given(opts, gold)], force=force)  # fmt: skip
     loaded = gold.load()

@@ -13,6 +13,7 @@ first used): ``aapd --help`` loads this file.
 from __future__ import annotations
 
 import functools
+import gc
 import json
 import sys
 from collections.abc import Callable, Iterable, Iterator
@@ -38,6 +39,7 @@ __all__ = [
     "print_warning",
     "print_warnings",
     "progress",
+    "settle",
 ]
 
 F = TypeVar("F", bound=Callable[..., Any])
@@ -70,6 +72,19 @@ class _LazyConsole:
 err_console: Any = _LazyConsole(stderr=True)
 #: Results (stdout).
 out_console: Any = _LazyConsole(stderr=False)
+
+
+#: True once `aapd_tools.cli.main.main` runs as the console script (the process ends
+#: with the command).
+CONSOLE_SCRIPT = {"on": False}
+
+
+def settle() -> None:
+    """A command's modules are loaded: in the console script's process, every object so
+    far (modules, numba's and pandas' machinery) leaves the cyclic collector's passes;
+    they live until exit anyway (docs/decisions.md, "A 200-robot detect in seconds")."""
+    if CONSOLE_SCRIPT["on"]:
+        gc.freeze()
 
 
 def fail(message: str, code: int = 2) -> typer.Exit:

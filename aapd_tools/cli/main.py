@@ -11,7 +11,6 @@ module is imported here by name: one that cannot be imported is an error.
 
 from __future__ import annotations
 
-import gc
 import sys
 from typing import Any
 
@@ -19,6 +18,7 @@ import typer
 
 from aapd_tools import __version__
 from aapd_tools.cli import (
+    common,
     demo,
     detect,
     fit,
@@ -103,6 +103,7 @@ def main(argv: list[str] | None = None) -> None:
     if page is not None:
         sys.stdout.write(page + "\n")
         raise SystemExit(0)
+    common.CONSOLE_SCRIPT["on"] = argv is None
     try:
         code = command.main(args=argv, prog_name="aapd", standalone_mode=False)
     except TyperException as err:
@@ -121,6 +122,5 @@ def main(argv: list[str] | None = None) -> None:
         sys.stderr.write("error: aborted\n")
         raise SystemExit(130) from None
     finally:  # the process ends: no collection pass over the run's objects at exit
-        if argv is None:  # (docs/decisions.md, "A 200-robot detect in seconds")
-            gc.freeze()
+        common.settle()
     raise SystemExit(code if isinstance(code, int) else 0)
