@@ -209,18 +209,21 @@ class TelemetryChunks:
                 self.robots.append(str(names[s]))
         index = {r: i for i, r in enumerate(self.robots)}
         codes = np.array([index[str(n)] for n in names[starts]], dtype=np.int32)
-        codes = np.repeat(codes, np.diff(np.r_[starts, len(df)]))
+        bounds = np.r_[starts, len(df)]  # each robot's rows (validated: one run each)
         for col in VALUE_COLUMNS:
             has, first = self._has.setdefault(col, []), self._first.setdefault(col, [])
             while len(has) < len(self.robots):
                 has.append(False)
                 first.append(np.nan)
             vals = df[col].to_numpy(dtype=np.float64, na_value=np.nan)
-            ok = np.isfinite(vals)
-            for i in np.unique(codes[ok]):
+            for j, i in enumerate(codes):
                 if not has[i]:
-                    has[i] = True
-                    first[i] = float(vals[ok & (codes == i)][0])
+                    seg = vals[bounds[j] : bounds[j + 1]]
+                    ok = np.flatnonzero(np.isfinite(seg))
+                    if ok.size:
+                        has[i] = True
+                        first[i] = float(seg[ok[0]])
+        codes = np.repeat(codes, np.diff(bounds))
         k = grid_index(t)
         self._kmin, self._kmax = min(self._kmin, int(k.min())), max(self._kmax, int(k.max()))
         self._tmin, self._tmax = min(self._tmin, int(t.min())), max(self._tmax, int(t.max()))
