@@ -63,6 +63,23 @@ def test_streamed_timeline_equals_in_memory(ragged, chunk):
     pd.testing.assert_frame_equal(concat_timelines(pieces), ref)
 
 
+def test_rows_per_write_hands_over_whole_robots_in_runs(ragged):
+    tables, paths = ragged
+    ref = run_detection(tables[3], candidates=False, run="rec3").timeline
+    per_robot = ref.groupby("robot", observed=True).size()
+    want = int(per_robot.iloc[0]) + 1  # every piece but the last: two robots or more
+    pieces: list[pd.DataFrame] = []
+    with TelemetryChunks.open(paths[3], chunk_samples=997) as src:
+        stream_detection(src, pieces.append, run="rec3", rows_per_write=want)
+    robots = [p["robot"].astype(str).unique().tolist() for p in pieces]
+    flat = [r for rs in robots for r in rs]
+    assert flat == sorted(tables[3]["robot"].astype(str).unique())  # each robot whole, once
+    assert 1 < len(pieces) < len(per_robot)
+    assert all(len(p) >= want for p in pieces[:-1])
+    assert all(len(p[p["robot"] != r[-1]]) < want for p, r in zip(pieces, robots, strict=True))
+    pd.testing.assert_frame_equal(concat_timelines(pieces), ref)
+
+
 def test_streamed_lpf_order1_equals_in_memory(ragged):
     tables, paths = ragged
     cfg = ModelConfig(lpf=True)
