@@ -94,9 +94,15 @@ def cache_slot(root: Path) -> Path:
 
 
 def _package_dirs() -> list[Path]:
-    """The package folders whose modules hold cached (``cache=True``) numba kernels."""
+    """The package folders whose modules hold cached (``cache=True``) numba kernels.
+
+    Every folder whose ``__pycache__`` holds numba index files (model, model/detectors
+    for the CRM kernel, sim, and any added later): a folder left out here is compiled
+    from nothing by every new worker of a cluster (docs/decisions.md, "Dask LocalCluster
+    overhead").
+    """
     pkg = Path(__file__).resolve().parent.parent
-    return [pkg / "model", pkg / "sim"]
+    return sorted({f.parent.parent for f in pkg.rglob("__pycache__/*.nbi")})
 
 
 def seed_slot(slot: Path) -> int:
