@@ -118,6 +118,19 @@ def test_cache_slots_are_exclusive_between_live_processes(tmp_path):
     assert again == other  # released when that process ended, reused by the next
 
 
+def test_every_package_folder_with_cached_kernels_is_seeded(tmp_path, monkeypatch):
+    """Folders are found by their numba index files, sub-packages (the CRM kernel) too."""
+    pkg = tmp_path / "aapd_tools"
+    for sub, name in (("model", "kernels.update-1.py311.nbi"),
+                      ("model/detectors", "crm_kernel.crm_decide-1.py311.nbi"),
+                      ("sim", "step_numba._kernel-1.py311.nbi"),
+                      ("report", "format.cpython-311.pyc")):  # fmt: skip
+        (pkg / sub / "__pycache__").mkdir(parents=True)
+        (pkg / sub / "__pycache__" / name).write_bytes(b"")
+    monkeypatch.setattr(wk, "__file__", str(pkg / "execute" / "worker.py"))
+    assert wk._package_dirs() == [pkg / "model", pkg / "model" / "detectors", pkg / "sim"]
+
+
 def test_a_seeded_slot_holds_the_package_cache(tmp_path):
     from aapd_tools.model.kernels import warm_up
 
