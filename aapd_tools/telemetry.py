@@ -15,7 +15,10 @@ per second; ``battery`` as P, a fraction of P_max (inf for P = ∞ runs); ``d_l`
 
 from __future__ import annotations
 
+import base64
 import json
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -43,6 +46,7 @@ __all__ = [
     "events_schema",
     "grid_index",
     "grid_ns",
+    "pieces_writer",
     "read_events",
     "read_table",
     "schema",
@@ -415,3 +419,40 @@ def read_events(path: Path | str) -> tuple[pd.DataFrame, dict[str, str]]:
 
 
 __all__ += ["read_meta"]
+
+
+@contextmanager
+def pieces_writer(
+    path: Path | str,
+    columns: tuple[Column, ...],
+    check: Callable[[pd.DataFrame], Any],
+    *,
+    meta: dict[str, Any] | None = None,
+    force: bool = False,
+    late_meta: Callable[[], Mapping[str, Any]] | None = None,
+) -> Iterator[Callable[[pd.DataFrame], None]]:
+    """Write a table of ``columns`` piece by piece, each piece passed to ``check`` and
+    written as its own row groups; the file appears atomically when the block ends
+    without error (the telemetry and the detections writers:
+    `aapd_tools.ingest.write.telemetry_writer`, `aapd_tools.model.timeline.timeline_writer`).
+
+    ``late_meta`` gives metadata known only once every piece is written (e.g. the run's
+    warnings); it is called when the block ends and joins ``meta`` in the file's footer,
+    in the key-value metadata and in the Arrow schema stored there (``ARROW:schema``,
+    base64 of the serialized schema, which pyarrow's readers take the metadata from).
+    """
+    schema = _schema(columns).with_metadata(_meta_bytes(meta))
+    with atomic_file(path, force=force) as tmp:
+        with pq.ParquetWriter(tmp, schema, compression="zstd", write_statistics=True) as w:
+
+            def put(df: pd.DataFrame) -> None:
+                check(df)
+                w.write_table(_to_arrow(df, columns, meta))
+
+            yield put
+            if late_meta is not None:
+                full = _meta_bytes({**(meta or {}), **late_meta()})
+                stored = _schema(columns).with_metadata(full).serialize()
+                kv = {k.decode(): v.decode() for k, v in full.items()}
+                kv["ARROW:schema"] = base64.b64encode(stored.to_pybytes()).decode()
+                w.add_key_value_metadata(kv)

@@ -13,17 +13,14 @@ table `write_table` writes (its categories are rebuilt from the values on readin
 
 from __future__ import annotations
 
-import base64
 from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
 import pandas as pd
-import pyarrow.parquet as pq
 
-from aapd_tools.atomic import atomic_file
-from aapd_tools.telemetry import COLUMNS, _meta_bytes, _schema, _to_arrow, validate
+from aapd_tools.telemetry import COLUMNS, pieces_writer, validate
 
 __all__ = ["telemetry_writer"]
 
@@ -43,18 +40,6 @@ def telemetry_writer(
     order after the previous piece's). ``late_meta`` is called when the block ends; its
     keys join ``meta`` in the footer.
     """
-    schema = _schema(COLUMNS).with_metadata(_meta_bytes(meta))
-    with atomic_file(path, force=force) as tmp:
-        with pq.ParquetWriter(tmp, schema, compression="zstd", write_statistics=True) as w:
-
-            def put(df: pd.DataFrame) -> None:
-                validate(df)
-                w.write_table(_to_arrow(df, COLUMNS, meta))
-
-            yield put
-            if late_meta is not None:
-                full = _meta_bytes({**(meta or {}), **late_meta()})
-                stored = _schema(COLUMNS).with_metadata(full).serialize()
-                kv = {k.decode(): v.decode() for k, v in full.items()}
-                kv["ARROW:schema"] = base64.b64encode(stored.to_pybytes()).decode()
-                w.add_key_value_metadata(kv)
+    with pieces_writer(path, COLUMNS, validate, meta=meta, force=force,
+                       late_meta=late_meta) as put:  # fmt: skip
+        yield put

@@ -21,7 +21,6 @@ Parquet metadata: ``aapd.config`` (model config JSON), ``aapd.order``,
 
 from __future__ import annotations
 
-import base64
 from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path
@@ -29,17 +28,14 @@ from typing import Any
 
 import pandas as pd
 
-from aapd_tools.atomic import atomic_file
 from aapd_tools.errors import TelemetryError
 from aapd_tools.telemetry import (
     Column,
     _check_columns,
     _empty,
-    _meta_bytes,
     _read,
-    _schema,
-    _to_arrow,
     _write,
+    pieces_writer,
 )
 from aapd_tools.vocab import Channel, choices
 
@@ -131,20 +127,6 @@ def timeline_writer(
     in the key-value metadata and in the Arrow schema stored there (``ARROW:schema``,
     base64 of the serialized schema, which pyarrow's readers take the metadata from).
     """
-    import pyarrow.parquet as pq
-
-    schema = _schema(DETECTION_COLUMNS).with_metadata(_meta_bytes(meta))
-    with atomic_file(path, force=force) as tmp:
-        with pq.ParquetWriter(tmp, schema, compression="zstd", write_statistics=True) as w:
-
-            def put(df: pd.DataFrame) -> None:
-                validate_timeline(df)
-                w.write_table(_to_arrow(df, DETECTION_COLUMNS, meta))
-
-            yield put
-            if late_meta is not None:
-                full = _meta_bytes({**(meta or {}), **late_meta()})
-                stored = _schema(DETECTION_COLUMNS).with_metadata(full).serialize()
-                kv = {k.decode(): v.decode() for k, v in full.items()}
-                kv["ARROW:schema"] = base64.b64encode(stored.to_pybytes()).decode()
-                w.add_key_value_metadata(kv)
+    with pieces_writer(path, DETECTION_COLUMNS, validate_timeline, meta=meta, force=force,
+                       late_meta=late_meta) as put:  # fmt: skip
+        yield put
