@@ -17,7 +17,8 @@ from aapd_tools.model.repertoire import Repertoire
 from aapd_tools.reproduce import variants
 from aapd_tools.reproduce.beyond_tasks import Pass, SharedRun, run_shared
 from aapd_tools.reproduce.context import Context
-from aapd_tools.reproduce.experiments.common import BOTH_CHANNELS, combo_name, training
+from aapd_tools.reproduce.experiments.common import BOTH_CHANNELS, Combo, combo_name, training
+from aapd_tools.reproduce.experiments.foraging import forage_runs
 from aapd_tools.reproduce.tasks import ClosedLoop
 from aapd_tools.reproduce.variants import Variant, variant_config
 from aapd_tools.vocab import Algorithm, Channel
@@ -120,29 +121,16 @@ def online_rows(
     return out
 
 
-def forage(ctx: Context, combo: tuple[str, str, int], v: Variant, reps: int) -> list[dict]:
+def forage(ctx: Context, combo: Combo, v: Variant, reps: int) -> list[dict]:
     """Closed-loop foraging replicates of one variant (Table 3's set-up: Y_M.2, Y_S.1).
 
     The paper's row is the `foraging` experiment's own cell (same tasks).
     """
-    a, e, n = combo
     tr = trained(ctx, v)
-    cfg = dataclasses.replace(configs(ctx)[v.name], lpf=a == Algorithm.LPF)
+    cfg = dataclasses.replace(configs(ctx)[v.name], lpf=combo[0] == Algorithm.LPF)
     loop = ClosedLoop({Channel.motor: tr["Y2"], Channel.sensor: tr["Y1"]}, BOTH_CHANNELS,
                       recall=v.recall)  # fmt: skip
     cell = f"forage-{combo_name(*combo)}"
     if v.name != variants.PAPER:
         cell = f"b-{slug(v)}-{cell}"
-    tasks = [
-        ctx.task(
-            cell,
-            "foraging",
-            {"algorithm": a, "arena": e, "robots": n},
-            replicate=k,
-            closed_loop=loop,
-            config=cfg,
-            swarm=True,
-        )
-        for k in range(reps)
-    ]
-    return ctx.run(tasks)
+    return forage_runs(ctx, cell, combo, loop, cfg, reps)

@@ -37,7 +37,7 @@ from aapd_tools.reproduce.experiments.d0_sweep import fig12, oracle_grid
 from aapd_tools.reproduce.tasks import ClosedLoop
 from aapd_tools.vocab import Algorithm, Channel
 
-__all__ = ["SPLIT_COMBOS", "exp_foraging", "paired_ratios"]
+__all__ = ["SPLIT_COMBOS", "exp_foraging", "forage_runs", "paired_ratios"]
 
 _TABLE3_HEADER = ("scenario", "best d0", "oracle (grid)", "oracle", "AAPD", "paper", "ours",
                   "paired", "vs grid", "diff")  # fmt: skip
@@ -80,7 +80,7 @@ class _Runs(NamedTuple):
     config: ModelConfig
 
 
-def _forage(
+def forage_runs(
     ctx: Context, cell: str, c: Combo, loop: ClosedLoop, cfg: ModelConfig, reps: int
 ) -> list[dict[str, Any]]:
     """R closed-loop foraging replicates of one scenario."""
@@ -109,7 +109,7 @@ def _runs(ctx: Context, c: Combo, grid: dict[float, list], tr: dict, reps: int) 
     orc = oracle_grid(ctx, c, [best], reps)[best]
     cfg = dataclasses.replace(ctx.config, lpf=c[0] == Algorithm.LPF)
     loop = ClosedLoop({Channel.motor: tr["Y2"], Channel.sensor: tr["Y1"]}, BOTH_CHANNELS)
-    res = _forage(ctx, f"forage-{combo_name(*c)}", c, loop, cfg, reps)
+    res = forage_runs(ctx, f"forage-{combo_name(*c)}", c, loop, cfg, reps)
     return _Runs(best, meds[best], orc, res, cfg)
 
 
@@ -124,7 +124,7 @@ def _split_rows(ctx: Context, c: Combo, runs: _Runs, tr: dict[str, Repertoire],
     for ch, other in ((Channel.motor, Channel.sensor), (Channel.sensor, Channel.motor)):
         y = tr["Y2"] if ch == Channel.motor else tr["Y1"]
         loop = ClosedLoop({ch: y}, (ch,), oracle=((other, runs.best),))
-        mixed[ch] = _forage(ctx, f"forage-split-{ch}-{combo_name(*c)}", c, loop, runs.config,
+        mixed[ch] = forage_runs(ctx, f"forage-split-{ch}-{combo_name(*c)}", c, loop, runs.config,
                             reps)  # fmt: skip
     odep = [s["deposited"] for s in runs.oracle]
 
