@@ -122,17 +122,10 @@ class TelemetryChunks:
             md = pf.schema_arrow.metadata or {}
             batches = pf.iter_batches(batch_size=BATCH_ROWS)
             self.meta = {k.decode(): v.decode() for k, v in md.items() if k.startswith(b"aapd.")}
-            writers: dict[int, pa.ipc.RecordBatchStreamWriter] = {}
-            try:
-                for batch in batches:
-                    self._take(pa.Table.from_batches([batch]), writers)
-            finally:
-                for w in writers.values():
-                    w.close()
+            self._fill(self._frame(pa.Table.from_batches([b])) for b in batches)
         except (OSError, pa.ArrowException) as err:
             msg = f"{self.path}: not a readable Parquet file ({err})"
             raise TelemetryError(msg) from err
-        self._seal()
 
     @classmethod
     def from_tables(
@@ -145,15 +138,7 @@ class TelemetryChunks:
         self = cls(Path(name), chunk_samples, positions)
         self.meta = dict(meta)
         try:
-            writers: dict[int, pa.ipc.RecordBatchStreamWriter] = {}
-            try:
-                for df in tables:
-                    self._check(df)
-                    self._take_df(df, writers)
-            finally:
-                for w in writers.values():
-                    w.close()
-            self._seal()
+            self._fill(tables)
         except BaseException:
             self.close()
             raise
@@ -177,15 +162,26 @@ class TelemetryChunks:
     _tmax: int
     _last: tuple[str, int] | None
 
-    def _take(self, table: pa.Table, writers: dict[int, pa.ipc.RecordBatchStreamWriter]) -> None:
-        """Check one batch, update the whole-recording facts, spill its rows by chunk."""
+    def _fill(self, tables: Iterable[pd.DataFrame]) -> None:
+        """Check each table, update the whole-recording facts, spill its rows by chunk;
+        then the facts that need every row (`_seal`)."""
+        writers: dict[int, pa.ipc.RecordBatchStreamWriter] = {}
         try:
-            df = _from_arrow(table, COLUMNS)
+            for df in tables:
+                self._check(df)
+                self._take_df(df, writers)
+        finally:
+            for w in writers.values():
+                w.close()
+        self._seal()
+
+    def _frame(self, table: pa.Table) -> pd.DataFrame:
+        """One batch of the file as a telemetry table."""
+        try:
+            return _from_arrow(table, COLUMNS)
         except TelemetryError as err:
             msg = f"{self.path}: not a telemetry table: {err}"
             raise TelemetryError(msg) from err
-        self._check(df)
-        self._take_df(df, writers)
 
     def _check(self, df: pd.DataFrame) -> None:
         try:
