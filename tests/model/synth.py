@@ -9,7 +9,7 @@ from hypothesis.extra import numpy as hnp
 
 from aapd_tools.telemetry import COLUMNS, grid_ns
 
-__all__ = ["synthetic_table", "timeline_case"]
+__all__ = ["streamed_matches_in_memory", "synthetic_table", "timeline_case"]
 
 
 def synthetic_table(
@@ -87,3 +87,23 @@ def timeline_case(draw):
     period = draw(st.integers(1, 10))
     d0 = draw(st.sampled_from([0.5, 0.75, 0.9]))
     return sev, det, first, period, d0
+
+
+def streamed_matches_in_memory(inputs, tmp_path):
+    """`detect_files` streamed and in memory on the same inputs write the same file,
+    metadata, rows, summary, metrics and warnings; returns the streamed result and table."""
+    from aapd_tools.model.timeline import read_timeline
+    from aapd_tools.workflows.detect import detect_files
+
+    res = detect_files(inputs, tmp_path / "streamed.parquet")
+    ref = detect_files(inputs, tmp_path / "in-memory.parquet", stream=False)
+    assert res.timeline is None and ref.timeline is not None  # streamed / in memory
+    got, meta = read_timeline(tmp_path / "streamed.parquet")
+    want, ref_meta = read_timeline(tmp_path / "in-memory.parquet")
+    pd.testing.assert_frame_equal(got, want)
+    assert meta == ref_meta
+    assert res.rows == ref.rows == len(want)
+    assert res.robots == ref.robots and res.metrics == ref.metrics
+    assert res.warnings == ref.warnings
+    assert res.metrics is not None and res.metrics["motor"]["tp_onsets"] > 0
+    return res, got

@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 import pyarrow.parquet as pq
 import pytest
-from synth import synthetic_table
+from synth import streamed_matches_in_memory, synthetic_table
 from typer.testing import CliRunner
 
 from aapd_tools import telemetry_chunks
@@ -98,23 +98,13 @@ def test_streamed_lpf_order1_equals_in_memory(ragged):
 def test_detect_files_streams_to_the_same_file_and_summary(ragged, tmp_path, monkeypatch):
     _, paths = ragged
     inputs = [paths[8], paths[3]]  # not in run order: the file keeps the input order
-    res = detect_files(inputs, tmp_path / "det.parquet")
-    assert res.timeline is None
-    ref = detect_files(inputs, tmp_path / "ref.parquet", stream=False)
-    assert ref.timeline is not None
-    got, meta = read_timeline(tmp_path / "det.parquet")
-    want, ref_meta = read_timeline(tmp_path / "ref.parquet")
-    pd.testing.assert_frame_equal(got, want)
-    assert meta == ref_meta
-    assert res.rows == ref.rows == len(want)
-    assert res.robots == ref.robots and res.metrics == ref.metrics
-    assert res.metrics is not None and res.metrics["motor"]["tp_onsets"] > 0
-    assert pq.ParquetFile(tmp_path / "det.parquet").metadata.num_row_groups == 2  # one per run
+    res, want = streamed_matches_in_memory(inputs, tmp_path)  # in memory = streamed
+    assert pq.ParquetFile(tmp_path / "streamed.parquet").metadata.num_row_groups == 2  # one per run
     monkeypatch.setattr(stream_detect, "FLUSH_ROWS", 1)  # every robot written (and summed) alone
     each = detect_files(inputs, tmp_path / "each.parquet")
     assert pq.ParquetFile(tmp_path / "each.parquet").metadata.num_row_groups == 12
     pd.testing.assert_frame_equal(read_timeline(tmp_path / "each.parquet")[0], want)
-    assert each.robots == ref.robots and each.metrics == ref.metrics
+    assert each.robots == res.robots and each.metrics == res.metrics
 
 
 def test_streamed_local_suppression_scope_equals_in_memory(ragged, tmp_path):

@@ -9,12 +9,11 @@ from __future__ import annotations
 
 import pandas as pd
 import pytest
-from synth import synthetic_table
+from synth import streamed_matches_in_memory, synthetic_table
 
 from aapd_tools import telemetry_chunks
 from aapd_tools.errors import IngestError, ModelError
 from aapd_tools.ingest import collect
-from aapd_tools.model.timeline import read_timeline
 from aapd_tools.rosio.write import write_bag
 from aapd_tools.telemetry import empty_events, write_table
 from aapd_tools.workflows.detect import detect_files
@@ -50,17 +49,7 @@ def test_detect_bags_streams_to_the_same_file(inputs, tmp_path, monkeypatch, siz
     if flush is not None:
         monkeypatch.setattr(collect, "FLUSH_BYTES", flush)
         monkeypatch.setattr(telemetry_chunks, "CHUNK_SAMPLES", chunk)
-    res = detect_files(inputs, tmp_path / "s.parquet")
-    ref = detect_files(inputs, tmp_path / "m.parquet", stream=False)
-    assert res.timeline is None and ref.timeline is not None  # streamed / in memory
-    got, meta = read_timeline(tmp_path / "s.parquet")
-    want, ref_meta = read_timeline(tmp_path / "m.parquet")
-    pd.testing.assert_frame_equal(got, want)
-    assert meta == ref_meta
-    assert res.rows == ref.rows == len(want)
-    assert res.robots == ref.robots and res.metrics == ref.metrics
-    assert res.warnings == ref.warnings
-    assert res.metrics is not None and res.metrics["motor"]["tp_onsets"] > 0
+    res, got = streamed_matches_in_memory(inputs, tmp_path)
     assert sorted(got["run"].unique()) == ["one", "split", "tab"]
     lines = " | ".join(res.warnings)
     assert "one: robot tb3_01: joins late" in lines
