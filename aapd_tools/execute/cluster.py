@@ -18,10 +18,19 @@ before it takes a task: `aapd_tools.execute.worker.prepare` (one numba thread, a
 worker-local numba cache slot, warm kernels). The setup runs in a thread so the
 worker's event loop keeps answering the scheduler while kernels load or compile.
 
-Tasks are submitted at once (`distributed.Client.map`, with keys of our own, so equal
-items are still separate tasks) and collected with `distributed.as_completed`; each
-result is released on the cluster as soon as it is read. A worker that dies mid-task
-has its task rescheduled by the scheduler; after ``distributed.scheduler.
+Items go to the cluster in guided chunks (`chunk_size`: a few items per Dask task at
+first, single items at the end), two chunks per worker thread in flight, each a
+`distributed.Client.submit` of `run_chunk` under a key of our own with ``pure=False``
+(equal items are still separate work, and Dask hashes no item), the chunk's items and
+results pickled by us into one ``bytes`` each, collected with
+`distributed.as_completed`; a chunk's results are released on the cluster as soon as
+they are read, and the next chunk is submitted. A Dask task costs ~10 ms of CPU around
+its work, and submitting everything at once sent one graph of every item (12 MB for
+reproduce's leave-one-out builds, with Dask's "Sending large graph" warning on the
+user's terminal): docs/decisions.md, "Dask tasks in guided chunks".
+
+A worker that dies mid-task
+has its chunk rescheduled by the scheduler; after ``distributed.scheduler.
 allowed-failures`` (3) deaths the scheduler gives the task up (`KilledWorker`), which
 is raised here as `aapd_tools.errors.ExecutorError`. An exception inside a task is
 raised here with the task's own traceback, as with the process pool
@@ -32,6 +41,7 @@ from __future__ import annotations
 
 import asyncio
 import logging
+import pickle
 import uuid
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any
@@ -43,7 +53,15 @@ from distributed.scheduler import KilledWorker
 from aapd_tools.errors import ExecutorError
 from aapd_tools.execute.worker import THREAD_ENV, WARMERS, prepare, warm
 
-__all__ = ["CONNECT_TIMEOUT_S", "LOCAL_CONFIG", "DaskExecutor", "WorkerSetup"]
+__all__ = [
+    "CONNECT_TIMEOUT_S",
+    "LOCAL_CONFIG",
+    "MAX_CHUNK",
+    "DaskExecutor",
+    "WorkerSetup",
+    "chunk_size",
+    "run_chunk",
+]
 
 #: How long to wait for a scheduler given by address.
 CONNECT_TIMEOUT_S = 20
@@ -146,30 +164,48 @@ class DaskExecutor:
     def map_unordered(
         self, fn: Callable[[Any], Any], items: Sequence[Any]
     ) -> Iterator[tuple[int, Any]]:
-        """Submit every item, yield results as they complete."""
+        """Submit the items in guided chunks, yield results as they complete."""
         if len(items) == 0:
             return
         client = self._get()
         token = uuid.uuid4().hex[:12]
         name = getattr(fn, "__name__", "task")
-        keys = [f"aapd-{name}-{token}-{i}" for i in range(len(items))]
-        futures = client.map(fn, list(items), key=keys)
-        index = {f.key: i for i, f in enumerate(futures)}
+        threads = max(1, sum(client.nthreads().values()))
+        done = as_completed(loop=client.loop)
+        live: dict[Any, tuple[int, int, Any]] = {}  # key -> (first, stop, future), until read
+        submitted = 0
+
+        def submit() -> None:
+            nonlocal submitted
+            stop = submitted + chunk_size(len(items) - submitted, threads)
+            key = f"aapd-{name}-{token}-{submitted}"
+            # pure=False: the key names the task, so Dask hashes no item for a token
+            blob = pickle.dumps(list(items[submitted:stop]), protocol=pickle.HIGHEST_PROTOCOL)
+            fut = client.submit(run_chunk, fn, blob, key=key, pure=False)
+            live[key] = (submitted, stop, fut)
+            done.add(fut)
+            submitted = stop
+
+        while submitted < len(items) and len(live) < 2 * threads:
+            submit()
         try:
-            for fut in as_completed(futures):
-                i = index[fut.key]
+            for fut in done:
+                first, stop, _ = live.pop(fut.key)
                 try:
                     res = fut.result()
                 except KilledWorker as err:
                     msg = (
-                        f"task {i} was running on more than {_allowed_failures()} workers "
-                        "that died (killed or out of memory); giving up on it"
+                        f"{_tasks(first, stop)} was running on more than "
+                        f"{_allowed_failures()} workers that died (killed or out of memory); "
+                        "giving up on it"
                     )
                     raise ExecutorError(msg) from err
                 fut.release()
-                yield i, res
+                if submitted < len(items):
+                    submit()
+                yield from enumerate(pickle.loads(res), start=first)
         finally:
-            pending = [f for f in futures if not f.done()]
+            pending = [f for _, _, f in live.values() if not f.done()]
             if pending:
                 client.cancel(pending)
 
@@ -184,6 +220,38 @@ class DaskExecutor:
         if self._config is not None:
             self._config.__exit__(None, None, None)
             self._config = None
+
+
+#: Most items in one Dask task (`chunk_size`).
+MAX_CHUNK = 8
+
+
+def chunk_size(remaining: int, threads: int) -> int:
+    """Items in the next Dask task: guided, ⌈remaining / (4 · threads)⌉, 1 to `MAX_CHUNK`.
+
+    Every Dask task costs ~10 ms of CPU in the scheduler, the client and the worker's
+    event loop besides its own work (docs/decisions.md, "Dask tasks in guided chunks"),
+    so items travel in chunks; the chunks shrink as the items run out, so the last ones
+    are single items and no worker waits long on another's chunk at the end.
+    """
+    return max(1, min(MAX_CHUNK, -(-remaining // (4 * threads)), remaining))
+
+
+def run_chunk(fn: Callable[[Any], Any], blob: bytes) -> bytes:
+    """``fn(item)`` for each item of one pickled chunk, in order (a Dask task).
+
+    Items and results travel pickled in one piece: left to Dask, every numpy array in
+    them is a frame of its own (a leave-one-out build's candidates are ~1700 small
+    arrays), and the frames, not the bytes, are what cost (docs/decisions.md, "Dask
+    tasks in guided chunks").
+    """
+    items = pickle.loads(blob)
+    return pickle.dumps([fn(item) for item in items], protocol=pickle.HIGHEST_PROTOCOL)
+
+
+def _tasks(first: int, stop: int) -> str:
+    """ "task 3", or "the chunk of tasks 3-7"."""
+    return f"task {first}" if stop - first == 1 else f"the chunk of tasks {first}-{stop - 1}"
 
 
 def _allowed_failures() -> int:

@@ -52,3 +52,17 @@ def worker_env(_: int) -> dict:
         "profile": dask.config.get("distributed.worker.profile.enabled") if dask else None,
         "tick": dask.config.get("distributed.admin.tick.interval") if dask else None,
     }
+
+
+def payload(job: tuple[int, object]) -> dict:
+    """Echo an item that carries a large array (its index and the array's sum)."""
+    i, arr = job
+    return {"i": i, "sum": float(arr.sum()), "pid": os.getpid()}  # type: ignore[attr-defined]
+
+
+def die_once_or_echo(job: tuple[str, int]) -> dict:
+    """`die_once` for a job whose marker is named "once"; the others only echo."""
+    marker, x = job
+    if Path(marker).name == "once":
+        return die_once(job)
+    return {"x": x, "pid": os.getpid()}

@@ -10,10 +10,14 @@ from __future__ import annotations
 
 import contextlib
 import socket
+import warnings
 from pathlib import Path
 
+import numpy as np
 import pytest
-from exec_tasks import die_once, fail, square, worker_env
+from exec_tasks import die_once, die_once_or_echo, fail, payload, square, worker_env
+from hypothesis import given
+from hypothesis import strategies as st
 
 from aapd_tools.errors import ExecutorError
 from aapd_tools.execute import Cache, ProcessExecutor, SerialExecutor, run_tasks
@@ -98,6 +102,40 @@ def test_a_worker_killed_mid_task_has_its_task_rerun(dask_ex, tmp_path):
     envs = [e for _, e in dask_ex.map_unordered(worker_env, range(8))]
     assert {e["threads"] for e in envs} == {"1"} and all(e["cache"] for e in envs)  # set up too
     assert {(e["malloc_trim"], e["profile"]) for e in envs} == {(None, False)}
+
+
+@given(st.integers(0, 5000), st.integers(1, 64))
+def test_guided_chunks_cover_the_items_and_end_single(n, threads):
+    sizes, left = [], n
+    while left:
+        sizes.append(cl.chunk_size(left, threads))
+        left -= sizes[-1]
+    assert sum(sizes) == n and all(1 <= k <= cl.MAX_CHUNK for k in sizes)
+    assert sizes == sorted(sizes, reverse=True)  # they only shrink
+    tail = min(n, 4 * threads - 1)  # at the end, items go singly
+    assert sizes[len(sizes) - tail :] == [1] * tail
+
+
+def test_many_large_items_arrive_whole_in_order_without_a_large_graph(dask_ex):
+    # 48 items of 1 MiB: one graph of all of them was 48 MiB and Dask warned on stderr
+    items = [(i, np.full(1 << 17, float(i))) for i in range(48)]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        got = dict(dask_ex.map_unordered(payload, items))
+    assert sorted(got) == list(range(48))
+    assert all(got[i]["i"] == i and got[i]["sum"] == i * (1 << 17) for i in got)
+    assert len({r["pid"] for r in got.values()}) == 2  # both workers took chunks
+
+
+def test_a_worker_killed_mid_chunk_has_the_chunk_rerun(dask_ex, tmp_path):
+    # 40 items come in chunks of several; the kill loses a whole chunk, which reruns
+    jobs = [(str(tmp_path / "m"), x) for x in range(40)]
+    jobs[3] = (str(tmp_path / "once"), 3)
+    marker = tmp_path / "once-3"
+    got = dict(dask_ex.map_unordered(die_once_or_echo, jobs))
+    assert sorted(got) == list(range(40)) and all(got[i]["x"] == i for i in got)
+    assert marker.exists() and got[3]["pid"] != int(marker.read_text(encoding="utf-8"))
+    dask_ex._get().wait_for_workers(2, timeout=120)
 
 
 def test_an_exception_in_a_task_reaches_the_caller(dask_ex):
