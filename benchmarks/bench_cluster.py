@@ -13,8 +13,12 @@ average before and after (the 2 cores are shared with other jobs: a loaded machi
 inflates both, and the ratio of CPU times says what the executor itself costs).
 
 Run: ``python benchmarks/bench_cluster.py [--skip-full] [--workers 2] [--order dask-first]
-[--replicates R]`` (``--replicates``: the full ``all`` with R replicates instead of 10, the
-full grids and run lengths: a subset for a machine where two full runs do not fit).
+[--replicates R] [--pairs 2]`` (``--replicates``: the full ``all`` with R replicates instead
+of 10, the full grids and run lengths: a subset for a machine where two full runs do not
+fit; ``--pairs``: that many full-run pairs, alternating which executor goes first, and the
+ratio of the summed wall times: the 2 cores' speed drifts by up to 2× within minutes, so
+one pair can read 0.84 or 1.22 for the same code, docs/decisions.md, "Dask tasks in
+guided chunks").
 """
 
 from __future__ import annotations
@@ -81,7 +85,7 @@ def _diff(a: Any, b: Any, where: str = "") -> list[str]:
 
 def _pair(
     label: str, *, quick: bool, workers: int, order: list[str], replicates: int | None = None
-) -> None:
+) -> tuple[float, float]:
     runs = {}
     with tempfile.TemporaryDirectory() as tmp:
         for kind in order:
@@ -99,6 +103,7 @@ def _pair(
         f"{d['cpu'] / p['cpu']:.3f} CPU (bar ≤ {BAR_SLOWER} wall); reproduction.json data "
         + ("identical" if not diffs else f"{len(diffs)} differences: {diffs[:5]}")
     )
+    return p["wall"], d["wall"]
 
 
 def main() -> None:
@@ -107,6 +112,8 @@ def main() -> None:
     ap.add_argument("--skip-full", action="store_true", help="only all --quick")
     ap.add_argument("--order", choices=["process-first", "dask-first"], default="process-first")
     ap.add_argument("--replicates", type=int, default=None, help="R of the full run (10)")
+    ap.add_argument("--pairs", type=int, default=1,
+                    help="full-run pairs, the order alternating (2: ABBA)")  # fmt: skip
     args = ap.parse_args()
     order = ["process", "dask"] if args.order == "process-first" else ["dask", "process"]
     with tempfile.TemporaryDirectory() as tmp:  # warm the package's cache and the slots
@@ -118,7 +125,15 @@ def main() -> None:
     _pair("all --quick", quick=True, workers=args.workers, order=order)
     if not args.skip_full:
         label = "all" if args.replicates is None else f"all --replicates {args.replicates}"
-        _pair(label, quick=False, workers=args.workers, order=order, replicates=args.replicates)
+        walls = []
+        for k in range(max(1, args.pairs)):
+            walls.append(_pair(label, quick=False, workers=args.workers, replicates=args.replicates,
+                               order=order if k % 2 == 0 else order[::-1]))  # fmt: skip
+        if len(walls) > 1:  # the cores' speed drifts: the order-balanced sum is the figure
+            p, d = sum(w[0] for w in walls), sum(w[1] for w in walls)
+            print(f"{label}, {len(walls)} pairs in alternating order: dask / process pool = "
+                  f"{d / p:.3f} wall over the sums ({d:.1f} s / {p:.1f} s; "
+                  f"bar ≤ {BAR_SLOWER})")  # fmt: skip
 
 
 if __name__ == "__main__":
