@@ -21,8 +21,7 @@ from aapd_tools.model.detect import run_detection
 from aapd_tools.model.metrics import MetricsConfig, compute_metrics, rows_json
 from aapd_tools.model.repertoire import Repertoire
 from aapd_tools.reproduce.cache import code_fingerprint, digest
-from aapd_tools.reproduce.tasks import ONSET_KEEP, repertoire_digest
-from aapd_tools.sim import simulate
+from aapd_tools.reproduce.tasks import ONSET_KEEP, repertoire_digest, simulate_replicate
 
 __all__ = ["Pass", "SharedRun", "run_shared", "severity_pairs"]
 
@@ -86,13 +85,7 @@ def severity_pairs(timeline: Any, d0: float = MetricsConfig().d0) -> list[list[A
 
 def run_shared(task: SharedRun) -> dict[str, Any]:
     """Simulate the replicate, run every pass, measure (module docstring)."""
-    sim = simulate(
-        task.scenario,
-        seed=task.seed,
-        replicates=1,
-        first_replicate=task.replicate,
-        overrides=dict(task.overrides),
-    )[0]
+    sim = simulate_replicate(task)
     out: dict[str, Any] = {"run": task.run, "by": {}}
     for p in task.passes:
         with warnings.catch_warnings():

@@ -22,7 +22,7 @@ from aapd_tools.model.config import ModelWarning
 from aapd_tools.model.detectors import TrainingRun, make_detector
 from aapd_tools.model.metrics import compute_metrics, rows_json
 from aapd_tools.reproduce.cache import code_fingerprint, digest
-from aapd_tools.reproduce.tasks import ONSET_KEEP, repertoire_digest
+from aapd_tools.reproduce.tasks import ONSET_KEEP, repertoire_digest, simulate_replicate
 from aapd_tools.sim import simulate
 
 __all__ = [
@@ -126,13 +126,7 @@ class CompareTask:
 def run_compare_task(task: CompareTask) -> dict[str, Any]:
     """Simulate the replicate, run every detector, measure (module docstring)."""
     t0 = time.process_time()
-    sim = simulate(
-        task.scenario,
-        seed=task.seed,
-        replicates=1,
-        first_replicate=task.replicate,
-        overrides=dict(task.overrides),
-    )[0]
+    sim = simulate_replicate(task)
     out: dict[str, Any] = {"run": task.run, "sim_cpu_s": time.process_time() - t0, "by": {}}
     table = sim.telemetry
     with _single_thread(), warnings.catch_warnings():

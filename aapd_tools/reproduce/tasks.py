@@ -22,7 +22,7 @@ import math
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 import pandas as pd
@@ -33,12 +33,20 @@ from aapd_tools.model.metrics import compute_metrics, rows_json
 from aapd_tools.model.repertoire import Candidate, Repertoire
 from aapd_tools.reproduce.cache import code_fingerprint, digest
 from aapd_tools.reproduce.closed_loop import AapdPolicyFactory
-from aapd_tools.sim import simulate
+from aapd_tools.sim import SimResult, simulate
 from aapd_tools.telemetry import read_table, write_table
 from aapd_tools.units import NS_PER_S, SAMPLE_PERIOD_S
 from aapd_tools.vocab import Channel
 
-__all__ = ["ClosedLoop", "Task", "candidates_from", "repertoire_digest", "run_task"]
+__all__ = [
+    "ClosedLoop",
+    "ReplicateSpec",
+    "Task",
+    "candidates_from",
+    "repertoire_digest",
+    "run_task",
+    "simulate_replicate",
+]
 
 #: The onset columns a task keeps (and a context rebuilds its onsets table with).
 ONSET_KEEP = (
@@ -162,6 +170,31 @@ class Task:
         )
 
 
+class ReplicateSpec(Protocol):
+    """What names one simulated replicate: every reproduce task carries these fields."""
+
+    @property
+    def scenario(self) -> str: ...
+    @property
+    def overrides(self) -> tuple[tuple[str, Any], ...]: ...
+    @property
+    def seed(self) -> int: ...
+    @property
+    def replicate(self) -> int: ...
+
+
+def simulate_replicate(task: ReplicateSpec, **kw: Any) -> SimResult:
+    """The one replicate ``task`` names, simulated (``kw``: more `simulate` options)."""
+    return simulate(
+        task.scenario,
+        seed=task.seed,
+        replicates=1,
+        first_replicate=task.replicate,
+        overrides=dict(task.overrides),
+        **kw,
+    )[0]
+
+
 def _simulate(task: Task):
     factory = None
     if task.closed_loop is not None:
@@ -175,14 +208,7 @@ def _simulate(task: Task):
             recall_slots=None if cl.recall is None else cl.recall[0],
             recall_order="severity" if cl.recall is None else cl.recall[1],
         )
-    res = simulate(
-        task.scenario,
-        seed=task.seed,
-        replicates=1,
-        first_replicate=task.replicate,
-        overrides=dict(task.overrides),
-        policy_factory=factory,
-    )[0]
+    res = simulate_replicate(task, policy_factory=factory)
     policy = factory.made.get(task.replicate) if factory else None
     return res, policy
 

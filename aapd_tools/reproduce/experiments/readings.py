@@ -147,11 +147,10 @@ def robot_timeline(timeline: pd.DataFrame, label: str) -> pd.DataFrame:
 def reading_task(job: ReadingJob) -> dict[str, Any]:
     """Order 0 of one replicate measured under a reading: rows, onsets, limit, candidates."""
     from aapd_tools.model.detect import run_detection
-    from aapd_tools.sim import simulate
+    from aapd_tools.reproduce.tasks import simulate_replicate
 
     t = job.task
-    res = simulate(t.scenario, seed=t.seed, replicates=1, first_replicate=t.replicate,
-                   overrides=dict(t.overrides))[0]  # fmt: skip
+    res = simulate_replicate(t)
     channels = (Channel.motor, Channel.sensor) if job.robot else t.channels
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ModelWarning)
