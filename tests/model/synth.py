@@ -74,6 +74,21 @@ def synthetic_table(
 _sizes = st.tuples(st.integers(1, 2), st.integers(1, 3), st.integers(2, 40))
 
 
+def wide_samples(table, robots, *, first=None, moving=False):
+    """(sample times, {column: time × robot array}) of ``table`` for `Monitor.feed`.
+
+    The first ``first`` samples (all by default), robots in the order of ``robots``; with
+    ``moving``, an all-True ``moving`` column too.
+    """
+    wide = {
+        c: table.pivot(index="t_ns", columns="robot", values=c)[robots].to_numpy()[:first]
+        for c in ("v", "omega", "power", "gamma")
+    }
+    if moving:
+        wide["moving"] = np.ones_like(wide["v"], dtype=bool)
+    return np.sort(table["t_ns"].unique())[:first], wide
+
+
 @st.composite
 def timeline_case(draw):
     """A random metrics case: d_true [run, robot, t] (NaN allowed), detected [same], the

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 import pytest
-from synth import synthetic_table
+from synth import synthetic_table, wide_samples
 
 from aapd_tools.errors import ModelError
 from aapd_tools.model.config import ModelConfig, ModelWarning
@@ -19,16 +19,6 @@ from aapd_tools.model.timeline import validate_timeline
 @pytest.fixture(scope="module")
 def table():
     return synthetic_table(6, 200.0, seed=3, fault_at_s=40.0)
-
-
-def _samples(table, robots):
-    wide = {
-        c: table.pivot(index="t_ns", columns="robot", values=c)[robots].to_numpy()
-        for c in ("v", "omega", "power", "gamma")
-    }
-    wide["moving"] = np.ones_like(wide["v"], dtype=bool)
-    t = np.sort(table["t_ns"].unique())
-    return t, wide
 
 
 def test_schedule_first_computation_at_full_window_then_every_window(table):
@@ -86,7 +76,7 @@ def test_joint_reading_detects_a_flat_omega_the_printed_reading_suppresses():
 
 def test_step_equals_feed_and_dynamics_by_hand(table):
     robots = sorted(table["robot"].astype(str).unique())
-    t, wide = _samples(table, robots)
+    t, wide = wide_samples(table, robots, moving=True)
     cfg = ModelConfig()
     fed = Monitor(robots).feed(t, wide)
     stepped = Monitor(robots)
@@ -151,7 +141,7 @@ def test_admission_u_test_drops_near_duplicates():
 
 def test_repair_clears_x_and_w(table):
     robots = sorted(table["robot"].astype(str).unique())
-    t, wide = _samples(table, robots)
+    t, wide = wide_samples(table, robots, moving=True)
     mon = Monitor(robots)
     mon.feed(t[:400], {c: v[:400] for c, v in wide.items()})
     assert mon.n_populations("motor")[0] > 0
@@ -227,7 +217,7 @@ def test_a_robot_that_starts_late_keeps_its_own_schedule(table):
     assert list(np.flatnonzero(r1["computed"].to_numpy())) == [299, 599, 899, 1199]
     # on the robots' common samples, a gap-free feed sample by sample agrees
     robots = sorted(set(robot))
-    t, wide = _samples(late, robots)
+    t, wide = wide_samples(late, robots, moving=True)
     present = ~np.isnan(wide["v"])
     mon = Monitor(robots)
     comps = []
@@ -243,7 +233,7 @@ def test_a_robot_that_starts_late_keeps_its_own_schedule(table):
 
 def test_public_state_schedule_and_read_only_snapshot(table):
     robots = sorted(table["robot"].astype(str).unique())
-    t, wide = _samples(table, robots)
+    t, wide = wide_samples(table, robots, moving=True)
     mon = Monitor(robots)
     assert mon.samples_until_due() == 300
     mon.feed(t[:250], {c: v[:250] for c, v in wide.items()})

@@ -6,7 +6,7 @@ import dataclasses
 
 import numpy as np
 import pytest
-from synth import synthetic_table
+from synth import synthetic_table, wide_samples
 
 from aapd_tools.errors import ConfigError, ModelError
 from aapd_tools.model.config import ModelConfig
@@ -23,14 +23,6 @@ MOTOR = ("v", "omega", "power")
 @pytest.fixture(scope="module")
 def table():
     return synthetic_table(6, 200.0, seed=3, fault_at_s=40.0)
-
-
-def _samples(table, robots):
-    wide = {
-        c: table.pivot(index="t_ns", columns="robot", values=c)[robots].to_numpy()
-        for c in ("v", "omega", "power", "gamma")
-    }
-    return np.sort(table["t_ns"].unique())[:300], {c: v[:300] for c, v in wide.items()}
 
 
 def _normal_of(paratopes: np.ndarray, config: ModelConfig) -> Repertoire:
@@ -75,7 +67,7 @@ def test_a_named_y_n_with_kn_zero_changes_nothing(table, tmp_path):
 def test_damping_is_eq2_with_the_kn_term(table, tmp_path, engine):
     """k2 = k3 = 0: x after the first computation is m(p, W_self)·(1 − k_N·g)."""
     robots = sorted(table["robot"].astype(str).unique())
-    t, wide = _samples(table, robots)
+    t, wide = wide_samples(table, robots, first=300)
     plain = dataclasses.replace(
         ModelConfig(), motor=dataclasses.replace(ModelConfig().motor, k2=0.0, k3=0.0)
     )
