@@ -29,10 +29,9 @@ its work, and submitting everything at once sent one graph of every item (12 MB 
 reproduce's leave-one-out builds, with Dask's "Sending large graph" warning on the
 user's terminal): docs/decisions.md, "Dask tasks in guided chunks".
 
-A worker that dies mid-task
-has its chunk rescheduled by the scheduler; after ``distributed.scheduler.
-allowed-failures`` (3) deaths the scheduler gives the task up (`KilledWorker`), which
-is raised here as `aapd_tools.errors.ExecutorError`. An exception inside a task is
+A worker that dies mid-task has its chunk rescheduled by the scheduler; after
+``distributed.scheduler.allowed-failures`` (3) deaths the scheduler gives the chunk up
+(`KilledWorker`), which is raised here as `aapd_tools.errors.ExecutorError`. An exception inside a task is
 raised here with the task's own traceback, as with the process pool
 (docs/decisions.md, "Executors: Dask beside the pool").
 """
