@@ -31,9 +31,9 @@ user's terminal): docs/decisions.md, "Dask tasks in guided chunks".
 
 A worker that dies mid-task has its chunk rescheduled by the scheduler; after
 ``distributed.scheduler.allowed-failures`` (3) deaths the scheduler gives the chunk up
-(`KilledWorker`), which is raised here as `aapd_tools.errors.ExecutorError`. An exception inside a task is
-raised here with the task's own traceback, as with the process pool
-(docs/decisions.md, "Executors: Dask beside the pool").
+(`KilledWorker`), which is raised here as `aapd_tools.errors.ExecutorError`. An
+exception inside a task is raised here with the task's own traceback, as with the
+process pool (docs/decisions.md, "Executors: Dask beside the pool").
 """
 
 from __future__ import annotations
