@@ -44,10 +44,14 @@ def tune_command(
         typer.Option(
             "--objective",
             metavar="|".join(choices(Objective)),
-            help="delta: median δ_TP s.t. pooled Ψ_F ≤ 0.01 and median Ψ_T ≥ 0.8; fbeta: "
+            help="delta: median δ_TP s.t. pooled Ψ_F ≤ 0.01 and median Ψ_T ≥ 0.8 "
+            "(--min-psi-t); fbeta: "
             "pooled F_β s.t. Ψ_F ≤ 0.01; latency: median latency s.t. Ψ_F ≤ 0.01.",
         ),
     ] = Objective.delta,
+    min_psi_t: Annotated[
+        float, typer.Option("--min-psi-t", metavar="X", help="delta's floor on median Ψ_T.")
+    ] = 0.8,
     quick: Annotated[
         bool, typer.Option("--quick", help="4 training / 8 held-out replicates per channel.")
     ] = False,
@@ -77,7 +81,8 @@ def tune_command(
         raise fail(f"--workers must be ≥ 1, got {workers}")
     # every refusal before any work (the executor not started yet)
     check_tune(out, trials=trials, objective=objective.value, quick=quick,
-               train_seed=train_seed, held_out_seed=held_out_seed, make=False)  # fmt: skip
+               train_seed=train_seed, held_out_seed=held_out_seed, make=False,
+               min_psi_t=min_psi_t)  # fmt: skip
 
     def tick(number: int, value: float, feasible: bool) -> None:
         err_console.print(f"trial {number}: {value:.3f}{' feasible' if feasible else ''}")
@@ -89,7 +94,7 @@ def tune_command(
         summary = tune(out, trials=trials, objective=objective.value, quick=quick,
                        executor=ex, seed=seed, train_seed=train_seed,
                        held_out_seed=held_out_seed, advance=None if json_out else tick,
-                       command=cmd, log=log)  # fmt: skip
+                       command=cmd, log=log, min_psi_t=min_psi_t)  # fmt: skip
     finally:
         ex.close()
     print_warnings(log)

@@ -99,6 +99,13 @@ class _Channel:
         self.yt = kernels.rows_layout(self.y)  # [dim, l, n_y] for kernels.spec_rows
         self.n_y = n_y
         self.normal = self._damping(normal, n_robots)
+        # computation stride variant: xs holds x / (stride/|W|), so Eq. (2)'s kernels take
+        # unscaled steps; F is compared and x reported in the paper's units (1 = off).
+        # A robot's first computation (since the start or a repair) sees |W| new samples
+        # and takes a whole step: `first_step` scales its survivors by |W|/stride.
+        self.scale = config.period(name) / config.window_len
+        self.f_scaled = config.F / self.scale
+        self.fresh = np.ones(n_robots, dtype=bool)  # no computation since start / repair
 
     def _damping(self, normal: Repertoire | None, n_robots: int) -> NormalDamping | None:
         """The Y_N term of Eq. (2) (`aapd_tools.model.normal`), None when off."""
@@ -119,6 +126,7 @@ class _Channel:
 
     def reset(self, r: int) -> None:
         self.pos[r] = self.n[r] = self.since[r] = 0
+        self.fresh[r] = True
         self.count[r] = 0
         self.y_known[r] = False
         self.detected[r] = False
@@ -156,6 +164,15 @@ class _Channel:
         self.pos[robots] = self.pos[robots] + c
         self.n[robots] += c
         self.since[robots] += c
+
+    def first_step(self, rows: np.ndarray) -> None:
+        """Stride variant: the first computation of ``rows`` covers |W| new samples, a
+        whole Eq. (2) step; every population was 0 before it, so scaling the survivors by
+        |W|/stride is exact. Nothing for the paper's stride (|W|)."""
+        if self.scale != 1.0:
+            for r in rows[self.fresh[rows]]:
+                self.xs[r, : self.count[r]] /= self.scale
+        self.fresh[rows] = False
 
     def admit_numpy(self, r: int) -> None:
         """The u test with `specificity_batch` (reference engine)."""
@@ -231,11 +248,11 @@ class _Channel:
         """Robot r's computation just made: detection, onset, strongest population, diagnosis."""
         m = int(self.count[r])
         xs = self.xs[r, :m]
-        above_idx = np.flatnonzero(xs > self.config.F)
+        above_idx = np.flatnonzero(xs > self.f_scaled)
         yb, ym = self.y_arg[r, :m], self.y_val[r, :m]
-        ids, pops = self.ids[r], self.pops[r]
+        ids, pops, sc = self.ids[r], self.pops[r], self.scale
         above = tuple(
-            Above(int(ids[i]), float(xs[i]), self.unweigh(pops[i]), int(yb[i]), float(ym[i]))
+            Above(int(ids[i]), float(xs[i] * sc), self.unweigh(pops[i]), int(yb[i]), float(ym[i]))
             for i in above_idx
         )
         detected = above_idx.size > 0
@@ -245,7 +262,7 @@ class _Channel:
             nan = float("nan")
             return Computation(t_ns, robot, self.name, False, False, m, -1, nan, None, above)
         best = above_idx[np.argmax(xs[above_idx])]
-        pid, xv = int(self.ids[r, best]), float(xs[best])
+        pid, xv = int(self.ids[r, best]), float(xs[best] * self.scale)
         if self.name == Channel.sensor:
             diag = Diagnosis.sensor.value
         elif yb[best] >= 0 and ym[best] > 0.0:

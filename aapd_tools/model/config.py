@@ -31,6 +31,7 @@ metadata stay exactly what they were)::
     weights = [1.0, 1.0, 2.0]     # per-dimension weights of (v, ω, ΔP) in Eq. (1)
     kn = 0.3                      # gain of the normal-behaviour term in Eq. (2)
     sn = 1.5                      # s of m(p, ŷ_N) (default: the repertoire's s)
+    stride = 30                   # a computation every 30 samples on the latest |W|
 """
 
 from __future__ import annotations
@@ -91,7 +92,7 @@ _VARIANT_OFF: dict[str, Any] = {
 }
 
 #: Per-channel variant keys at their default (off): left out of `ModelConfig.to_dict`.
-_CHANNEL_OFF: dict[str, Any] = {"kn": 0.0, "sn": None}
+_CHANNEL_OFF: dict[str, Any] = {"kn": 0.0, "sn": None, "stride": None}
 
 
 class ModelWarning(AapdWarning):
@@ -156,6 +157,13 @@ class ChannelConfig:
             docs/decisions.md, "Normal-behaviour repertoire").
         sn: s of m(p_i, ŷ^N_j) (g and k are the repertoire's); None (default) = the
             repertoire's s.
+        stride: samples between computations; None (default) = |W|, the paper's
+            non-overlapping W. A labelled variant: with a stride below |W| each
+            computation reads the latest |W| samples (overlapping W) and its Eq. (2)
+            step is scaled by stride/|W| (the first since the start or a repair, which
+            sees |W| new samples, is a whole step), so populations move at the paper's
+            rate per second while a detection can come every stride samples
+            (docs/decisions.md, "Computation stride").
     """
 
     window: MatchParams = field(default_factory=lambda: MatchParams(4.0, 5, 0))
@@ -166,9 +174,12 @@ class ChannelConfig:
     weights: tuple[float, ...] = ()
     kn: float = 0.0
     sn: float | None = None
+    stride: int | None = None
 
     def __post_init__(self) -> None:
         _check_pos("k1", self.k1, strict=False)
+        if self.stride is not None:
+            _check_int("stride", self.stride, 1)
         _check_pos("kn", self.kn, strict=False)
         if self.sn is not None:
             _check_pos("sn", self.sn)
@@ -218,7 +229,8 @@ class ModelConfig:
         u: similarity threshold: a candidate with m > u against a member is dropped.
         F: detection threshold on a population x_i.
         l: paratope length (samples; 5 s at 6 Hz).
-        window_len: |W| (samples; 50 s at 6 Hz); also the computation period.
+        window_len: |W| (samples; 50 s at 6 Hz); also the computation period (unless a
+            channel's ``stride`` says otherwise).
         sample_rate_hz: f_s.
         matching: "joint" (default) or "per-dimension" reading of Eq. (1) (`Matching`).
         similarity_reduce: "mean" (Eq. (1)) or "max" over offsets, u test only (`Reduce`).
@@ -313,11 +325,19 @@ class ModelConfig:
         for name in choices(Channel):
             if not isinstance(getattr(self, name), ChannelConfig):
                 _fail(f"{name} must be a ChannelConfig")
+            stride = getattr(self, name).stride
+            if stride is not None and stride > self.window_len:
+                _fail(f"{name}.stride ({stride}) must be at most window_len ({self.window_len})")
 
     @property
     def joint(self) -> bool:
         """True for the joint reading of Eq. (1)."""
         return self.matching == Matching.joint
+
+    def period(self, name: str) -> int:
+        """Samples between computations of channel ``name``: its ``stride``, or |W|."""
+        stride = self.channel(name).stride
+        return self.window_len if stride is None else stride
 
     @property
     def omega_max(self) -> float:

@@ -35,6 +35,12 @@ Choices the paper does not make (written down here):
 - the strongest population above F names the detection (``population_id``, ``x``)
   and its best-matching ŷ gives the diagnosis.
 - ids of populations count per robot and channel from 0 and are never reused.
+- a channel's ``stride`` (a labelled variant, off by default) computes every stride
+  samples, once W is full, on the latest |W| samples (overlapping W), with each Eq. (2)
+  step scaled by stride/|W|: the populations are held as x/(stride/|W|), so the kernels
+  are unchanged, F is compared as F/(stride/|W|) and x is reported in the paper's units.
+  The first computation since the start or a repair sees |W| new samples and takes a
+  whole step, as the paper's does (a complete failure is caught at the same time).
 - a config naming a normal-behaviour repertoire Y_N (``normal_repertoire``, a labelled
   variant) adds its k_N term to Eq. (2) on each channel with ``kn`` > 0
   (`aapd_tools.model.normal`).
@@ -72,7 +78,7 @@ class NextComputation(NamedTuple):
     active: np.ndarray  # bool: monitored on this channel (not left out by `exclude`)
     samples: np.ndarray  # int64: samples fed since the start or the last repair
     since: np.ndarray  # int64: samples since the last computation (or start / repair)
-    due_in: np.ndarray  # int64: |W| − since; ≤ 0: due, waiting for enough other robots
+    due_in: np.ndarray  # int64: samples to the next due one; ≤ 0: due, waiting for others
 
 
 class Snapshot(NamedTuple):
@@ -266,12 +272,13 @@ class Monitor:
     def next_computation(self, channel: str) -> NextComputation:
         """When each robot's next computation on ``channel`` is due (copies).
 
-        A computation is due once |W| samples have passed since the last one (or since
-        the start or a repair); it happens at the first sample where enough other
+        A computation is due once |W| samples (``stride`` in that variant, with at least
+        |W| since the start or a repair) have passed since the last one (or since the
+        start or a repair); it happens at the first sample where enough other
         robots qualify (module docstring), so ``due_in`` ≤ 0 means it is waiting.
         """
         ch = self._channel(channel)
-        due = self.config.window_len - ch.since
+        due = self._due_in(ch)
         return NextComputation(
             ch.name, _frozen(ch.active), _frozen(ch.n), _frozen(ch.since), _frozen(due)
         )
@@ -287,7 +294,7 @@ class Monitor:
         for name in names:
             ch = self._channel(name)
             if ch.active.any():
-                left = int((self.config.window_len - ch.since[ch.active]).min())
+                left = int(self._due_in(ch)[ch.active].min())
                 due = left if due is None else min(due, left)
         return due
 
@@ -303,7 +310,7 @@ class Monitor:
             _frozen(ch.detected),
             _frozen(ch.count),
             tuple(_frozen(ch.ids[r, :k]) for r, k in enumerate(n)),
-            tuple(_frozen(ch.xs[r, :k]) for r, k in enumerate(n)),
+            tuple(_frozen(ch.xs[r, :k] * ch.scale) for r, k in enumerate(n)),
             tuple(_frozen(ch.unweigh(ch.pops[r, :k])) for r, k in enumerate(n)),
         )
 
@@ -338,6 +345,12 @@ class Monitor:
             last[:] = raw[-1]
         return raw
 
+    def _due_in(self, ch: _Channel) -> np.ndarray:
+        """[robot] samples until a computation is due: ``period`` since the last one and
+        a full W (for the paper's config, |W| − since)."""
+        cfg = self.config
+        return np.maximum(cfg.period(ch.name) - ch.since, cfg.window_len - ch.n)
+
     def _chunk(self, t: int, n_t: int, present: np.ndarray, all_present: bool) -> int:
         """Samples to take at once: up to the next block or computation boundary."""
         c = n_t - t
@@ -348,7 +361,7 @@ class Monitor:
             if not sel.any():
                 continue
             c = min(c, int((cfg.l - ch.n[sel] % cfg.l).min()))
-            left = cfg.window_len - ch.since[sel]
+            left = self._due_in(ch)[sel]
             if (left <= 0).any():  # a deferred computation: go sample by sample
                 return 1
             c = min(c, int(left.min()))
@@ -382,7 +395,7 @@ class Monitor:
             else:
                 for r in blocks:
                     ch.admit_numpy(int(r))
-        due = np.flatnonzero(sel & (ch.since >= cfg.window_len))
+        due = np.flatnonzero(sel & (self._due_in(ch) <= 0))
         if due.size == 0:
             return []
         big = cfg.window_len
@@ -424,5 +437,6 @@ class Monitor:
                 ch.step_numpy(int(r), windows, oidx[optr[i] : optr[i + 1]], float(k2hats[i]))
         if ch.normal is not None:  # the Y_N term (`aapd_tools.model.normal`)
             ch.normal.apply(ch, comp, windows, cwindows, self.engine == Engine.numba)
+        ch.first_step(comp)
         ch.since[comp] = 0
         return [ch.outcome(int(r), t_ns, self.robots[r]) for r in comp]

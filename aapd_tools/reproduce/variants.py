@@ -100,6 +100,12 @@ VARIANTS: tuple[Variant, ...] = (
         {"suppression_scope": "nearest"},
     ),
     Variant(
+        "stride 30",
+        "a computation every 30 samples (5 s) on the latest |W| on both channels, each Eq. (2) "
+        'step scaled by 30/|W| (docs/decisions.md, "Computation stride")',
+        {"motor": {"stride": 30}, "sensor": {"stride": 30}},
+    ),
+    Variant(
         "severity first",
         "closed loop: one robot on its way home at a time, the lowest d_est first "
         "(§Future Work: robots at greatest risk prioritised; `aapd_tools.reproduce.recall_queue`)",
@@ -146,8 +152,9 @@ VARIANTS: tuple[Variant, ...] = (
     ),
     Variant(
         "tuned + Y_N",
-        "the normal profile (`--profile normal`, aapd_tools/data/normal.toml): tuned, the motor "
-        "thresholds moved earlier (k3 0.81, F 0.6), the committed Y_N damping "
+        "the normal profile (`--profile normal`, aapd_tools/data/normal.toml): the first tune's "
+        "profile (2026-12-16), the motor thresholds moved earlier (k3 0.81, F 0.6), the "
+        "committed Y_N damping "
         '(docs/decisions.md, "Normal-behaviour repertoire")',
         profile="normal",
     ),

@@ -27,7 +27,7 @@ from typing import Any
 from aapd_tools.atomic import atomic_file, check_writable, os_error_text
 from aapd_tools.errors import OutputError
 from aapd_tools.execute import Executor, make_executor
-from aapd_tools.tune.search import best_trial, check_study, evaluate, run_study
+from aapd_tools.tune.search import PSI_T_FLOOR, best_trial, check_study, evaluate, run_study
 from aapd_tools.tune.space import KNOBS, config_from, config_toml, paper_params
 from aapd_tools.tune.trial import CHANNELS, HELD_OUT_SEED, TRAIN_SEED, SeedSet
 from aapd_tools.warnlog import WarningLog
@@ -36,7 +36,7 @@ __all__ = ["QUICK", "TUNE_FILES", "check_out_dir", "check_tune", "tune"]
 
 #: Replicates per channel (training, held-out): quick set and full set.
 QUICK = (4, 8)
-FULL = (10, 30)
+FULL = (20, 30)  # 10 training replicates overfit (docs/decisions.md, "Tuned profile")
 #: The files a tune writes in its folder (``telemetry/`` beside them).
 TUNE_FILES = ("journal.log", "tuned.toml", "tuning.md", "trials.csv", "convergence.png",
               "importances.png", "tune.json")  # fmt: skip
@@ -76,6 +76,7 @@ def check_tune(
     out: Path, *, trials: int, objective: str, quick: bool = False,
     train_seed: int = TRAIN_SEED, held_out_seed: int = HELD_OUT_SEED,
     replicates: tuple[int, int] | None = None, duration_s: float = 900.0, make: bool = True,
+    min_psi_t: float = PSI_T_FLOOR,
 ) -> tuple[Path, SeedSet, SeedSet]:  # fmt: skip
     """Everything a tune is refused for, before any work: the settings
     (`aapd_tools.tune.search.check_study`), then the folder (`check_out_dir`; made with
@@ -87,7 +88,8 @@ def check_tune(
     n_train, n_held = replicates or (QUICK if quick else FULL)
     train = SeedSet("train", train_seed, n_train, duration_s)
     held = SeedSet("held-out", held_out_seed, n_held, duration_s)
-    check_study(trials=trials, train=train, held_out=held, objective=objective)
+    check_study(trials=trials, train=train, held_out=held, objective=objective,
+                min_psi_t=min_psi_t)  # fmt: skip
     return check_out_dir(out, make=make), train, held
 
 
@@ -107,6 +109,7 @@ def tune(
     advance: Callable[[int, float, bool], None] | None = None,
     command: str = "aapd tune",
     log: WarningLog | None = None,
+    min_psi_t: float = PSI_T_FLOOR,
 ) -> dict[str, Any]:
     """Run the tune (module docstring); returns the summary written to ``tune.json``.
 
@@ -115,7 +118,8 @@ def tune(
     """
     out, train, held = check_tune(out, trials=trials, objective=objective, quick=quick,
                                   train_seed=train_seed, held_out_seed=held_out_seed,
-                                  replicates=replicates, duration_s=duration_s)  # fmt: skip
+                                  replicates=replicates, duration_s=duration_s,
+                                  min_psi_t=min_psi_t)  # fmt: skip
     log = log if log is not None else WarningLog()
     own = executor is None
     ex = executor or make_executor(workers)
@@ -123,7 +127,7 @@ def tune(
         with log.capture():
             study = run_study(out=out, trials=trials, train=train, held_out=held,
                               executor=ex, objective=objective, seed=seed,
-                              advance=advance)  # fmt: skip
+                              advance=advance, min_psi_t=min_psi_t)  # fmt: skip
             best = best_trial(study)
             params = {k.name: float(best.params[k.name]) for k in KNOBS}
             paper = paper_params()
@@ -140,6 +144,7 @@ def tune(
     summary = {
         "command": command,
         "objective": objective,
+        "min_psi_t": min_psi_t,
         "sampler_seed": seed,
         "train": {"seed": train.seed, "replicates": train.replicates},
         "held_out": {"seed": held.seed, "replicates": held.replicates},
@@ -155,7 +160,8 @@ def tune(
         "warnings": log.lines,
     }  # fmt: skip
     header = "\n".join([
-        f"aapd tune: trial {best.number} of {len(study.trials)}, objective {objective}",
+        f"aapd tune: trial {best.number} of {len(study.trials)}, objective {objective}"
+        + (f" (median Ψ_T ≥ {min_psi_t:g})" if objective == "delta" else ""),
         f"training seed {train.seed} (replicates 0-{train.replicates - 1} per channel), "
         f"held-out seed {held.seed} (0-{held.replicates - 1})",
         f"command: {command}",

@@ -9,9 +9,10 @@
   paper on the training seeds.
 - Objectives (`OBJECTIVES`), each per channel and summed over motor and sensor:
   ``delta`` (default) maximises median δ_TP subject to pooled Ψ_F ≤ 0.01 and median
-  Ψ_T ≥ 0.8; ``fbeta`` pooled F_β subject to Ψ_F ≤ 0.01; ``latency`` minimises median
-  latency (s) subject to Ψ_F ≤ 0.01. A constraint is a penalty (100 per unit of Ψ_F
-  over budget, 2 per unit of Ψ_T short), so TPE still learns from infeasible trials;
+  Ψ_T ≥ 0.8 (``min_psi_t``, `aapd tune --min-psi-t`); ``fbeta`` pooled F_β subject to
+  Ψ_F ≤ 0.01; ``latency`` minimises median latency (s) subject to Ψ_F ≤ 0.01. A
+  constraint is a penalty (100 per unit of Ψ_F over budget, 2 per unit of Ψ_T short),
+  so TPE still learns from infeasible trials;
   a trial is *feasible* when every constraint holds on every channel and the best
   trial is the best feasible one (the best penalised one when none is feasible).
 - Only the training `SeedSet` is read by trials; the winner and the paper's parameters
@@ -40,8 +41,11 @@ PSI_T_FLOOR = 0.8
 STUDY = "aapd-tune"
 
 
-def objective_value(scores: dict[str, dict[str, float]], objective: str) -> tuple[float, bool]:
-    """(value to maximise, feasible) of per-channel scores (module docstring)."""
+def objective_value(
+    scores: dict[str, dict[str, float]], objective: str, min_psi_t: float = PSI_T_FLOOR
+) -> tuple[float, bool]:
+    """(value to maximise, feasible) of per-channel scores (module docstring); ``min_psi_t``
+    is the delta objective's Ψ_T floor."""
     value, feasible = 0.0, True
     for ch in CHANNELS:
         s = scores.get(ch)
@@ -52,8 +56,8 @@ def objective_value(scores: dict[str, dict[str, float]], objective: str) -> tupl
         pen = 100.0 * max(0.0, psi_f - PSI_F_BUDGET)
         feasible &= psi_f <= PSI_F_BUDGET
         if objective == "delta":
-            pen += 2.0 * max(0.0, PSI_T_FLOOR - psi_t)
-            feasible &= psi_t >= PSI_T_FLOOR
+            pen += 2.0 * max(0.0, min_psi_t - psi_t)
+            feasible &= psi_t >= min_psi_t
             gain = s["delta_tp"] if math.isfinite(s["delta_tp"]) else 0.0
         elif objective == "fbeta":
             gain = s["fbeta"] if math.isfinite(s["fbeta"]) else 0.0
@@ -83,8 +87,14 @@ def scores_of(
     return score_results(results)
 
 
-def check_study(*, trials: int, train: SeedSet, held_out: SeedSet, objective: str) -> None:
+def check_study(
+    *, trials: int, train: SeedSet, held_out: SeedSet, objective: str,
+    min_psi_t: float = PSI_T_FLOOR,
+) -> None:  # fmt: skip
     """Refuse a study that cannot run, before any work (`run_study`'s Raises)."""
+    if not 0.0 <= min_psi_t <= 1.0:
+        msg = f"--min-psi-t must be in [0, 1], got {min_psi_t}"
+        raise ConfigError(msg)
     if objective not in OBJECTIVES:
         msg = f"unknown objective {objective!r} (choose from {', '.join(OBJECTIVES)})"
         raise ConfigError(msg)
@@ -109,25 +119,30 @@ def run_study(
     objective: str = "delta",
     seed: int = 0,
     advance: Callable[[int, float, bool], None] | None = None,
+    min_psi_t: float = PSI_T_FLOOR,
 ):
     """Run (or resume) the study to ``trials`` finished trials; returns the Optuna study.
 
     Raises:
-        ConfigError: an unknown objective, trials < 1, or a training seed set that
-            overlaps the held-out one.
+        ConfigError: an unknown objective, trials < 1, a Ψ_T floor outside [0, 1], or a
+            training seed set that overlaps the held-out one.
     """
     import optuna
     from optuna.storages import JournalStorage
     from optuna.storages.journal import JournalFileBackend
 
-    check_study(trials=trials, train=train, held_out=held_out, objective=objective)
+    check_study(trials=trials, train=train, held_out=held_out, objective=objective,
+                min_psi_t=min_psi_t)  # fmt: skip
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     out.mkdir(parents=True, exist_ok=True)
     storage = JournalStorage(JournalFileBackend(str(out / "journal.log")))
     sampler = optuna.samplers.TPESampler(seed=seed, n_startup_trials=min(8, max(1, trials // 3)))
     study = optuna.create_study(study_name=STUDY, storage=storage, sampler=sampler,
                                 direction="maximize", load_if_exists=True)  # fmt: skip
-    meta = {"objective": objective, "train_seed": train.seed, "train_replicates": train.replicates}
+    meta = {"objective": objective, "train_seed": train.seed, "train_replicates": train.replicates,
+            "knobs": [k.name for k in KNOBS]}  # fmt: skip
+    if objective == "delta" and min_psi_t != PSI_T_FLOOR:  # (older journals have no floor)
+        meta["min_psi_t"] = min_psi_t
     old = study.user_attrs.get("setup")
     if old is not None and old != meta:
         msg = f"{out / 'journal.log'} holds a tune with other settings ({old}); use another --out"
@@ -141,7 +156,7 @@ def run_study(
     def fn(trial: optuna.Trial) -> float:
         params = {k.name: trial.suggest_float(k.name, k.low, k.high, step=k.step) for k in KNOBS}
         scores = scores_of(config_from(params), train, folder, executor)
-        value, feasible = objective_value(scores, objective)
+        value, feasible = objective_value(scores, objective, min_psi_t)
         trial.set_user_attr("scores", scores)
         trial.set_user_attr("feasible", feasible)
         if advance:

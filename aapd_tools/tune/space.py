@@ -4,8 +4,13 @@ The paper tuned k1-k3 in steps of 0.01 and s, u, F in steps of 0.1 by hand
 (§Problem Definition and Parameter Tuning); the same steps here, over ranges around
 Table 1's values. The tuner runs the zeroth order (Y empty, order 0 is what a new swarm
 runs first), so k1 (the Y stimulation gain) has no effect there and is not searched;
-the u test's s stays the paper's 1.5 (u is searched). Variant knobs: the ΔP weight of
-the motor channel (`ChannelConfig.weights`, docs/decisions.md "ΔP weighting").
+the u test's s stays the paper's 1.5 (u is searched). Variant knobs: the motor
+channel's per-dimension weights of v, ω and ΔP (`ChannelConfig.weights`; docs/decisions.md
+"ΔP weighting"; 1 = the paper's) and each channel's computation stride
+(`ChannelConfig.stride`, in steps of l = 30 samples; 300 = |W|, the paper's;
+docs/decisions.md "Computation stride"). The ranges reach below the paper's values
+(k3 and F down to 0, the window's s down to 1): the first tune's narrower ranges put
+its winner on their edges (docs/decisions.md, "Tuned profile").
 """
 
 from __future__ import annotations
@@ -29,25 +34,38 @@ class Knob:
 
 
 KNOBS: tuple[Knob, ...] = (
-    Knob("motor.k2", 0.05, 0.60, 0.01),
-    Knob("motor.k3", 0.50, 2.00, 0.01),
-    Knob("motor.window.s", 2.0, 6.0, 0.1),
-    Knob("sensor.k2", 0.05, 0.60, 0.01),
-    Knob("sensor.k3", 0.50, 2.00, 0.01),
-    Knob("sensor.window.s", 3.0, 7.0, 0.1),
+    Knob("motor.k2", 0.05, 1.00, 0.01),
+    Knob("motor.k3", 0.00, 2.00, 0.01),
+    Knob("motor.window.s", 1.0, 6.0, 0.1),
+    Knob("sensor.k2", 0.05, 1.00, 0.01),
+    Knob("sensor.k3", 0.00, 2.00, 0.01),
+    Knob("sensor.window.s", 2.0, 7.0, 0.1),
     Knob("u", 0.8, 1.5, 0.1),
-    Knob("F", 0.3, 3.0, 0.1),
-    Knob("motor.dp_weight", 0.5, 3.0, 0.1),
+    Knob("F", 0.0, 3.0, 0.1),
+    Knob("motor.v_weight", 0.1, 3.0, 0.1),
+    Knob("motor.omega_weight", 0.1, 3.0, 0.1),
+    Knob("motor.dp_weight", 0.1, 3.0, 0.1),
+    Knob("motor.stride", 30, 300, 30),
+    Knob("sensor.stride", 30, 300, 30),
 )
+
+#: Weight knobs of the motor channel, in its column order (v, ω, ΔP).
+WEIGHTS = ("motor.v_weight", "motor.omega_weight", "motor.dp_weight")
+#: Stride knobs: the value |W| (300) is the paper's non-overlapping W (no stride set).
+STRIDES = ("motor.stride", "sensor.stride")
+PAPER_STRIDE = 300
 
 
 def paper_params() -> dict[str, float]:
-    """The knobs at the paper's values (Table 1; ΔP weight 1)."""
+    """The knobs at the paper's values (Table 1; weights 1, stride |W|)."""
     cfg = ModelConfig()
     out = {}
     for knob in KNOBS:
-        if knob.name == "motor.dp_weight":
+        if knob.name in WEIGHTS:
             out[knob.name] = 1.0
+            continue
+        if knob.name in STRIDES:
+            out[knob.name] = float(cfg.window_len)
             continue
         obj: Any = cfg
         for part in knob.name.split("."):
@@ -57,15 +75,27 @@ def paper_params() -> dict[str, float]:
 
 
 def config_dict(params: dict[str, float]) -> dict[str, Any]:
-    """The nested config dict (TOML layout) of a parameter set; unset knobs stay default."""
+    """The nested config dict (TOML layout) of a parameter set; unset knobs stay default.
+
+    The weights are written only when one differs from 1 (unset ones are 1), a stride
+    only when below |W|.
+    """
     out: dict[str, Any] = {}
+    weights = [float(params.get(name, 1.0)) for name in WEIGHTS]
+    if any(w != 1.0 for w in weights):
+        out.setdefault("motor", {})["weights"] = weights
     for name, value in params.items():
-        if name == "motor.dp_weight":
-            if value != 1.0:
-                out.setdefault("motor", {})["weights"] = [1.0, 1.0, float(value)]
+        if name in WEIGHTS:
             continue
         *path, leaf = name.split(".")
         node = out
+        if name in STRIDES:
+            if round(value) >= PAPER_STRIDE:
+                continue
+            for part in path:
+                node = node.setdefault(part, {})
+            node[leaf] = round(value)
+            continue
         for part in path:
             node = node.setdefault(part, {})
         node[leaf] = float(value)

@@ -16,6 +16,7 @@ from aapd_tools import sim
 from aapd_tools.model.config import ModelConfig
 from aapd_tools.model.detect import run_detection
 from aapd_tools.model.metrics import compute_metrics
+from aapd_tools.model.profiles import profile_config
 from aapd_tools.model.repertoire import build_repertoire
 
 pytestmark = pytest.mark.slow
@@ -46,9 +47,9 @@ def _pooled(timelines, channel: str) -> dict[str, float]:
     }
 
 
-def _detect(tables, channels, repertoire=None):
+def _detect(tables, channels, repertoire=None, config=None):
     return [
-        run_detection(t, repertoire=repertoire, channels=channels, run=f"r{i}").timeline
+        run_detection(t, config, repertoire, channels=channels, run=f"r{i}").timeline
         for i, t in enumerate(tables)
     ]
 
@@ -59,6 +60,21 @@ def test_single_degrading_zeroth_order(channel, floor):
     got = _pooled(_detect(tables, (channel,)), channel)
     assert got["psi_f"] <= 0.05, got
     assert got["psi_t"] >= floor, got
+
+
+@pytest.mark.parametrize(
+    ("channel", "psi_t", "delta"), [("motor", 0.8, 0.6), ("sensor", 0.75, 0.6)]
+)
+def test_tuned_profile_catches_earlier_than_the_paper(channel, psi_t, delta):
+    # the committed tuned profile (docs/decisions.md, "Tuned profile") on the seeded
+    # scenario above (pooled Ψ_T / δ_TP measured 2026-12-24: motor .85 / .63 against the
+    # paper's .70 / .49, sensor .84 / .66 against .47 / .54): earlier and more, in budget
+    tables = _tables("single-degrading", 11, REPLICATES, channel=channel)
+    paper = _pooled(_detect(tables, (channel,)), channel)
+    tuned = _pooled(_detect(tables, (channel,), config=profile_config("tuned")), channel)
+    assert tuned["psi_f"] <= 0.02, tuned
+    assert tuned["psi_t"] >= psi_t and tuned["delta_tp"] >= delta, tuned
+    assert tuned["psi_t"] > paper["psi_t"] and tuned["delta_tp"] > paper["delta_tp"], paper
 
 
 def test_first_order_at_least_as_good_as_zeroth():

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from aapd_tools.model.config import ModelConfig
 from aapd_tools.reproduce.closed_loop import AapdPolicy, AapdPolicyFactory
 from aapd_tools.sim import simulate
 from aapd_tools.sim.policy import MaintenancePolicy
@@ -94,3 +95,27 @@ def test_a_swarm_needs_two_robots(bad):
 def test_recall_channel_bits():
     pol = AapdPolicy(3, channels=("motor", "sensor"), instant=True)
     assert np.all(pol.pending == 0)
+
+
+def test_stride_variant_block_feeding_equals_sample_by_sample():
+    # a stride of 30 on both channels: the policy's block scheduler must stop at every
+    # stride boundary, and a repaired robot's schedule waits for a full W again
+    cfg = ModelConfig.from_dict({"motor": {"stride": 30}, "sensor": {"stride": 60}})
+    fast = AapdPolicyFactory(config=cfg, channels=("motor", "sensor"), instant=True)
+    _, p_fast = _run(fast, duration=220.0)
+    slow_made = {}
+
+    def slow(scenario, k):
+        pol = _StepPolicy(scenario.robots, config=cfg, channels=("motor", "sensor"), instant=True)
+        slow_made[k] = pol
+        return pol
+
+    slow.made = slow_made  # type: ignore[attr-defined]
+    _, p_slow = _run(slow, duration=220.0)
+    got = [(r.t_ns, r.robot, r.channel) for r in p_fast.recalls]
+    assert got == [(r.t_ns, r.robot, r.channel) for r in p_slow.recalls]
+    # H1 is recalled at the first computation, as in the paper's model: the first step
+    # after a full W is a whole one
+    paper = AapdPolicyFactory(channels=("motor", "sensor"), instant=True)
+    _, p_paper = _run(paper, duration=220.0)
+    assert got and got[0] == (p_paper.recalls[0].t_ns, 0, "motor")

@@ -87,6 +87,18 @@ def test_objective_constraints():
     assert not f3 and v3 == pytest.approx(1.6 - 1.0)
     v4, _ = objective_value(scores, "latency")
     assert v4 == pytest.approx(-2.0)
+    # a higher Ψ_T floor (--min-psi-t) turns the same scores infeasible, by its penalty
+    v5, f5 = objective_value(scores, "delta", min_psi_t=0.95)
+    assert not f5 and v5 == pytest.approx(1.4 - 2 * 2 * 0.05)
+    assert objective_value(scores, "delta", min_psi_t=0.9) == (pytest.approx(1.4), True)
+
+
+def test_space_weights_and_strides_map_to_the_config():
+    p = paper_params()
+    assert p["motor.stride"] == p["sensor.stride"] == 300.0
+    cfg = config_from({**p, "motor.v_weight": 2.0, "sensor.stride": 90.0})
+    assert cfg.motor.weights == (2.0, 1.0, 1.0) and cfg.sensor.stride == 90
+    assert cfg.motor.stride is None and cfg.period("sensor") == 90
 
 
 def test_config_toml_round_trips_every_grid_point():
@@ -108,6 +120,7 @@ def test_config_toml_round_trips_every_grid_point():
         ["--objective", "speed"],  # a usage error (the choice list)
         ["--trials", "0"],
         ["--train-seed", "7", "--held-out-seed", "7"],
+        ["--min-psi-t", "1.5"],
         ["--executor", "process", "--scheduler", "tcp://127.0.0.1:1"],
     ],
 )

@@ -20,7 +20,9 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from aapd_tools.model.config import ModelConfig
 from aapd_tools.model.earliness import curve_key
+from aapd_tools.model.profiles import profile_config
 from aapd_tools.report.format import num
 from aapd_tools.reproduce import paper, variants
 from aapd_tools.reproduce.context import Context, Section
@@ -233,10 +235,10 @@ def _why_single(data: dict[str, Any]) -> list[str]:
             f"{num(t['psi_t_limit'])} and the tuned row {num(t['psi_t'])}: once it detects it "
             "holds, so the miss is lateness. Detecting at d ≈ 0.65-0.70 means telling R1 "
             "from the lowest healthy robot (≈ 0.775) within ~0.1 of coefficient, where its 5 s "
-            "paratopes still look like the swarm's. The profile was tuned with 25 trials on 10 "
-            'training replicates per channel (docs/decisions.md, "Tuned profile"), a noisy '
-            "estimate of a bimodal Ψ_T; it moves the paper's δ_TP by a few hundredths, not the "
-            "tenths the bar asks for."
+            "paratopes still look like the swarm's. The profile was tuned on training seeds "
+            "for the tuner's default objective, the latest median δ_TP at Ψ_T ≥ 0.8 on both "
+            'channels at once (docs/decisions.md, "Tuned profile"), not for this pair of '
+            "bars."
         )
     return out
 
@@ -252,16 +254,20 @@ def _why_sudden(data: dict[str, Any]) -> list[str]:
         f"(−{num(f - PSI_F_BAR.value, 3)})"
         for k, f in bad
     )
+    cfg, base = profile_config(TUNED), ModelConfig()
+    k3 = ", ".join(f"{ch} {num(cfg.channel(ch).k3)}" for ch in BOTH_CHANNELS)
     return [
         f"Tuned, sudden drops: pooled Ψ_F above 0.02 in {cells}, where the paper's "
         "parameters keep it at or near 0. The reason we believe (not tested one parameter "
-        "at a time): the profile lowers the decay k3 (motor 1.2 → 0.96) and the detection "
-        "threshold F (1.0 → 0.8) and weights ΔP ×2; when several robots drop at once, the "
-        "healthy ones' paratopes are as unlike the dropped robots' W as the reverse, so "
-        "populations that the paper's stronger decay removes survive and cross the lower "
-        "F; at order 1 the tuned training Y_M.1 (above) stimulates them further. The bar "
-        "was set for one degrading robot among healthy ones, the case the profile was tuned "
-        "on."
+        f"at a time): the profile's decay k3 ({k3}, against the paper's "
+        f"{num(base.motor.k3)}) and detection threshold F ({num(cfg.F)} against "
+        f"{num(base.F)}) let populations live that the paper's decay removes; when several "
+        "robots drop at once, the healthy ones' paratopes are as unlike the dropped robots' "
+        "W as the reverse, so the healthy robots' populations survive too. At order 1 the "
+        "training Ys stimulate them further: every population above F joins Y, so a low F "
+        "fills the tuned Ys (sizes above) with healthy robots' paratopes. The bar was set "
+        "for one degrading robot among healthy ones, the case the profile was tuned on "
+        "(order 0)."
     ]
 
 
