@@ -38,8 +38,9 @@ def ingest_table(out: Any, rows: int, robots: Mapping[str, Mapping[str, Any]]) -
 
 #: The footer of ``aapd detect``'s table: what its words mean.
 DETECT_FOOTER = (
-    "computations: times the model weighed the robot's 50 s window (one per 50 s, the "
-    "first once 50 s are recorded); verdict 'not judged': fewer than {min} computations, "
+    "computations: times the model weighed the robot's latest 50 s window (one per 50 s, "
+    "or per stride where a config sets one; the first once 50 s are recorded); verdict "
+    "'not judged': fewer than {min} computations, "
     "'never ran': none, so the robot was not watched, not found healthy. "
     "detections: onsets (the robot became detected); detected (s): total time the robot "
     "was flagged (held from one computation to the next; '–' where the model never "
