@@ -53,7 +53,7 @@ KNOBS: tuple[Knob, ...] = (
 WEIGHTS = ("motor.v_weight", "motor.omega_weight", "motor.dp_weight")
 #: Stride knobs: the value |W| (300) is the paper's non-overlapping W (no stride set).
 STRIDES = ("motor.stride", "sensor.stride")
-PAPER_STRIDE = 300
+_W = ModelConfig().window_len
 
 
 def paper_params() -> dict[str, float]:
@@ -65,7 +65,7 @@ def paper_params() -> dict[str, float]:
             out[knob.name] = 1.0
             continue
         if knob.name in STRIDES:
-            out[knob.name] = float(cfg.window_len)
+            out[knob.name] = float(_W)
             continue
         obj: Any = cfg
         for part in knob.name.split("."):
@@ -87,18 +87,13 @@ def config_dict(params: dict[str, float]) -> dict[str, Any]:
     for name, value in params.items():
         if name in WEIGHTS:
             continue
+        if name in STRIDES and round(value) >= _W:
+            continue  # |W|: the paper's schedule, no stride key
         *path, leaf = name.split(".")
         node = out
-        if name in STRIDES:
-            if round(value) >= PAPER_STRIDE:
-                continue
-            for part in path:
-                node = node.setdefault(part, {})
-            node[leaf] = round(value)
-            continue
         for part in path:
             node = node.setdefault(part, {})
-        node[leaf] = float(value)
+        node[leaf] = round(value) if name in STRIDES else float(value)
     return out
 
 
