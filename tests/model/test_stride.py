@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 import pandas as pd
 import pytest
-from synth import synthetic_table
+from synth import synthetic_table, wide_samples
 
 from aapd_tools.errors import ConfigError
 from aapd_tools.model.config import ModelConfig
@@ -106,9 +106,7 @@ def test_streamed_stride_equals_in_memory(table, tmp_path):
 def test_repair_waits_for_a_full_window_again(table):
     robots = sorted(table["robot"].astype(str).unique())
     mon = Monitor(robots, config=_stride(30), channels=("motor",))
-    wide = {c: table.pivot(index="t_ns", columns="robot", values=c)[robots].to_numpy()
-            for c in ("v", "omega", "power", "gamma")}  # fmt: skip
-    t = np.sort(table["t_ns"].unique())
+    t, wide = wide_samples(table, robots)
     mon.feed(t[:400], {c: v[:400] for c, v in wide.items()})
     mon.repair(robots[2])
     nxt = mon.next_computation("motor")

@@ -54,22 +54,29 @@ def test_h1_robot_is_recalled_reset_and_its_repertoire_cleared():
     assert pol.monitors["motor"].n_populations("motor")[0] <= 2
 
 
-def test_block_feeding_gives_the_same_recalls_as_sample_by_sample():
-    fast = AapdPolicyFactory(channels=("motor", "sensor"), instant=True)
+def _recalls_fed_in_blocks_and_by_sample(config=None):
+    """The recalls (t_ns, robot, channel) of the policy fed in blocks and of the same
+    policy fed sample by sample, on one H1 run of 220 s, both channels, instant reset."""
+    cfg = config or ModelConfig()
+    fast = AapdPolicyFactory(config=cfg, channels=("motor", "sensor"), instant=True)
     _, p_fast = _run(fast, duration=220.0)
     slow_made = {}
 
     def slow(scenario, k):
-        pol = _StepPolicy(scenario.robots, channels=("motor", "sensor"), instant=True)
+        pol = _StepPolicy(scenario.robots, config=cfg, channels=("motor", "sensor"), instant=True)
         slow_made[k] = pol
         return pol
 
     slow.made = slow_made  # type: ignore[attr-defined]
     _, p_slow = _run(slow, duration=220.0)
-    assert [(r.t_ns, r.robot, r.channel) for r in p_fast.recalls] == [
-        (r.t_ns, r.robot, r.channel) for r in p_slow.recalls
-    ]
-    assert p_fast.recalls
+    return ([(r.t_ns, r.robot, r.channel) for r in p_fast.recalls],
+            [(r.t_ns, r.robot, r.channel) for r in p_slow.recalls])  # fmt: skip
+
+
+def test_block_feeding_gives_the_same_recalls_as_sample_by_sample():
+    fast, slow = _recalls_fed_in_blocks_and_by_sample()
+    assert fast == slow
+    assert fast
 
 
 def test_return_to_base_repairs_after_arrival_not_at_the_recall():
@@ -101,19 +108,8 @@ def test_stride_variant_block_feeding_equals_sample_by_sample():
     # a stride of 30 on both channels: the policy's block scheduler must stop at every
     # stride boundary, and a repaired robot's schedule waits for a full W again
     cfg = ModelConfig.from_dict({"motor": {"stride": 30}, "sensor": {"stride": 60}})
-    fast = AapdPolicyFactory(config=cfg, channels=("motor", "sensor"), instant=True)
-    _, p_fast = _run(fast, duration=220.0)
-    slow_made = {}
-
-    def slow(scenario, k):
-        pol = _StepPolicy(scenario.robots, config=cfg, channels=("motor", "sensor"), instant=True)
-        slow_made[k] = pol
-        return pol
-
-    slow.made = slow_made  # type: ignore[attr-defined]
-    _, p_slow = _run(slow, duration=220.0)
-    got = [(r.t_ns, r.robot, r.channel) for r in p_fast.recalls]
-    assert got == [(r.t_ns, r.robot, r.channel) for r in p_slow.recalls]
+    got, slow = _recalls_fed_in_blocks_and_by_sample(cfg)
+    assert got == slow
     # H1 is recalled at the first computation, as in the paper's model: the first step
     # after a full W is a whole one
     paper = AapdPolicyFactory(channels=("motor", "sensor"), instant=True)
