@@ -24,7 +24,8 @@ __all__ = ["Above", "Computation"]
 
 
 class Above(NamedTuple):
-    """A population above F at a computation."""
+    """A population above Y's learning threshold at a computation (``y_f``, default F:
+    the candidates of Y_(n+1))."""
 
     population_id: int
     x: float
@@ -45,7 +46,7 @@ class Computation(NamedTuple):
     population_id: int  # strongest population > F, -1 if none
     x: float  # its population, NaN if none
     diagnosis: str | None  # left/right/both/false-positive/undiagnosed/sensor, None if clear
-    above: tuple[Above, ...]
+    above: tuple[Above, ...]  # populations above y_f (default F): Y's candidates
 
 
 class _Channel:
@@ -105,6 +106,8 @@ class _Channel:
         # and takes a whole step: `first_step` scales its survivors by |W|/stride.
         self.scale = config.period(name) / config.window_len
         self.f_scaled = config.F / self.scale
+        # Y's learning threshold (the y_f variant; None = F, the paper's)
+        self.yf_scaled = self.f_scaled if config.y_f is None else config.y_f / self.scale
         self.fresh = np.ones(n_robots, dtype=bool)  # no computation since start / repair
 
     def _damping(self, normal: Repertoire | None, n_robots: int) -> NormalDamping | None:
@@ -249,11 +252,14 @@ class _Channel:
         m = int(self.count[r])
         xs = self.xs[r, :m]
         above_idx = np.flatnonzero(xs > self.f_scaled)
+        learn_idx = (
+            above_idx if self.yf_scaled == self.f_scaled else np.flatnonzero(xs > self.yf_scaled)
+        )
         yb, ym = self.y_arg[r, :m], self.y_val[r, :m]
         ids, pops, sc = self.ids[r], self.pops[r], self.scale
         above = tuple(
             Above(int(ids[i]), float(xs[i] * sc), self.unweigh(pops[i]), int(yb[i]), float(ym[i]))
-            for i in above_idx
+            for i in learn_idx
         )
         detected = above_idx.size > 0
         onset = detected and not self.detected[r]

@@ -24,6 +24,7 @@ out of `ModelConfig.to_dict`, so the paper's config, its hashes and every output
 metadata stay exactly what they were)::
 
     y_residual = "signed"         # Y admission u test with Eq. (1)'s signed sum
+    y_f = 1.0                     # learning threshold of Y_(n+1) (default: F)
     normal_repertoire = "yn.parquet"  # Y_N file (relative: to the TOML's folder)
     normal_f = 0.8                # learning threshold of Y_N (default: F)
     normal_max = 256              # size bound of Y_N per channel
@@ -86,6 +87,7 @@ _VARIANT_OFF: dict[str, Any] = {
     "comm_range_m": 3.0,
     "k_nearest": 9,
     "y_residual": Residual.absolute.value,
+    "y_f": None,
     "normal_repertoire": "",
     "normal_f": None,
     "normal_max": 256,
@@ -237,6 +239,11 @@ class ModelConfig:
         y_residual: "absolute" (default) or "signed" residuals in the u test of the Y
             admission only (`Residual`; a labelled variant: docs/decisions.md,
             "Signed Y admission").
+        y_f: the learning threshold of Y_(n+1): in training runs, populations above it
+            are the candidates (the paper's rule: above F, its detection threshold; None,
+            the default, = F). A labelled variant, so a profile that detects at a low F
+            need not learn every population that crosses it (docs/decisions.md,
+            "Y learning threshold").
         v_max: maximum linear speed (m/s), normalises v.
         axle_m: wheel separation a (m); ω_max = 2·v_max/a.
         dp_max: ΔP_max (fraction of P_max per s), normalises ΔP.
@@ -272,6 +279,7 @@ class ModelConfig:
     matching: str = Matching.joint.value
     similarity_reduce: str = Reduce.mean.value
     y_residual: str = Residual.absolute.value
+    y_f: float | None = None
     v_max: float = 0.22
     axle_m: float = 0.16
     dp_max: float = 1.0 / 300.0
@@ -302,6 +310,9 @@ class ModelConfig:
         object.__setattr__(self, "similarity_reduce", reduce)
         resid = parse(Residual, self.y_residual, "y_residual").value
         object.__setattr__(self, "y_residual", resid)
+        if self.y_f is not None:
+            _check_pos("y_f", self.y_f, strict=False)
+            object.__setattr__(self, "y_f", float(self.y_f))
         for name in ("v_max", "axle_m", "dp_max", "r_max", "k2_reference"):
             _check_pos(name, getattr(self, name))
         _check_int("min_moving_others", self.min_moving_others, 1)

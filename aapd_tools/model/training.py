@@ -154,9 +154,8 @@ def normal_candidates(
     n = 0
     for run, table, cfg in runs:
         first = first or cfg
-        learn = dataclasses.replace(
-            cfg, F=cfg.F if cfg.normal_f is None else cfg.normal_f, normal_repertoire=""
-        )
+        f = cfg.F if cfg.normal_f is None else cfg.normal_f  # Y_N learns above normal_f
+        learn = dataclasses.replace(cfg, F=f, y_f=None, normal_repertoire="")
         res = run_detection(table, learn, None, channels, run)
         for ch, d in res.plan.dims.items():
             if dims.setdefault(ch, d) != d:
