@@ -12,8 +12,11 @@ hardware equations, swarm-relative where the command is unknown
   robot's weaker wheel to the median of the others' mean wheel speeds; Eq. (4)'s
   v(d) ∝ 1/(1 + e^{−5(2d − 1)}) inverted at q·v(1): d_est = (1 + logit(q·f(1))/5)/2;
 - sensor: γ of a robot lies in (r_i, r_j] (docs/design.md §7) and Eq. (6) gives
-  r_i = r_max·√d_S, so d_est = (min γ / r_max)² over the window's samples with
-  γ < r_max (no asymmetric contact in the window: 1).
+  r_i = r_max·√d_S, so d_est = (γ_5 / r_max)² with γ_5 the 5th percentile
+  (`SENSOR_PERCENTILE`) of the window's samples with γ < r_max (no asymmetric contact
+  in the window: 1). A low percentile, not the minimum: r_i carries 5 % noise per
+  sample, and the smallest γ of a window is where that noise dipped furthest, about 0.1
+  of coefficient low and in ranks noisier (docs/decisions.md, "Severity estimate").
 
 `spearman_at_onsets` is the figure the estimate is judged by: Spearman's ρ between
 ``d_est`` and ``d_true`` over true-positive onsets (d_true ≤ d0).
@@ -30,9 +33,11 @@ import pandas as pd
 from aapd_tools.model.config import ModelConfig
 from aapd_tools.vocab import Channel
 
-__all__ = ["motor_d_est", "sensor_d_est", "severity_of", "spearman_at_onsets"]
+__all__ = ["SENSOR_PERCENTILE", "motor_d_est", "sensor_d_est", "severity_of", "spearman_at_onsets"]
 
 _F1 = 1.0 / (1.0 + math.exp(-5.0))  # Eq. (4)'s wheel-speed factor at d = 1
+#: The percentile of a window's γ (below r_max) that estimates r_i (module docstring).
+SENSOR_PERCENTILE = 5.0
 
 
 def _inverse_speed(q: float) -> float:
@@ -71,7 +76,8 @@ def sensor_d_est(gamma: np.ndarray, config: ModelConfig) -> float:
     g = gamma[np.isfinite(gamma) & (gamma < config.r_max - 1e-9)]
     if g.size == 0:
         return 1.0
-    return float(min((g.min() / config.r_max) ** 2, 1.0))
+    low = float(np.percentile(g, SENSOR_PERCENTILE))
+    return float(min((low / config.r_max) ** 2, 1.0))
 
 
 def severity_of(
