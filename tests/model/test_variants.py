@@ -133,6 +133,46 @@ def test_signed_y_admission_builds_a_smaller_y():
     assert 1 <= n_sig < n_abs
 
 
+# -- Y learning threshold -------------------------------------------------------------
+def test_y_f_is_off_by_default_and_validated():
+    assert "y_f" not in ModelConfig().to_dict()
+    cfg = ModelConfig.from_dict({"F": 0.0, "y_f": 1})
+    assert cfg.y_f == 1.0 and ModelConfig.from_dict(cfg.to_dict()) == cfg
+    assert cfg.config_hash() != ModelConfig.from_dict({"F": 0.0}).config_hash()
+    for bad in (-0.5, "1", float("nan")):
+        with pytest.raises(ConfigError, match="y_f"):
+            ModelConfig.from_dict({"y_f": bad})
+
+
+@pytest.mark.parametrize("stride", [None, 60])
+def test_y_f_moves_the_candidates_and_not_the_detections(stride):
+    """Detection at F, candidates (Y's learning) above y_f: the same detections as the
+    run at F and the same candidates as the run at F = y_f, with or without a stride."""
+    table = synthetic_table(seed=5, seconds=400, faulty=2, fault_at_s=120.0)
+    ch = {"stride": stride} if stride else {}
+    low = {"F": 0.0, "motor": ch, "sensor": ch}
+    at_f = run_detection(table, ModelConfig.from_dict(low))
+    at_yf = run_detection(table, ModelConfig.from_dict({**low, "F": 1.0}))
+    both = run_detection(table, ModelConfig.from_dict({**low, "y_f": 1.0}))
+    assert both.timeline["detected"].equals(at_f.timeline["detected"])
+    assert [(c.robot, c.channel, c.population_id, c.x) for c in both.candidates] == [
+        (c.robot, c.channel, c.population_id, c.x) for c in at_yf.candidates
+    ]
+    assert both.candidates and all(c.x > 1.0 for c in both.candidates)
+    assert any(c.x <= 1.0 for c in at_f.candidates)  # what y_f keeps out of Y
+
+
+def test_y_f_leaves_the_normal_repertoires_learning_alone():
+    from aapd_tools.model.training import normal_candidates
+
+    table = synthetic_table(seed=5, seconds=300, faulty=None)
+    weak = {"k2": 0.05, "k3": 0.0}  # healthy populations that live
+    base = {"F": 1.0, "normal_f": 0.0, "motor": weak, "sensor": weak}
+    got = [normal_candidates([("r", table, ModelConfig.from_dict(c))])[0]
+           for c in (base, {**base, "y_f": 5.0})]  # fmt: skip
+    assert got[0] and [c.x for c in got[0]] == [c.x for c in got[1]]
+
+
 # -- severity ---------------------------------------------------------------------------
 def _speed(d):
     return 1.0 / (1.0 + math.exp(-5.0 * (2.0 * d - 1.0))) / _F1
@@ -157,6 +197,12 @@ def test_sensor_d_est_from_gamma():
     assert sensor_d_est(g, cfg) == 1.0
     g[40] = cfg.r_max * math.sqrt(0.6) * 1.01
     assert sensor_d_est(g, cfg) == pytest.approx(0.6, abs=0.02)
+    # contacts just beyond r_i = r_max·√0.6; one where the noise dipped 20 % does not set it
+    rng = np.random.default_rng(2)
+    g[:100] = cfg.r_max * math.sqrt(0.6) * (1.0 + 0.02 * rng.random(100))
+    g[100] = cfg.r_max * math.sqrt(0.6) * 0.8
+    assert sensor_d_est(g, cfg) == pytest.approx(0.6, abs=0.02)
+    assert (g[:101].min() / cfg.r_max) ** 2 < 0.4  # what the minimum would say
 
 
 def test_d_est_is_in_the_detections_table_only_when_detected():
