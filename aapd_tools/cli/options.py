@@ -14,7 +14,14 @@ from typing import Annotated
 
 import typer
 
-from aapd_tools.vocab import ChannelSelection, DetectorName, ExecutorKind, Profile
+from aapd_tools.vocab import (
+    ChannelSelection,
+    DetectorName,
+    ExecutorKind,
+    Objective,
+    Profile,
+    choices,
+)
 
 __all__ = [
     "Bags",
@@ -26,7 +33,9 @@ __all__ = [
     "GoldenIn",
     "GoldenOut",
     "GoldenTolerance",
+    "HeldOutSeed",
     "Json",
+    "MinPsiT",
     "ModelFile",
     "OutDir",
     "OutFile",
@@ -35,8 +44,13 @@ __all__ = [
     "Recordings",
     "Scheduler",
     "Settings",
+    "StartConfig",
+    "Sudden",
     "TopicMapOption",
     "Train",
+    "TrainSeed",
+    "TuneChannel",
+    "TuneObjective",
     "Workers",
 ]
 
@@ -238,4 +252,62 @@ Settings = Annotated[
         help="Set a detector parameter before it is fitted, e.g. --set n_estimators=50 "
         "(repeat for more; lists as 0.9,0.99).",
     ),
+]
+
+# -- aapd tune ------------------------------------------------------------------------
+#: ``--objective``: what the tune maximises.
+TuneObjective = Annotated[
+    Objective,
+    typer.Option(
+        "--objective",
+        metavar="|".join(choices(Objective)),
+        help="delta: median δ_TP s.t. pooled Ψ_F ≤ 0.01 and median Ψ_T ≥ 0.8 (--min-psi-t); "
+        "fbeta: pooled F_β s.t. Ψ_F ≤ 0.01; latency: median latency s.t. Ψ_F ≤ 0.01.",
+    ),
+]
+
+#: ``--min-psi-t``: the delta objective's floor.
+MinPsiT = Annotated[
+    float, typer.Option("--min-psi-t", metavar="X", help="delta's floor on median Ψ_T.")
+]
+
+#: ``--from``: a config to start the search at.
+StartConfig = Annotated[
+    Path | None,
+    typer.Option(
+        "--from",
+        metavar="CONFIG.toml",
+        help="Start point (trial 1), e.g. a profile to refine: its searched values "
+        "(on the tune's grid) start the search, its other settings stay in every trial.",
+    ),
+]
+
+#: ``--channel`` of a tune: the channels its trials score.
+TuneChannel = Annotated[
+    ChannelSelection,
+    typer.Option(
+        "--channel",
+        metavar="motor|sensor|both",
+        help="Channels the trials score: both (every knob), or one (its own knobs; "
+        "the rest held at --from's values, else the paper's).",
+    ),
+]
+
+#: ``--sudden``: the sudden-drop constraint's K.
+Sudden = Annotated[
+    int,
+    typer.Option(
+        "--sudden",
+        metavar="K",
+        help="Also score a sudden drop of K robots to 2/3 (Fig. 11) on the training "
+        "seed: its pooled Ψ_F must stay ≤ 0.02 (0: off).",
+    ),
+]
+
+#: ``--train-seed`` / ``--held-out-seed``: a tune's two seed sets.
+TrainSeed = Annotated[
+    int, typer.Option("--train-seed", metavar="S", help="Training seed of the trials.")
+]
+HeldOutSeed = Annotated[
+    int, typer.Option("--held-out-seed", metavar="S", help="Held-out seed of the winner.")
 ]

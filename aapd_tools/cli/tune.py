@@ -19,8 +19,20 @@ from aapd_tools.cli.common import (
     print_warnings,
 )
 from aapd_tools.cli.manpage import AapdCommand
-from aapd_tools.cli.options import ExecutorOpt, Json, Scheduler, Workers
-from aapd_tools.vocab import Objective, choices
+from aapd_tools.cli.options import (
+    ExecutorOpt,
+    HeldOutSeed,
+    Json,
+    MinPsiT,
+    Scheduler,
+    StartConfig,
+    Sudden,
+    TrainSeed,
+    TuneChannel,
+    TuneObjective,
+    Workers,
+)
+from aapd_tools.vocab import ChannelSelection, Objective
 
 __all__ = ["register"]
 
@@ -39,19 +51,11 @@ def tune_command(
     trials: Annotated[
         int, typer.Option("--trials", metavar="N", help="Total trials (a rerun resumes).")
     ] = 20,
-    objective: Annotated[
-        Objective,
-        typer.Option(
-            "--objective",
-            metavar="|".join(choices(Objective)),
-            help="delta: median δ_TP s.t. pooled Ψ_F ≤ 0.01 and median Ψ_T ≥ 0.8 "
-            "(--min-psi-t); fbeta: "
-            "pooled F_β s.t. Ψ_F ≤ 0.01; latency: median latency s.t. Ψ_F ≤ 0.01.",
-        ),
-    ] = Objective.delta,
-    min_psi_t: Annotated[
-        float, typer.Option("--min-psi-t", metavar="X", help="delta's floor on median Ψ_T.")
-    ] = 0.8,
+    objective: TuneObjective = Objective.delta,
+    min_psi_t: MinPsiT = 0.8,
+    start: StartConfig = None,
+    channel: TuneChannel = ChannelSelection.both,
+    sudden: Sudden = 0,
     quick: Annotated[
         bool, typer.Option("--quick", help="4 training / 8 held-out replicates per channel.")
     ] = False,
@@ -59,12 +63,8 @@ def tune_command(
     executor: ExecutorOpt = None,
     scheduler: Scheduler = None,
     seed: Annotated[int, typer.Option("--seed", metavar="S", help="TPE sampler seed.")] = 0,
-    train_seed: Annotated[
-        int, typer.Option("--train-seed", metavar="S", help="Training seed of the trials.")
-    ] = 1000,
-    held_out_seed: Annotated[
-        int, typer.Option("--held-out-seed", metavar="S", help="Held-out seed of the winner.")
-    ] = 9000,
+    train_seed: TrainSeed = 1000,
+    held_out_seed: HeldOutSeed = 9000,
     json_out: Json = False,
 ) -> None:
     """Tune the AAPD parameters (the paper's granularity) on training seeds; write
@@ -75,14 +75,15 @@ def tune_command(
     folder of other things is refused). The winner is scored once on the held-out seed.
     """
     from aapd_tools.execute import make_executor
-    from aapd_tools.tune.run import check_tune, tune
+    from aapd_tools.tune.run import check_tune, read_start, tune
 
     if workers is not None and workers < 1:
         raise fail(f"--workers must be ≥ 1, got {workers}")
     # every refusal before any work (the executor not started yet)
     check_tune(out, trials=trials, objective=objective.value, quick=quick,
                train_seed=train_seed, held_out_seed=held_out_seed, make=False,
-               min_psi_t=min_psi_t)  # fmt: skip
+               min_psi_t=min_psi_t, sudden=sudden)  # fmt: skip
+    begin, fixed, origin = (None, None, "") if start is None else read_start(start)
 
     def tick(number: int, value: float, feasible: bool) -> None:
         err_console.print(f"trial {number}: {value:.3f}{' feasible' if feasible else ''}")
@@ -94,7 +95,9 @@ def tune_command(
         summary = tune(out, trials=trials, objective=objective.value, quick=quick,
                        executor=ex, seed=seed, train_seed=train_seed,
                        held_out_seed=held_out_seed, advance=None if json_out else tick,
-                       command=cmd, log=log, min_psi_t=min_psi_t)  # fmt: skip
+                       command=cmd, log=log, min_psi_t=min_psi_t, start=begin, fixed=fixed,
+                       channels=tuple(map(str, channel.channels)), origin=origin,
+                       sudden=sudden)  # fmt: skip
     finally:
         ex.close()
     print_warnings(log)

@@ -27,12 +27,20 @@ from typing import Any
 from aapd_tools.atomic import atomic_file, check_writable, os_error_text
 from aapd_tools.errors import OutputError
 from aapd_tools.execute import Executor, make_executor
+from aapd_tools.model.config import ModelConfig
 from aapd_tools.tune.search import PSI_T_FLOOR, best_trial, check_study, evaluate, run_study
-from aapd_tools.tune.space import KNOBS, config_from, config_toml, paper_params
+from aapd_tools.tune.space import (
+    KNOBS,
+    config_from,
+    config_toml,
+    paper_params,
+    searched,
+    start_of,
+)
 from aapd_tools.tune.trial import CHANNELS, HELD_OUT_SEED, TRAIN_SEED, SeedSet
 from aapd_tools.warnlog import WarningLog
 
-__all__ = ["QUICK", "TUNE_FILES", "check_out_dir", "check_tune", "tune"]
+__all__ = ["QUICK", "TUNE_FILES", "check_out_dir", "check_tune", "read_start", "tune"]
 
 #: Replicates per channel (training, held-out): quick set and full set.
 QUICK = (4, 8)
@@ -72,11 +80,29 @@ def check_out_dir(out: Path, *, make: bool = True) -> Path:
     return out
 
 
+def read_start(path: Path) -> tuple[dict[str, float], dict[str, Any], str]:
+    """``aapd tune --from``: (knob values, fixed settings, origin) of a config TOML.
+
+    The origin is the path and the file's leading comment lines (a tuned.toml's
+    provenance), for the new tuned.toml's header.
+
+    Raises:
+        ConfigError: an unreadable or invalid config, or a knob off the tune's grid.
+    """
+    params, fixed = start_of(ModelConfig.from_toml(path), str(path))
+    lines = [f"{path}:"]
+    for line in Path(path).read_text(encoding="utf-8").splitlines():
+        if not line.startswith("#"):
+            break
+        lines.append(line.lstrip("#").strip())
+    return params, fixed, "\n".join(lines)
+
+
 def check_tune(
     out: Path, *, trials: int, objective: str, quick: bool = False,
     train_seed: int = TRAIN_SEED, held_out_seed: int = HELD_OUT_SEED,
     replicates: tuple[int, int] | None = None, duration_s: float = 900.0, make: bool = True,
-    min_psi_t: float = PSI_T_FLOOR,
+    min_psi_t: float = PSI_T_FLOOR, sudden: int = 0,
 ) -> tuple[Path, SeedSet, SeedSet]:  # fmt: skip
     """Everything a tune is refused for, before any work: the settings
     (`aapd_tools.tune.search.check_study`), then the folder (`check_out_dir`; made with
@@ -89,7 +115,7 @@ def check_tune(
     train = SeedSet("train", train_seed, n_train, duration_s)
     held = SeedSet("held-out", held_out_seed, n_held, duration_s)
     check_study(trials=trials, train=train, held_out=held, objective=objective,
-                min_psi_t=min_psi_t)  # fmt: skip
+                min_psi_t=min_psi_t, sudden=sudden)  # fmt: skip
     return check_out_dir(out, make=make), train, held
 
 
@@ -110,8 +136,21 @@ def tune(
     command: str = "aapd tune",
     log: WarningLog | None = None,
     min_psi_t: float = PSI_T_FLOOR,
+    start: dict[str, float] | None = None,
+    fixed: dict[str, Any] | None = None,
+    channels: tuple[str, ...] = CHANNELS,
+    origin: str = "",
+    sudden: int = 0,
 ) -> dict[str, Any]:
     """Run the tune (module docstring); returns the summary written to ``tune.json``.
+
+    ``start``, ``fixed``: knob values to enqueue as trial 1 and settings every trial
+    keeps (`aapd_tools.tune.space.start_of` of ``aapd tune --from``'s config);
+    ``channels``: the channels the trials score (`aapd_tools.tune.search.run_study`); the
+    winner and the paper are scored on both on the held-out seeds. ``origin``: where the
+    start point came from (``--from``'s path and its header, e.g. the tune that wrote
+    it), carried into tuned.toml's header so a chain of tunes keeps its provenance.
+    ``sudden``: K of the sudden-drop constraint (`aapd_tools.tune.search`; 0 = off).
 
     ``executor``: where the trials' jobs run (not closed here); default one from
     ``workers``. ``log`` collects the warnings (a new one when None).
@@ -119,7 +158,7 @@ def tune(
     out, train, held = check_tune(out, trials=trials, objective=objective, quick=quick,
                                   train_seed=train_seed, held_out_seed=held_out_seed,
                                   replicates=replicates, duration_s=duration_s,
-                                  min_psi_t=min_psi_t)  # fmt: skip
+                                  min_psi_t=min_psi_t, sudden=sudden)  # fmt: skip
     log = log if log is not None else WarningLog()
     own = executor is None
     ex = executor or make_executor(workers)
@@ -127,12 +166,15 @@ def tune(
         with log.capture():
             study = run_study(out=out, trials=trials, train=train, held_out=held,
                               executor=ex, objective=objective, seed=seed,
-                              advance=advance, min_psi_t=min_psi_t)  # fmt: skip
+                              advance=advance, min_psi_t=min_psi_t,
+                              start=start, fixed=fixed, channels=channels,
+                              sudden=sudden)  # fmt: skip
             best = best_trial(study)
-            params = {k.name: float(best.params[k.name]) for k in KNOBS}
+            won = {k.name: float(best.params[k.name]) for k in searched(channels)}
+            params = {**paper_params(), **(start or {}), **won}
             paper = paper_params()
-            held_best = evaluate(params, held, out, ex)
-            held_paper = evaluate(paper, held, out, ex)
+            held_best = evaluate(params, held, out, ex, fixed, sudden)
+            held_paper = evaluate(paper, held, out, ex, sudden=sudden)
     finally:
         if own:
             ex.close()
@@ -145,7 +187,12 @@ def tune(
         "command": command,
         "objective": objective,
         "min_psi_t": min_psi_t,
+        "sudden": sudden,
         "sampler_seed": seed,
+        "start_params": start,
+        "channels": list(channels),
+        "searched": [k.name for k in searched(channels)],
+        "fixed": fixed or {},
         "train": {"seed": train.seed, "replicates": train.replicates},
         "held_out": {"seed": held.seed, "replicates": held.replicates},
         "trials": len(study.trials),
@@ -156,18 +203,22 @@ def tune(
         "train_scores": {"best": best.user_attrs.get("scores"),
                          "paper": paper_trial.user_attrs.get("scores") if paper_trial else None},
         "held_out_scores": {"best": held_best, "paper": held_paper},
-        "config": config_from(params).to_dict(),
+        "config": config_from(params, fixed).to_dict(),
         "warnings": log.lines,
     }  # fmt: skip
     header = "\n".join([
         f"aapd tune: trial {best.number} of {len(study.trials)}, objective {objective}"
-        + (f" (median Ψ_T ≥ {min_psi_t:g})" if objective == "delta" else ""),
+        + (f" (median Ψ_T ≥ {min_psi_t:g})" if objective == "delta" else "")
+        + ("" if len(channels) > 1 else f", {channels[0]} knobs only (the rest held)")
+        + (f", sudden-drop Ψ_F ≤ 0.02 at K = {sudden}" if sudden else ""),
         f"training seed {train.seed} (replicates 0-{train.replicates - 1} per channel), "
         f"held-out seed {held.seed} (0-{held.replicates - 1})",
         f"command: {command}",
+        *([f"from {origin.splitlines()[0]}"] + [f"  {h}" for h in origin.splitlines()[1:]]
+          if origin else []),
     ])  # fmt: skip
     with atomic_file(out / "tuned.toml", force=True) as tmp:
-        Path(tmp).write_text(config_toml(params, header), encoding="utf-8")
+        Path(tmp).write_text(config_toml(params, header, fixed), encoding="utf-8")
     _report(out, study, summary)
     with atomic_file(out / "tune.json", force=True) as tmp:
         Path(tmp).write_text(json.dumps(summary, indent=2, default=_nan), encoding="utf-8")
@@ -187,10 +238,14 @@ def _fmt(x: Any, nd: int = 2) -> str:
 def _score_rows(scores: dict[str, Any] | None) -> list[str]:
     out = []
     for ch in CHANNELS:
+        if scores and ch not in scores:
+            continue  # a one-channel tune's trials score that channel only
         s = (scores or {}).get(ch, {})
         out.append(f"{ch} Ψ_T {_fmt(s.get('psi_t'))}, Ψ_F {_fmt(s.get('psi_f'), 3)}, "
                    f"δ_TP {_fmt(s.get('delta_tp'))}, F1 {_fmt(s.get('fbeta'))}, "
-                   f"latency {_fmt(s.get('latency_s'), 0)} s")  # fmt: skip
+                   f"latency {_fmt(s.get('latency_s'), 0)} s"
+                   + (f", sudden-drop Ψ_F {_fmt(s['psi_f_sudden'], 3)}"
+                      if "psi_f_sudden" in s else ""))  # fmt: skip
     return out
 
 
@@ -198,7 +253,7 @@ def _report(out: Path, study: Any, summary: dict[str, Any]) -> None:
     import optuna
 
     done = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
-    names = [k.name for k in KNOBS]
+    names = summary["searched"]
     with atomic_file(out / "trials.csv", force=True) as tmp:
         lines = [",".join(["trial", "value", "feasible", *names])]
         for t in done:
@@ -217,9 +272,12 @@ def _report(out: Path, study: Any, summary: dict[str, Any]) -> None:
           f"({'feasible' if s['best_feasible'] else 'no trial met every constraint'}).", "",
           "## Best parameters beside the paper's", "",
           "| knob | paper | best |", "|---|---|---|"]  # fmt: skip
-    md += [f"| {n} | {s['paper_params'][n]:g} | {s['best_params'][n]:g} |" for n in names]
+    md += [f"| {k.name} | {s['paper_params'][k.name]:g} | {s['best_params'][k.name]:g}"
+           f"{'' if k.name in names else ' (held)'} |" for k in KNOBS]  # fmt: skip
     md += ["", "## Scores: train vs held-out", ""]
-    for label, sc in (("paper, train", s["train_scores"]["paper"]),
+    whole = len(names) == len(KNOBS) and not s["fixed"]  # trial 0 is then the paper itself
+    first = "paper" if whole else "trial 0 (the paper's values of the searched knobs)"
+    for label, sc in ((f"{first}, train", s["train_scores"]["paper"]),
                       ("best, train", s["train_scores"]["best"]),
                       ("paper, held-out", s["held_out_scores"]["paper"]),
                       ("best, held-out", s["held_out_scores"]["best"])):  # fmt: skip

@@ -6,7 +6,12 @@
   fresh seeded sampler over the kept history, so it is not bit-identical to an
   uninterrupted one).
 - Trial 0 is the paper's parameters (enqueued), so the best is never worse than the
-  paper on the training seeds.
+  paper on the training seeds. With a start point (``aapd tune --from CONFIG``, e.g. a
+  profile to refine) trial 1 is that config, so the best is never worse than it either,
+  and TPE's good set holds it from the start; the config's settings no knob sets
+  (``fixed``, `aapd_tools.tune.space.start_of`) are kept in every trial (the paper's
+  trial 0 too). A tune of one channel enqueues the paper's and the start point's values
+  of that channel's knobs.
 - Objectives (`OBJECTIVES`), each per channel and summed over motor and sensor:
   ``delta`` (default) maximises median δ_TP subject to pooled Ψ_F ≤ 0.01 and median
   Ψ_T ≥ 0.8 (``min_psi_t``, `aapd tune --min-psi-t`); ``fbeta`` pooled F_β subject to
@@ -15,6 +20,17 @@
   so TPE still learns from infeasible trials;
   a trial is *feasible* when every constraint holds on every channel and the best
   trial is the best feasible one (the best penalised one when none is feasible).
+- ``sudden`` K > 0 (``aapd tune --sudden K``): every trial also runs half as many
+  replicates (at least one) of the `sudden` scenario on the training seed, K robots
+  dropping to 2/3 at 5 min (Fig. 11), and their pooled Ψ_F is one more constraint,
+  ≤ 0.02 (the bars' "Ψ_F ≤ 0.02 everywhere"; penalty 100 per unit over): an objective
+  that sees one degrading robot among healthy ones rewards a sensitivity that floods
+  the healthy half of a swarm with false alarms when several drop at once.
+- A tune of one channel (``aapd tune --channel motor``) searches that channel's own knobs
+  (`aapd_tools.tune.space.searched`) and scores that channel only; the other knobs are
+  held at the start point (the paper's without one). The two channels' Eq. (2) share
+  only u and F, so a summed objective over both makes each channel's trials pay for the
+  other's noise; one channel at a time halves a trial's work too.
 - Only the training `SeedSet` is read by trials; the winner and the paper's parameters
   are then scored once on the held-out one (`evaluate`).
 """
@@ -29,7 +45,7 @@ from typing import Any
 from aapd_tools.errors import ConfigError
 from aapd_tools.execute import Executor
 from aapd_tools.model.config import ModelConfig
-from aapd_tools.tune.space import KNOBS, config_from, paper_params
+from aapd_tools.tune.space import KNOBS, config_from, paper_params, searched
 from aapd_tools.tune.trial import CHANNELS, SeedSet, TrialJob, run_job, score_results
 from aapd_tools.vocab import Objective, choices
 
@@ -38,6 +54,7 @@ __all__ = ["OBJECTIVES", "check_study", "evaluate", "objective_value", "run_stud
 OBJECTIVES = choices(Objective)
 PSI_F_BUDGET = 0.01
 PSI_T_FLOOR = 0.8
+SUDDEN_BUDGET = 0.02  # pooled Ψ_F after a sudden drop (--sudden K)
 STUDY = "aapd-tune"
 
 
@@ -55,6 +72,10 @@ def objective_value(
         psi_t = s["psi_t"] if math.isfinite(s["psi_t"]) else 0.0
         pen = 100.0 * max(0.0, psi_f - PSI_F_BUDGET)
         feasible &= psi_f <= PSI_F_BUDGET
+        if "psi_f_sudden" in s:
+            drop = s["psi_f_sudden"] if math.isfinite(s["psi_f_sudden"]) else 0.0
+            pen += 100.0 * max(0.0, drop - SUDDEN_BUDGET)
+            feasible &= drop <= SUDDEN_BUDGET
         if objective == "delta":
             pen += 2.0 * max(0.0, min_psi_t - psi_t)
             feasible &= psi_t >= min_psi_t
@@ -68,19 +89,30 @@ def objective_value(
     return value, bool(feasible)
 
 
-def _jobs(config: ModelConfig, seeds: SeedSet, folder: Path) -> list[TrialJob]:
-    return [
-        TrialJob(config, ch, seeds, k, str(folder))
-        for ch in CHANNELS
-        for k in range(seeds.replicates)
-    ]
+def sudden_replicates(seeds: SeedSet) -> int:
+    """Replicates of the sudden-drop constraint per channel: half the seed set's, ≥ 1."""
+    return max(1, seeds.replicates // 2)
+
+
+def _jobs(
+    config: ModelConfig, seeds: SeedSet, folder: Path, channels: tuple[str, ...],
+    sudden: int = 0,
+) -> list[TrialJob]:  # fmt: skip
+    jobs = [TrialJob(config, ch, seeds, k, str(folder))
+            for ch in channels for k in range(seeds.replicates)]  # fmt: skip
+    if sudden:
+        jobs += [TrialJob(config, ch, seeds, k, str(folder), sudden)
+                 for ch in channels for k in range(sudden_replicates(seeds))]  # fmt: skip
+    return jobs
 
 
 def scores_of(
-    config: ModelConfig, seeds: SeedSet, folder: Path, executor: Executor
-) -> dict[str, dict[str, float]]:
-    """Per-channel scores of ``config`` on a seed set (jobs on the executor)."""
-    jobs = _jobs(config, seeds, folder)
+    config: ModelConfig, seeds: SeedSet, folder: Path, executor: Executor,
+    channels: tuple[str, ...] = CHANNELS, sudden: int = 0,
+) -> dict[str, dict[str, float]]:  # fmt: skip
+    """Per-channel scores of ``config`` on a seed set (jobs on the executor); with
+    ``sudden`` K > 0 also ``psi_f_sudden``."""
+    jobs = _jobs(config, seeds, folder, channels, sudden)
     results: list[dict[str, Any]] = [{}] * len(jobs)
     for i, res in executor.map_unordered(run_job, jobs):
         results[i] = res
@@ -89,9 +121,16 @@ def scores_of(
 
 def check_study(
     *, trials: int, train: SeedSet, held_out: SeedSet, objective: str,
-    min_psi_t: float = PSI_T_FLOOR,
+    min_psi_t: float = PSI_T_FLOOR, sudden: int = 0,
 ) -> None:  # fmt: skip
     """Refuse a study that cannot run, before any work (`run_study`'s Raises)."""
+    from aapd_tools.sim import get_scenario
+
+    robots = get_scenario("sudden").robots
+    if isinstance(sudden, bool) or not isinstance(sudden, int) or not 0 <= sudden < robots:
+        msg = (f"--sudden must be 0 (off) to {robots - 1} (robots that drop among the "
+               f"{robots}), got {sudden}")  # fmt: skip
+        raise ConfigError(msg)
     if not 0.0 <= min_psi_t <= 1.0:
         msg = f"--min-psi-t must be in [0, 1], got {min_psi_t}"
         raise ConfigError(msg)
@@ -120,8 +159,18 @@ def run_study(
     seed: int = 0,
     advance: Callable[[int, float, bool], None] | None = None,
     min_psi_t: float = PSI_T_FLOOR,
+    start: dict[str, float] | None = None,
+    fixed: dict[str, Any] | None = None,
+    channels: tuple[str, ...] = CHANNELS,
+    sudden: int = 0,
 ):
     """Run (or resume) the study to ``trials`` finished trials; returns the Optuna study.
+
+    ``start``: knob values enqueued as trial 1 of a new study; ``fixed``: settings kept
+    in every trial (`aapd_tools.tune.space.start_of`). Both are part of the journal's
+    setup, so a resume with another start is refused. ``channels``: the channels scored
+    (one: its own knobs searched, the rest held at ``start``, else the paper's);
+    ``sudden``: the sudden-drop constraint's K (0 = off).
 
     Raises:
         ConfigError: an unknown objective, trials < 1, a Ψ_T floor outside [0, 1], or a
@@ -132,7 +181,7 @@ def run_study(
     from optuna.storages.journal import JournalFileBackend
 
     check_study(trials=trials, train=train, held_out=held_out, objective=objective,
-                min_psi_t=min_psi_t)  # fmt: skip
+                min_psi_t=min_psi_t, sudden=sudden)  # fmt: skip
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     out.mkdir(parents=True, exist_ok=True)
     storage = JournalStorage(JournalFileBackend(str(out / "journal.log")))
@@ -143,6 +192,18 @@ def run_study(
             "knobs": [k.name for k in KNOBS]}  # fmt: skip
     if objective == "delta" and min_psi_t != PSI_T_FLOOR:  # (older journals have no floor)
         meta["min_psi_t"] = min_psi_t
+    begin = None if start is None else {k.name: float(start[k.name]) for k in KNOBS}
+    if begin is not None:  # (journals without a start point have no key)
+        meta["start"] = begin
+    if fixed:
+        meta["fixed"] = fixed
+    if sudden:  # (journals without the constraint have no key)
+        meta["sudden"] = sudden
+    knobs = searched(channels)
+    if knobs != KNOBS:  # (journals of both channels have no key)
+        meta["channels"] = list(channels)
+        meta["knobs"] = [k.name for k in knobs]
+    held = {**paper_params(), **(begin or {})}
     old = study.user_attrs.get("setup")
     if old is not None and old != meta:
         msg = f"{out / 'journal.log'} holds a tune with other settings ({old}); use another --out"
@@ -150,12 +211,16 @@ def run_study(
     study.set_user_attr("setup", meta)
     done = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
     if not study.trials:
-        study.enqueue_trial(paper_params())
+        study.enqueue_trial({k.name: paper_params()[k.name] for k in knobs})
+        if begin is not None:
+            study.enqueue_trial({k.name: begin[k.name] for k in knobs})
     folder = out / "telemetry"
 
     def fn(trial: optuna.Trial) -> float:
-        params = {k.name: trial.suggest_float(k.name, k.low, k.high, step=k.step) for k in KNOBS}
-        scores = scores_of(config_from(params), train, folder, executor)
+        params = {**held, **{k.name: trial.suggest_float(k.name, k.low, k.high, step=k.step)
+                             for k in knobs}}  # fmt: skip
+        scores = scores_of(config_from(params, fixed), train, folder, executor, channels,
+                           sudden)  # fmt: skip
         value, feasible = objective_value(scores, objective, min_psi_t)
         trial.set_user_attr("scores", scores)
         trial.set_user_attr("feasible", feasible)
@@ -180,10 +245,13 @@ def best_trial(study):
 
 
 def evaluate(
-    params: dict[str, float], held_out: SeedSet, out: Path, executor: Executor
-) -> dict[str, dict[str, float]]:
-    """Scores of a parameter set on the held-out seeds (after the study only)."""
-    return scores_of(config_from(params), held_out, out / "telemetry", executor)
+    params: dict[str, float], held_out: SeedSet, out: Path, executor: Executor,
+    fixed: dict[str, Any] | None = None, sudden: int = 0,
+) -> dict[str, dict[str, float]]:  # fmt: skip
+    """Scores of a parameter set (with the ``fixed`` settings) on the held-out seeds
+    (after the study only; with ``sudden``, the sudden drops of the held-out seed too)."""
+    return scores_of(config_from(params, fixed), held_out, out / "telemetry", executor,
+                     sudden=sudden)  # fmt: skip
 
 
 __all__ += ["best_trial", "scores_of"]

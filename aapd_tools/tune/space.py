@@ -15,12 +15,14 @@ its winner on their edges (docs/decisions.md, "Tuned profile").
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 from typing import Any
 
+from aapd_tools.errors import ConfigError
 from aapd_tools.model.config import ModelConfig
 
-__all__ = ["KNOBS", "Knob", "config_from", "config_toml", "paper_params"]
+__all__ = ["KNOBS", "Knob", "config_from", "config_toml", "paper_params", "searched", "start_of"]
 
 
 @dataclass(frozen=True)
@@ -56,6 +58,15 @@ STRIDES = ("motor.stride", "sensor.stride")
 _W = ModelConfig().window_len
 
 
+def searched(channels: tuple[str, ...]) -> tuple[Knob, ...]:
+    """The knobs a tune of ``channels`` searches: every knob for both channels; for one,
+    that channel's own (its k2, k3, s, stride, motor weights), since the shared u and F
+    act on the other channel too (the other channel's and the shared knobs are held)."""
+    if len(set(channels)) > 1:
+        return KNOBS
+    return tuple(k for k in KNOBS if k.name.split(".")[0] in channels)
+
+
 def paper_params() -> dict[str, float]:
     """The knobs at the paper's values (Table 1; weights 1, stride |W|)."""
     cfg = ModelConfig()
@@ -74,13 +85,70 @@ def paper_params() -> dict[str, float]:
     return out
 
 
-def config_dict(params: dict[str, float]) -> dict[str, Any]:
+def _knob_paths() -> set[tuple[str, ...]]:
+    """The config paths the knobs set (the weights and strides as their config keys)."""
+    out = {tuple(k.name.split(".")) for k in KNOBS if k.name not in WEIGHTS + STRIDES}
+    return out | {("motor", "weights")} | {(n.split(".")[0], "stride") for n in STRIDES}
+
+
+def _diff(given: dict[str, Any], paper: dict[str, Any], skip: set, at: tuple = ()) -> dict:
+    out: dict[str, Any] = {}
+    for key, value in given.items():
+        here = (*at, key)
+        if here in skip:
+            continue
+        if isinstance(value, dict):
+            sub = _diff(value, paper.get(key) or {}, skip, here)
+            if sub:
+                out[key] = sub
+        elif paper.get(key) != value:
+            out[key] = value
+    return out
+
+
+def start_of(
+    config: ModelConfig, source: str = "the start config"
+) -> tuple[dict[str, float], dict[str, Any]]:
+    """``aapd tune --from``: (the knob values of ``config``, its settings no knob sets).
+
+    The knob values invert `config_from` (unset weights are 1, an unset stride |W|, as
+    in `paper_params`); the rest of ``config`` that differs from the paper's (e.g. k1,
+    ``y_f``) is the *fixed* part, a nested config dict every trial keeps, so
+    ``config_from(*start_of(c)) == c``.
+
+    Raises:
+        ConfigError: a knob's value outside its range or off its step, named in one line
+            with ``source``.
+    """
+    params: dict[str, float] = {}
+    for knob in KNOBS:
+        if knob.name in WEIGHTS:
+            w = config.motor.weights
+            value = w[WEIGHTS.index(knob.name)] if w else 1.0
+        elif knob.name in STRIDES:
+            value = float(config.period(knob.name.split(".")[0]))
+        else:
+            obj: Any = config
+            for part in knob.name.split("."):
+                obj = getattr(obj, part)
+            value = float(obj)
+        steps = (value - knob.low) / knob.step
+        if not knob.low - 1e-9 <= value <= knob.high + 1e-9 or abs(steps - round(steps)) > 1e-6:
+            msg = (f"{source}: {knob.name} = {value:g} is not on the tune's grid "
+                   f"({knob.low:g} to {knob.high:g} in steps of {knob.step:g})")  # fmt: skip
+            raise ConfigError(msg)
+        params[knob.name] = float(round(knob.low + round(steps) * knob.step, 6))
+    fixed = _diff(config.to_dict(), ModelConfig().to_dict(), _knob_paths())
+    return params, fixed
+
+
+def config_dict(params: dict[str, float], fixed: dict[str, Any] | None = None) -> dict[str, Any]:
     """The nested config dict (TOML layout) of a parameter set; unset knobs stay default.
 
-    The weights are written only when one differs from 1 (unset ones are 1), a stride
-    only when below |W|.
+    ``fixed``: settings no knob sets (`start_of`), kept as given. The weights are
+    written only when one differs from 1 (unset ones are 1), a stride only when below |W|.
     """
-    out: dict[str, Any] = {}
+    out: dict[str, Any] = _copy(fixed or {})
     weights = [float(params.get(name, 1.0)) for name in WEIGHTS]
     if any(w != 1.0 for w in weights):
         out.setdefault("motor", {})["weights"] = weights
@@ -97,14 +165,21 @@ def config_dict(params: dict[str, float]) -> dict[str, Any]:
     return out
 
 
-def config_from(params: dict[str, float]) -> ModelConfig:
-    """A `ModelConfig` from knob values (names of `KNOBS`)."""
-    return ModelConfig.from_dict(config_dict(params))
+def _copy(d: dict[str, Any]) -> dict[str, Any]:
+    return {k: _copy(v) if isinstance(v, dict) else v for k, v in d.items()}
 
 
-def config_toml(params: dict[str, float], header: str = "") -> str:
-    """A config TOML (`ModelConfig.from_toml` reads it) holding the given knob values."""
-    data = config_dict(params)
+def config_from(params: dict[str, float], fixed: dict[str, Any] | None = None) -> ModelConfig:
+    """A `ModelConfig` from knob values (names of `KNOBS`) and the ``fixed`` settings."""
+    return ModelConfig.from_dict(config_dict(params, fixed))
+
+
+def config_toml(
+    params: dict[str, float], header: str = "", fixed: dict[str, Any] | None = None
+) -> str:
+    """A config TOML (`ModelConfig.from_toml` reads it) holding the given knob values and
+    the ``fixed`` settings."""
+    data = config_dict(params, fixed)
     lines = [f"# {h}" if h else "#" for h in header.splitlines()] if header else []
     for key, value in data.items():
         if not isinstance(value, dict):
@@ -122,6 +197,10 @@ def config_toml(params: dict[str, float], header: str = "") -> str:
 
 
 def _val(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return json.dumps(v)  # a TOML basic string
     if isinstance(v, list):
         return "[" + ", ".join(_val(x) for x in v) + "]"
     if isinstance(v, float):

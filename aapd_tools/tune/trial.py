@@ -51,18 +51,25 @@ class SeedSet:
 
 @dataclass(frozen=True)
 class TrialJob:
-    """One replicate of one channel detected with one config (picklable)."""
+    """One replicate of one channel detected with one config (picklable).
+
+    ``sudden`` > 0: a replicate of the `sudden` scenario (Fig. 11: that many robots drop to
+    2/3 of their coefficients at 5 min, the rest static in (0.75, 1)) instead of the
+    single-degrading one; only its false-positive time is scored (`score_results`).
+    """
 
     config: ModelConfig
     channel: str
     seeds: SeedSet
     replicate: int
     folder: str  # where the replicate's telemetry is kept
+    sudden: int = 0
 
     @property
     def telemetry(self) -> Path:
         s = self.seeds
-        return Path(self.folder) / f"{s.name}-{s.seed}-{self.channel}-r{self.replicate}.parquet"
+        what = f"sudden{self.sudden}" if self.sudden else self.channel  # sudden: both channels
+        return Path(self.folder) / f"{s.name}-{s.seed}-{what}-r{self.replicate}.parquet"
 
 
 def _table(job: TrialJob):
@@ -71,8 +78,14 @@ def _table(job: TrialJob):
         return read_table(path)[0]
     from aapd_tools.sim import simulate  # the tuner drives the simulator, as reproduce does
 
-    ov = {"channel": job.channel, "healthy_range": (0.75, 1.0), "duration_s": job.seeds.duration_s}
-    res = simulate("single-degrading", seed=job.seeds.seed, replicates=1,
+    if job.sudden:
+        scenario = "sudden"
+        ov: dict[str, Any] = {"sudden_robots": job.sudden, "duration_s": job.seeds.duration_s}
+    else:
+        scenario = "single-degrading"
+        ov = {"channel": job.channel, "healthy_range": (0.75, 1.0),
+              "duration_s": job.seeds.duration_s}  # fmt: skip
+    res = simulate(scenario, seed=job.seeds.seed, replicates=1,
                    first_replicate=job.replicate, overrides=ov)[0]  # fmt: skip
     path.parent.mkdir(parents=True, exist_ok=True)
     write_table(res.telemetry, path, force=True)
@@ -102,6 +115,7 @@ def run_job(job: TrialJob) -> dict[str, Any]:
     return {
         "channel": job.channel,
         "replicate": job.replicate,
+        "sudden": job.sudden,
         "rows": out_rows,
         "delta_tp": [float(d) for d in tp["delta"]],
         "latency_s": _latency(tl, tp),
@@ -127,10 +141,14 @@ def _latency(tl, tp) -> list[float]:
 
 
 def score_results(results: list[dict[str, Any]]) -> dict[str, dict[str, float]]:
-    """Per channel: psi_t (median), psi_f (pooled), delta_tp (median), fbeta, latency_s."""
+    """Per channel: psi_t (median), psi_f (pooled), delta_tp (median), fbeta, latency_s of
+    the single-degrading results; with sudden-drop results also ``psi_f_sudden``, their
+    pooled Ψ_F."""
     out = {}
     for ch in CHANNELS:
-        res = [r for r in results if r["channel"] == ch]
+        res = [r for r in results if r["channel"] == ch and not r.get("sudden")]
+        drops = [row for r in results if r["channel"] == ch and r.get("sudden")
+                 for row in r["rows"]]  # fmt: skip
         if not res:
             continue
         rows = [row for r in res for row in r["rows"]]
@@ -150,4 +168,8 @@ def score_results(results: list[dict[str, Any]]) -> dict[str, dict[str, float]]:
             "latency_s": float(np.median(lat)) if lat else math.nan,
             "tp_onsets": float(len(deltas)),
         }
+        if drops:
+            dh = sum(row["time_healthy_s"] for row in drops)
+            dfp = sum(row["time_fp_s"] for row in drops)
+            out[ch]["psi_f_sudden"] = dfp / dh if dh else math.nan
     return out

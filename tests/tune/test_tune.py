@@ -168,3 +168,124 @@ def test_profiles_paper_is_the_default_and_tuned_is_a_committed_config():
     assert "aapd tune" in text and "held-out seed" in text  # provenance in its header
     with pytest.raises(ConfigError, match="profile"):
         profile_path("fast")
+
+
+def test_start_of_inverts_the_space_and_keeps_the_rest_fixed():
+    from aapd_tools.model.profiles import profile_config
+    from aapd_tools.tune.space import start_of
+
+    assert start_of(ModelConfig()) == (paper_params(), {})
+    tuned = profile_config("tuned")
+    assert config_from(*start_of(tuned)) == tuned
+    other = ModelConfig.from_dict({"u": 1.0, "y_f": 1.0, "clip": True, "matching": "per-dimension",
+                                   "motor": {"k1": 0.3, "k2": 0.5, "stride": 60,
+                                             "window": {"s": 3.0, "k": 2}}})  # fmt: skip
+    params, fixed = start_of(other)
+    assert params["u"] == 1.0 and params["motor.k2"] == 0.5 and params["motor.stride"] == 60.0
+    assert fixed == {"y_f": 1.0, "clip": True, "matching": "per-dimension",
+                     "motor": {"k1": 0.3, "window": {"k": 2}}}  # fmt: skip
+    text = config_toml(params, "refined", fixed)
+    assert ModelConfig.from_dict(__import__("tomllib").loads(text)) == other
+    for bad in ({"u": 1.25}, {"motor": {"k3": 2.5}}, {"motor": {"stride": 45}}):
+        with pytest.raises(ConfigError, match="grid"):
+            start_of(ModelConfig.from_dict(bad), "x.toml")
+
+
+def test_a_start_point_is_trial_one_its_fixed_settings_stay_and_a_resume_keeps_it(tmp_path):
+    from aapd_tools.tune.space import start_of
+
+    params, fixed = start_of(ModelConfig.from_dict({"F": 0.5, "y_f": 2.0, "motor": {"k1": 0.3}}))
+    kw = {"trials": 2, "workers": 1, "train_seed": 11, "held_out_seed": 22,
+          "replicates": (1, 1), "duration_s": SHORT}  # fmt: skip
+    summary = tune(tmp_path, start=params, fixed=fixed, origin="a.toml:\naapd tune: trial 3",
+                   **kw)  # fmt: skip
+    head = (tmp_path / "tuned.toml").read_text().splitlines()
+    assert "# from a.toml:" in head and "#   aapd tune: trial 3" in head  # its provenance
+    rows = (tmp_path / "trials.csv").read_text().splitlines()[1:]
+    assert [float(x) for x in rows[1].split(",")[3:]] == list(params.values())
+    cfg = ModelConfig.from_toml(tmp_path / "tuned.toml")
+    assert cfg.y_f == 2.0 and cfg.motor.k1 == 0.3  # kept whichever trial won
+    assert summary["fixed"] == fixed and summary["start_params"] == params
+    with pytest.raises(ConfigError, match="other settings"):
+        tune(tmp_path, **{**kw, "trials": 3})  # the same folder without the start point
+
+
+def test_a_start_file_gives_its_knobs_and_its_header_as_the_origin(tmp_path):
+    from aapd_tools.tune.run import read_start
+
+    start = tmp_path / "s.toml"
+    start.write_text("# aapd tune: trial 7\n# command: aapd tune --out x\nu = 1.0\n# later\n")
+    params, fixed, origin = read_start(start)
+    assert params["u"] == 1.0 and fixed == {}
+    assert origin == f"{start}:\naapd tune: trial 7\ncommand: aapd tune --out x"
+
+
+@pytest.mark.parametrize("text", ["u = 1.25\n", "[motor]\nk9 = 1\n", None])
+def test_cli_refuses_a_start_config_in_one_line_before_any_work(tmp_path, capsys, text):
+    from aapd_tools.cli.main import main
+
+    start = tmp_path / "start.toml"
+    if text is not None:
+        start.write_text(text)
+    out = tmp_path / "t"
+    with pytest.raises(SystemExit) as exc:
+        main(["tune", "--from", str(start), "--out", str(out)])
+    _, err = capsys.readouterr()
+    assert exc.value.code == 2 and err.startswith("error:") and str(start) in err
+    assert len(err.strip().splitlines()) == 1 and not out.exists()
+
+
+def test_a_one_channel_tune_searches_its_own_knobs_and_holds_the_rest(tmp_path, monkeypatch):
+    from aapd_tools.tune.space import searched, start_of
+
+    assert searched(("motor", "sensor")) == KNOBS
+    own = [k.name for k in searched(("sensor",))]
+    assert own == ["sensor.k2", "sensor.k3", "sensor.window.s", "sensor.stride"]
+    seen: list[tuple[str, int]] = []
+    real = trial_mod._table
+    monkeypatch.setattr(trial_mod, "_table", lambda job: seen.append((job.channel, job.seeds.seed))
+                        or real(job))  # fmt: skip
+    params, fixed = start_of(ModelConfig.from_dict({"u": 1.0, "motor": {"k2": 0.5}}))
+    summary = tune(tmp_path, trials=3, workers=1, train_seed=11, held_out_seed=22,
+                   replicates=(1, 1), duration_s=SHORT, start=params, fixed=fixed,
+                   channels=("sensor",))  # fmt: skip
+    assert {ch for ch, seed in seen if seed == 11} == {"sensor"}  # trials score the sensor
+    assert {ch for ch, seed in seen if seed == 22} == {"motor", "sensor"}  # held-out: both
+    header = (tmp_path / "trials.csv").read_text().splitlines()[0].split(",")
+    assert header[3:] == own
+    best = summary["best_params"]
+    assert best["u"] == 1.0 and best["motor.k2"] == 0.5  # held at the start point
+    assert set(summary["held_out_scores"]["best"]) == {"motor", "sensor"}
+    assert "sensor knobs only" in (tmp_path / "tuned.toml").read_text()
+
+
+def test_the_sudden_drop_constraint_scores_its_own_runs_and_is_validated(tmp_path, monkeypatch):
+    from aapd_tools.tune.trial import score_results
+
+    row = {"psi_t": 0.9, "time_tp_s": 10.0, "time_fp_s": 1.0, "time_fn_s": 0.0,
+           "time_healthy_s": 100.0}  # fmt: skip
+    drop = {**row, "psi_t": None, "time_fp_s": 6.0, "time_healthy_s": 200.0}
+    res = [{"channel": "motor", "rows": [row], "delta_tp": [0.7], "latency_s": [50.0]},
+           {"channel": "motor", "sudden": 5, "rows": [drop, drop], "delta_tp": [0.5],
+            "latency_s": [9.0]}]  # fmt: skip
+    s = score_results(res)["motor"]
+    assert s["psi_f"] == pytest.approx(0.01) and s["delta_tp"] == 0.7  # single-degrading only
+    assert s["psi_f_sudden"] == pytest.approx(0.03)
+    ok = {"psi_t": 0.9, "psi_f": 0.0, "delta_tp": 0.7, "fbeta": 0.8, "latency_s": 100.0}
+    v, f = objective_value({"motor": {**ok, "psi_f_sudden": 0.03}}, "delta")
+    assert not f and v == pytest.approx(0.7 - 1.0)
+    assert objective_value({"motor": {**ok, "psi_f_sudden": 0.02}}, "delta") == (0.7, True)
+    s = SeedSet("train", 5, 1, SHORT)
+    for bad in (-1, 10, True):
+        with pytest.raises(ConfigError, match="--sudden"):
+            run_study(out=tmp_path, trials=1, train=s, held_out=SeedSet("h", 6, 1),
+                      executor=SerialExecutor(), sudden=bad)  # fmt: skip
+    seen: list[int] = []
+    real = trial_mod._table
+    monkeypatch.setattr(trial_mod, "_table", lambda job: seen.append(job.sudden) or real(job))
+    summary = tune(tmp_path / "t", trials=1, workers=1, train_seed=11, held_out_seed=22,
+                   replicates=(2, 1), duration_s=SHORT, channels=("sensor",), sudden=3)  # fmt: skip
+    assert seen.count(3) >= 1 + 2  # one training sudden run per trial, then held-out ones
+    assert "psi_f_sudden" in summary["train_scores"]["best"]["sensor"]
+    assert "psi_f_sudden" in summary["held_out_scores"]["best"]["motor"]
+    assert "K = 3" in (tmp_path / "t" / "tuned.toml").read_text()
