@@ -234,14 +234,27 @@ def run_study(
     return study
 
 
+def false_alarms(scores: dict[str, dict[str, float]] | None) -> float:
+    """The sum of a trial's pooled Ψ_F over channels (and sudden drops): its tie-break."""
+    total = 0.0
+    for s in (scores or {}).values():
+        for key in ("psi_f", "psi_f_sudden"):
+            v = s.get(key, 0.0)
+            total += v if math.isfinite(v) else 0.0
+    return total
+
+
 def best_trial(study):
-    """The best feasible finished trial (else the best penalised one)."""
+    """The best feasible finished trial (else the best penalised one); among equal values
+    (δ_TP medians sit on the coefficient's 0.01 grid, so ties are common) the one with the
+    fewest false alarms (`false_alarms`), then the earliest."""
     import optuna
 
     done = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
     feas = [t for t in done if t.user_attrs.get("feasible")]
     pool = feas or done
-    return max(pool, key=lambda t: (t.value, -t.number))
+    return max(pool, key=lambda t: (t.value, -false_alarms(t.user_attrs.get("scores")),
+                                    -t.number))  # fmt: skip
 
 
 def evaluate(
@@ -254,4 +267,4 @@ def evaluate(
                      sudden=sudden)  # fmt: skip
 
 
-__all__ += ["best_trial", "scores_of"]
+__all__ += ["best_trial", "false_alarms", "scores_of"]

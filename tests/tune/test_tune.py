@@ -289,3 +289,22 @@ def test_the_sudden_drop_constraint_scores_its_own_runs_and_is_validated(tmp_pat
     assert "psi_f_sudden" in summary["train_scores"]["best"]["sensor"]
     assert "psi_f_sudden" in summary["held_out_scores"]["best"]["motor"]
     assert "K = 3" in (tmp_path / "t" / "tuned.toml").read_text()
+
+
+def test_equal_values_go_to_the_trial_with_fewer_false_alarms():
+    import optuna
+
+    from aapd_tools.tune.search import best_trial, false_alarms
+
+    study = optuna.create_study(direction="maximize")
+    dist = {"x": optuna.distributions.FloatDistribution(0, 1)}
+    rows = ((0.7, 0.001, 0.019, True), (0.7, 0.001, 0.013, True), (0.7, 0.0, 0.0, False),
+            (0.6, 0.0, 0.0, True))  # fmt: skip
+    for value, psi_f, drop, feasible in rows:
+        scores = {"motor": {"psi_f": psi_f, "psi_f_sudden": drop}}
+        study.add_trial(optuna.trial.create_trial(
+            params={"x": 0.5}, distributions=dist, value=value,
+            user_attrs={"scores": scores, "feasible": feasible}))  # fmt: skip
+    assert best_trial(study).number == 1  # the tie at 0.7 broken by Ψ_F; infeasible never wins
+    assert false_alarms({"motor": {"psi_f": 0.01, "psi_f_sudden": float("nan")},
+                         "sensor": {"psi_f": 0.02}}) == pytest.approx(0.03)  # fmt: skip
