@@ -8,8 +8,10 @@ hardware equations, swarm-relative where the command is unknown
 (docs/decisions.md, "Severity estimate"):
 
 - motor: wheel speeds v_{l,r} = v ∓ ω·a/2; for the robot and for each other robot with a
-  full W the mean |v_{l,r}| over the window (moving samples only); the ratio q of the
-  robot's weaker wheel to the median of the others' mean wheel speeds; Eq. (4)'s
+  full W the median |v_{l,r}| over the window (moving samples only: a median, because
+  turns and avoidance manoeuvres pull a mean down by amounts that have nothing to do
+  with wear); the ratio q of the robot's weaker wheel to the median of the others' mean
+  of their two wheels; Eq. (4)'s
   v(d) ∝ 1/(1 + e^{−5(2d − 1)}) inverted at q·v(1): d_est = (1 + logit(q·f(1))/5)/2;
 - sensor: γ of a robot lies in (r_i, r_j] (docs/design.md §7) and Eq. (6) gives
   r_i = r_max·√d_S, so d_est = (γ_5 / r_max)² with γ_5 the 5th percentile
@@ -25,6 +27,7 @@ hardware equations, swarm-relative where the command is unknown
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Mapping, Sequence
 
 import numpy as np
@@ -48,14 +51,13 @@ def _inverse_speed(q: float) -> float:
 
 
 def _wheels(v: np.ndarray, omega: np.ndarray, moving: np.ndarray, axle: float) -> np.ndarray:
-    """Mean |wheel speed| [robot, 2] over moving samples of [T, robot] windows (NaN if none)."""
+    """Median |wheel speed| [robot, 2] over moving samples of [T, robot] windows (NaN if none)."""
     half = omega * axle / 2.0
-    wl, wr = np.abs(v - half), np.abs(v + half)
-    n = moving.sum(axis=0)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        ml = np.where(moving, wl, 0.0).sum(axis=0) / n
-        mr = np.where(moving, wr, 0.0).sum(axis=0) / n
-    return np.stack([ml, mr], axis=1)
+    both = np.stack([np.abs(v - half), np.abs(v + half)], axis=-1)  # [T, robot, 2]
+    both = np.where(moving[:, :, None], both, np.nan)
+    with warnings.catch_warnings():  # a robot that did not move: NaN, no warning
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return np.nanmedian(both, axis=0)
 
 
 def motor_d_est(
