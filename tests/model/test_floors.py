@@ -63,18 +63,30 @@ def test_single_degrading_zeroth_order(channel, floor):
 
 
 @pytest.mark.parametrize(
-    ("channel", "psi_t", "delta"), [("motor", 0.8, 0.6), ("sensor", 0.75, 0.6)]
+    ("channel", "psi_t", "delta"), [("motor", 0.85, 0.65), ("sensor", 0.75, 0.6)]
 )
 def test_tuned_profile_catches_earlier_than_the_paper(channel, psi_t, delta):
     # the committed tuned profile (docs/decisions.md, "Tuned profile") on the seeded
-    # scenario above (pooled Ψ_T / δ_TP measured 2026-12-24: motor .85 / .63 against the
-    # paper's .70 / .49, sensor .84 / .66 against .47 / .54): earlier and more, in budget
+    # scenario above (pooled Ψ_T / δ_TP measured 2026-12-24: motor .92 / .70 against the
+    # paper's .70 / .49, sensor .85 / .66 against .47 / .54): earlier and more, in budget
     tables = _tables("single-degrading", 11, REPLICATES, channel=channel)
     paper = _pooled(_detect(tables, (channel,)), channel)
     tuned = _pooled(_detect(tables, (channel,), config=profile_config("tuned")), channel)
     assert tuned["psi_f"] <= 0.02, tuned
     assert tuned["psi_t"] >= psi_t and tuned["delta_tp"] >= delta, tuned
     assert tuned["psi_t"] > paper["psi_t"] and tuned["delta_tp"] > paper["delta_tp"], paper
+
+
+@pytest.mark.parametrize(("channel", "psi_t"), [("motor", 0.8), ("sensor", 0.5)])
+def test_tuned_profile_keeps_false_alarms_down_when_half_the_swarm_drops(channel, psi_t):
+    # five of ten robots drop to 2/3 at 5 min (Fig. 11), seed 13 (no tune read it): the
+    # profile's motor stage held this Ψ_F ≤ 0.02 on training seeds (`aapd tune --sudden 5`);
+    # measured 2026-12-24: motor Ψ_T .94 / Ψ_F .005, sensor .70 / .007 (paper: .07, .02 / 0)
+    tables = _tables("sudden", 13, 6, sudden_robots=5)
+    paper = _pooled(_detect(tables, (channel,)), channel)
+    tuned = _pooled(_detect(tables, (channel,), config=profile_config("tuned")), channel)
+    assert tuned["psi_f"] <= 0.02 and tuned["psi_t"] >= psi_t, tuned
+    assert tuned["psi_t"] > paper["psi_t"], paper
 
 
 def test_first_order_at_least_as_good_as_zeroth():

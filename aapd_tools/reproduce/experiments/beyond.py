@@ -235,10 +235,8 @@ def _why_single(data: dict[str, Any]) -> list[str]:
             f"{num(t['psi_t_limit'])} and the tuned row {num(t['psi_t'])}: once it detects it "
             "holds, so the miss is lateness. Detecting at d ≈ 0.65-0.70 means telling R1 "
             "from the lowest healthy robot (≈ 0.775) within ~0.1 of coefficient, where its 5 s "
-            "paratopes still look like the swarm's. The profile was tuned on training seeds "
-            "for the tuner's default objective, the latest median δ_TP at Ψ_T ≥ 0.8 on both "
-            'channels at once (docs/decisions.md, "Tuned profile"), not for this pair of '
-            "bars."
+            "paratopes still look like the swarm's. The profile was tuned on training seeds, "
+            'never on these (docs/decisions.md, "Tuned profile").'
         )
     return out
 
@@ -256,6 +254,13 @@ def _why_sudden(data: dict[str, Any]) -> list[str]:
     )
     cfg, base = profile_config(TUNED), ModelConfig()
     k3 = ", ".join(f"{ch} {num(cfg.channel(ch).k3)}" for ch in BOTH_CHANNELS)
+    if cfg.y_f is None:
+        ys = ("every population above F joins Y, so a low F fills the tuned Ys (sizes "
+              "above) with healthy robots' paratopes")  # fmt: skip
+    else:
+        ys = (f"Y learns only populations above y_f = {num(cfg.y_f)} (docs/decisions.md, "
+              '"Y learning threshold"), yet its ŷ of dropped robots also match healthy '
+              "robots' paratopes, and k1 amplifies those")  # fmt: skip
     return [
         f"Tuned, sudden drops: pooled Ψ_F above 0.02 in {cells}, where the paper's "
         "parameters keep it at or near 0. The reason we believe (not tested one parameter "
@@ -264,10 +269,8 @@ def _why_sudden(data: dict[str, Any]) -> list[str]:
         f"{num(base.F)}) let populations live that the paper's decay removes; when several "
         "robots drop at once, the healthy ones' paratopes are as unlike the dropped robots' "
         "W as the reverse, so the healthy robots' populations survive too. At order 1 the "
-        "training Ys stimulate them further: every population above F joins Y, so a low F "
-        "fills the tuned Ys (sizes above) with healthy robots' paratopes. The bar was set "
-        "for one degrading robot among healthy ones, the case the profile was tuned on "
-        "(order 0)."
+        f"training Ys stimulate them further: {ys}. The bar was set for one degrading robot "
+        "among healthy ones, the case the profile was tuned on (order 0)."
     ]
 
 
