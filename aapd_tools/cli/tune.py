@@ -83,7 +83,8 @@ def tune_command(
     check_tune(out, trials=trials, objective=objective.value, quick=quick,
                train_seed=train_seed, held_out_seed=held_out_seed, make=False,
                min_psi_t=min_psi_t, sudden=sudden)  # fmt: skip
-    begin, fixed, origin = (None, None, "") if start is None else read_start(start)
+    chans = tuple(map(str, channel.channels))
+    begin, fixed, origin = (None, None, "") if start is None else read_start(start, chans)
 
     def tick(number: int, value: float, feasible: bool) -> None:
         err_console.print(f"trial {number}: {value:.3f}{' feasible' if feasible else ''}")
@@ -96,7 +97,7 @@ def tune_command(
                        executor=ex, seed=seed, train_seed=train_seed,
                        held_out_seed=held_out_seed, advance=None if json_out else tick,
                        command=cmd, log=log, min_psi_t=min_psi_t, start=begin, fixed=fixed,
-                       channels=tuple(map(str, channel.channels)), origin=origin,
+                       channels=chans, origin=origin,
                        sudden=sudden)  # fmt: skip
     finally:
         ex.close()

@@ -67,7 +67,8 @@ def motor_d_est(
     """d_est of robot ``r`` from [T, robot] windows of v, ω, moving (module docstring)."""
     w = _wheels(v, omega, moving, config.axle_m)
     own = np.nanmin(w[r]) if np.isfinite(w[r]).any() else math.nan
-    ref = np.nanmedian(w[others].mean(axis=1)) if others.size else math.nan
+    theirs = w[others].mean(axis=1) if others.size else np.zeros(0)
+    ref = np.nanmedian(theirs) if np.isfinite(theirs).any() else math.nan  # none moved: NaN
     if not (math.isfinite(own) and math.isfinite(ref)) or ref <= 0:
         return math.nan
     return _inverse_speed(own / ref)

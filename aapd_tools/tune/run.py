@@ -80,21 +80,25 @@ def check_out_dir(out: Path, *, make: bool = True) -> Path:
     return out
 
 
-def read_start(path: Path) -> tuple[dict[str, float], dict[str, Any], str]:
+def read_start(
+    path: Path, channels: tuple[str, ...] = CHANNELS
+) -> tuple[dict[str, float], dict[str, Any], str]:
     """``aapd tune --from``: (knob values, fixed settings, origin) of a config TOML.
 
-    The origin is the path and the file's leading comment lines (a tuned.toml's
-    provenance), for the new tuned.toml's header.
+    Only the knobs a tune of ``channels`` searches must sit on the grid. The origin is the
+    path and the file's leading comment lines (a tuned.toml's provenance, indentation
+    kept), for the new tuned.toml's header.
 
     Raises:
         ConfigError: an unreadable or invalid config, or a knob off the tune's grid.
     """
-    params, fixed = start_of(ModelConfig.from_toml(path), str(path))
+    params, fixed = start_of(ModelConfig.from_toml(path), str(path), searched(channels))
     lines = [f"{path}:"]
     for line in Path(path).read_text(encoding="utf-8").splitlines():
         if not line.startswith("#"):
             break
-        lines.append(line.lstrip("#").strip())
+        text = line[1:]
+        lines.append((text[1:] if text.startswith(" ") else text).rstrip())
     return params, fixed, "\n".join(lines)
 
 
@@ -175,6 +179,7 @@ def tune(
             paper = paper_params()
             held_best = evaluate(params, held, out, ex, fixed, sudden)
             held_paper = evaluate(paper, held, out, ex, sudden=sudden)
+            held_start = None if start is None else evaluate(start, held, out, ex, fixed, sudden)
     finally:
         if own:
             ex.close()
@@ -202,7 +207,7 @@ def tune(
         "paper_params": paper,
         "train_scores": {"best": best.user_attrs.get("scores"),
                          "paper": paper_trial.user_attrs.get("scores") if paper_trial else None},
-        "held_out_scores": {"best": held_best, "paper": held_paper},
+        "held_out_scores": {"best": held_best, "paper": held_paper, "start": held_start},
         "config": config_from(params, fixed).to_dict(),
         "warnings": log.lines,
     }  # fmt: skip
@@ -280,8 +285,10 @@ def _report(out: Path, study: Any, summary: dict[str, Any]) -> None:
     for label, sc in ((f"{first}, train", s["train_scores"]["paper"]),
                       ("best, train", s["train_scores"]["best"]),
                       ("paper, held-out", s["held_out_scores"]["paper"]),
+                      ("start (--from), held-out", s["held_out_scores"].get("start")),
                       ("best, held-out", s["held_out_scores"]["best"])):  # fmt: skip
-        md += [f"- {label}: " + "; ".join(_score_rows(sc))]
+        if sc is not None or not label.startswith("start"):
+            md += [f"- {label}: " + "; ".join(_score_rows(sc))]
     md += ["", "## Parameter importances (fANOVA, or PED-ANOVA without scikit-learn)", ""]
     md += [f"- {k}: {v:.3f}" for k, v in imp.items()] or ["- (too few trials)"]
     md += ["", "## Trials", "", "| trial | value | feasible | " + " | ".join(names) + " |",

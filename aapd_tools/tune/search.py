@@ -211,9 +211,10 @@ def run_study(
     study.set_user_attr("setup", meta)
     done = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
     if not study.trials:
-        study.enqueue_trial({k.name: paper_params()[k.name] for k in knobs})
-        if begin is not None:
-            study.enqueue_trial({k.name: begin[k.name] for k in knobs})
+        first = {k.name: paper_params()[k.name] for k in knobs}
+        study.enqueue_trial(first)
+        if begin is not None and {k.name: begin[k.name] for k in knobs} != first:
+            study.enqueue_trial({k.name: begin[k.name] for k in knobs})  # (else trial 0 again)
     folder = out / "telemetry"
 
     def fn(trial: optuna.Trial) -> float:

@@ -107,18 +107,19 @@ def _diff(given: dict[str, Any], paper: dict[str, Any], skip: set, at: tuple = (
 
 
 def start_of(
-    config: ModelConfig, source: str = "the start config"
+    config: ModelConfig, source: str = "the start config", knobs: tuple[Knob, ...] = KNOBS
 ) -> tuple[dict[str, float], dict[str, Any]]:
     """``aapd tune --from``: (the knob values of ``config``, its settings no knob sets).
 
     The knob values invert `config_from` (unset weights are 1, an unset stride |W|, as
     in `paper_params`); the rest of ``config`` that differs from the paper's (e.g. k1,
     ``y_f``) is the *fixed* part, a nested config dict every trial keeps, so
-    ``config_from(*start_of(c)) == c``.
+    ``config_from(*start_of(c)) == c``. Only ``knobs`` (the ones the tune searches) must
+    sit on the grid; the others are held at their values as given.
 
     Raises:
-        ConfigError: a knob's value outside its range or off its step, named in one line
-            with ``source``.
+        ConfigError: a searched knob's value outside its range or off its step, named in
+            one line with ``source``.
     """
     params: dict[str, float] = {}
     for knob in KNOBS:
@@ -132,6 +133,9 @@ def start_of(
             for part in knob.name.split("."):
                 obj = getattr(obj, part)
             value = float(obj)
+        if knob not in knobs:
+            params[knob.name] = value  # held as given
+            continue
         steps = (value - knob.low) / knob.step
         if not knob.low - 1e-9 <= value <= knob.high + 1e-9 or abs(steps - round(steps)) > 1e-6:
             msg = (f"{source}: {knob.name} = {value:g} is not on the tune's grid "
@@ -149,7 +153,7 @@ def config_dict(params: dict[str, float], fixed: dict[str, Any] | None = None) -
     written only when one differs from 1 (unset ones are 1), a stride only when below |W|.
     """
     out: dict[str, Any] = _copy(fixed or {})
-    weights = [float(params.get(name, 1.0)) for name in WEIGHTS]
+    weights = [round(float(params.get(name, 1.0)), 6) for name in WEIGHTS]
     if any(w != 1.0 for w in weights):
         out.setdefault("motor", {})["weights"] = weights
     for name, value in params.items():
@@ -161,7 +165,8 @@ def config_dict(params: dict[str, float], fixed: dict[str, Any] | None = None) -
         node = out
         for part in path:
             node = node.setdefault(part, {})
-        node[leaf] = round(value) if name in STRIDES else float(value)
+        # a knob's value on its grid (TPE's steps carry float noise: 0.5700000000000001)
+        node[leaf] = round(value) if name in STRIDES else round(float(value), 6)
     return out
 
 
@@ -204,7 +209,7 @@ def _val(v: Any) -> str:
     if isinstance(v, list):
         return "[" + ", ".join(_val(x) for x in v) + "]"
     if isinstance(v, float):
-        return repr(round(v, 6))
+        return repr(v)  # exact: the knobs are rounded in `config_dict`, fixed settings kept
     return repr(v)
 
 

@@ -144,22 +144,26 @@ def test_y_f_is_off_by_default_and_validated():
             ModelConfig.from_dict({"y_f": bad})
 
 
+@pytest.mark.parametrize(("f", "y_f"), [(0.0, 1.0), (1.0, 0.2)])
 @pytest.mark.parametrize("stride", [None, 60])
-def test_y_f_moves_the_candidates_and_not_the_detections(stride):
+def test_y_f_moves_the_candidates_and_not_the_detections(stride, f, y_f):
     """Detection at F, candidates (Y's learning) above y_f: the same detections as the
-    run at F and the same candidates as the run at F = y_f, with or without a stride."""
+    run at F and the same candidates as the run at F = y_f, with or without a stride,
+    above F or below it."""
     table = synthetic_table(seed=5, seconds=400, faulty=2, fault_at_s=120.0)
     ch = {"stride": stride} if stride else {}
-    low = {"F": 0.0, "motor": ch, "sensor": ch}
-    at_f = run_detection(table, ModelConfig.from_dict(low))
-    at_yf = run_detection(table, ModelConfig.from_dict({**low, "F": 1.0}))
-    both = run_detection(table, ModelConfig.from_dict({**low, "y_f": 1.0}))
+    base = {"F": f, "motor": ch, "sensor": ch}
+    at_f = run_detection(table, ModelConfig.from_dict(base))
+    at_yf = run_detection(table, ModelConfig.from_dict({**base, "F": y_f}))
+    both = run_detection(table, ModelConfig.from_dict({**base, "y_f": y_f}))
     assert both.timeline["detected"].equals(at_f.timeline["detected"])
     assert [(c.robot, c.channel, c.population_id, c.x) for c in both.candidates] == [
         (c.robot, c.channel, c.population_id, c.x) for c in at_yf.candidates
     ]
-    assert both.candidates and all(c.x > 1.0 for c in both.candidates)
-    assert any(c.x <= 1.0 for c in at_f.candidates)  # what y_f keeps out of Y
+    assert both.candidates and all(c.x > y_f for c in both.candidates)
+    lo, hi = sorted((f, y_f))
+    # what y_f keeps out of Y (above F) or lets in (below F)
+    assert any(lo < c.x <= hi for c in (at_f if f < y_f else both).candidates)
 
 
 def test_y_f_leaves_the_normal_repertoires_learning_alone():

@@ -186,9 +186,20 @@ def test_start_of_inverts_the_space_and_keeps_the_rest_fixed():
                      "motor": {"k1": 0.3, "window": {"k": 2}}}  # fmt: skip
     text = config_toml(params, "refined", fixed)
     assert ModelConfig.from_dict(__import__("tomllib").loads(text)) == other
+    odd = ModelConfig.from_dict({"dp_max": 1 / 600, "y_f": 1 / 3})  # unsearched: kept exactly
+    text = config_toml(*start_of(odd)[:1], "", start_of(odd)[1])
+    assert ModelConfig.from_dict(__import__("tomllib").loads(text)) == odd
     for bad in ({"u": 1.25}, {"motor": {"k3": 2.5}}, {"motor": {"stride": 45}}):
         with pytest.raises(ConfigError, match="grid"):
             start_of(ModelConfig.from_dict(bad), "x.toml")
+    # a one-channel tune holds the other knobs as given: only its own must be on the grid
+    from aapd_tools.tune.space import searched
+
+    held = ModelConfig.from_dict({"u": 1.25, "sensor": {"stride": 45}})
+    params, _ = start_of(held, "x.toml", searched(("motor",)))
+    assert params["u"] == 1.25 and config_from(params) == held
+    with pytest.raises(ConfigError, match="grid"):
+        start_of(held, "x.toml", searched(("sensor",)))
 
 
 def test_a_start_point_is_trial_one_its_fixed_settings_stay_and_a_resume_keeps_it(tmp_path):
@@ -206,6 +217,8 @@ def test_a_start_point_is_trial_one_its_fixed_settings_stay_and_a_resume_keeps_i
     cfg = ModelConfig.from_toml(tmp_path / "tuned.toml")
     assert cfg.y_f == 2.0 and cfg.motor.k1 == 0.3  # kept whichever trial won
     assert summary["fixed"] == fixed and summary["start_params"] == params
+    assert set(summary["held_out_scores"]["start"]) == {"motor", "sensor"}  # scored out of sample
+    assert "start (--from), held-out" in (tmp_path / "tuning.md").read_text()
     with pytest.raises(ConfigError, match="other settings"):
         tune(tmp_path, **{**kw, "trials": 3})  # the same folder without the start point
 
@@ -214,10 +227,12 @@ def test_a_start_file_gives_its_knobs_and_its_header_as_the_origin(tmp_path):
     from aapd_tools.tune.run import read_start
 
     start = tmp_path / "s.toml"
-    start.write_text("# aapd tune: trial 7\n# command: aapd tune --out x\nu = 1.0\n# later\n")
+    start.write_text(
+        "# aapd tune: trial 7\n# from a.toml:\n#   aapd tune: trial 3\nu = 1.0\n# no\n"
+    )
     params, fixed, origin = read_start(start)
     assert params["u"] == 1.0 and fixed == {}
-    assert origin == f"{start}:\naapd tune: trial 7\ncommand: aapd tune --out x"
+    assert origin == f"{start}:\naapd tune: trial 7\nfrom a.toml:\n  aapd tune: trial 3"
 
 
 @pytest.mark.parametrize("text", ["u = 1.25\n", "[motor]\nk9 = 1\n", None])
@@ -233,6 +248,14 @@ def test_cli_refuses_a_start_config_in_one_line_before_any_work(tmp_path, capsys
     _, err = capsys.readouterr()
     assert exc.value.code == 2 and err.startswith("error:") and str(start) in err
     assert len(err.strip().splitlines()) == 1 and not out.exists()
+
+
+def test_a_start_at_the_papers_values_is_not_run_twice(tmp_path):
+    kw = {"trials": 2, "workers": 1, "train_seed": 11, "held_out_seed": 22,
+          "replicates": (1, 1), "duration_s": SHORT, "channels": ("sensor",)}  # fmt: skip
+    tune(tmp_path, start=paper_params(), fixed={}, **kw)
+    rows = (tmp_path / "trials.csv").read_text().splitlines()[1:]
+    assert rows[0].split(",")[3:] != rows[1].split(",")[3:]  # trial 1 sampled, not a copy
 
 
 def test_a_one_channel_tune_searches_its_own_knobs_and_holds_the_rest(tmp_path, monkeypatch):
