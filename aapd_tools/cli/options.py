@@ -300,7 +300,7 @@ Sudden = Annotated[
         "--sudden",
         metavar="K",
         help="Also score a sudden drop of K robots to 2/3 (Fig. 11) on the training "
-        "seed: its pooled Ψ_F must stay ≤ 0.02 (0: off).",
+        "seed: its pooled Ψ_F must stay ≤ 0.01 (0: off).",
     ),
 ]
 

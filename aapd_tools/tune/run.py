@@ -28,7 +28,14 @@ from aapd_tools.atomic import atomic_file, check_writable, os_error_text
 from aapd_tools.errors import OutputError
 from aapd_tools.execute import Executor, make_executor
 from aapd_tools.model.config import ModelConfig
-from aapd_tools.tune.search import PSI_T_FLOOR, best_trial, check_study, evaluate, run_study
+from aapd_tools.tune.search import (
+    PSI_T_FLOOR,
+    SUDDEN_BUDGET,
+    best_trial,
+    check_study,
+    evaluate,
+    run_study,
+)
 from aapd_tools.tune.space import (
     KNOBS,
     config_from,
@@ -215,7 +222,7 @@ def tune(
         f"aapd tune: trial {best.number} of {len(study.trials)}, objective {objective}"
         + (f" (median Ψ_T ≥ {min_psi_t:g})" if objective == "delta" else "")
         + ("" if len(channels) > 1 else f", {channels[0]} knobs only (the rest held)")
-        + (f", sudden-drop Ψ_F ≤ 0.02 at K = {sudden}" if sudden else ""),
+        + (f", sudden-drop Ψ_F ≤ {SUDDEN_BUDGET:g} at K = {sudden}" if sudden else ""),
         f"training seed {train.seed} (replicates 0-{train.replicates - 1} per channel), "
         f"held-out seed {held.seed} (0-{held.replicates - 1})",
         f"command: {command}",

@@ -23,7 +23,8 @@
 - ``sudden`` K > 0 (``aapd tune --sudden K``): every trial also runs half as many
   replicates (at least one) of the `sudden` scenario on the training seed, K robots
   dropping to 2/3 at 5 min (Fig. 11), and their pooled Ψ_F is one more constraint,
-  ≤ 0.02 (the bars' "Ψ_F ≤ 0.02 everywhere"; penalty 100 per unit over): an objective
+  ≤ 0.01 (`SUDDEN_BUDGET`, the single-degrading budget: half the bars' "Ψ_F ≤ 0.02
+  everywhere", for a margin on unseen seeds; penalty 100 per unit over): an objective
   that sees one degrading robot among healthy ones rewards a sensitivity that floods
   the healthy half of a swarm with false alarms when several drop at once.
 - A tune of one channel (``aapd tune --channel motor``) searches that channel's own knobs
@@ -54,7 +55,9 @@ __all__ = ["OBJECTIVES", "check_study", "evaluate", "objective_value", "run_stud
 OBJECTIVES = choices(Objective)
 PSI_F_BUDGET = 0.01
 PSI_T_FLOOR = 0.8
-SUDDEN_BUDGET = 0.02  # pooled Ψ_F after a sudden drop (--sudden K)
+#: pooled Ψ_F after a sudden drop (--sudden K): the single-degrading budget, half the bars'
+#: 0.02, so that a winner picked at the budget on noisy training replicates keeps a margin
+SUDDEN_BUDGET = PSI_F_BUDGET
 STUDY = "aapd-tune"
 
 
@@ -199,6 +202,7 @@ def run_study(
         meta["fixed"] = fixed
     if sudden:  # (journals without the constraint have no key)
         meta["sudden"] = sudden
+        meta["sudden_budget"] = SUDDEN_BUDGET
     knobs = searched(channels)
     if knobs != KNOBS:  # (journals of both channels have no key)
         meta["channels"] = list(channels)

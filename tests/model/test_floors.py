@@ -77,11 +77,11 @@ def test_tuned_profile_catches_earlier_than_the_paper(channel, psi_t, delta):
     assert tuned["psi_t"] > paper["psi_t"] and tuned["delta_tp"] > paper["delta_tp"], paper
 
 
-@pytest.mark.parametrize(("channel", "psi_t"), [("motor", 0.8), ("sensor", 0.5)])
+@pytest.mark.parametrize(("channel", "psi_t"), [("motor", 0.7), ("sensor", 0.5)])
 def test_tuned_profile_keeps_false_alarms_down_when_half_the_swarm_drops(channel, psi_t):
     # five of ten robots drop to 2/3 at 5 min (Fig. 11), seed 13 (no tune read it): the
-    # profile's motor stage held this Ψ_F ≤ 0.02 on training seeds (`aapd tune --sudden 5`);
-    # measured 2026-12-24: motor Ψ_T .94 / Ψ_F .005, sensor .70 / .007 (paper: .07, .02 / 0)
+    # profile's motor stage held this Ψ_F ≤ 0.01 on training seeds (`aapd tune --sudden 5`);
+    # measured 2026-12-24: motor Ψ_T .80 / Ψ_F .001, sensor .70 / .007 (paper: .07, .02 / 0)
     tables = _tables("sudden", 13, 6, sudden_robots=5)
     paper = _pooled(_detect(tables, (channel,)), channel)
     tuned = _pooled(_detect(tables, (channel,), config=profile_config("tuned")), channel)

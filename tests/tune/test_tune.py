@@ -296,8 +296,8 @@ def test_the_sudden_drop_constraint_scores_its_own_runs_and_is_validated(tmp_pat
     assert s["psi_f_sudden"] == pytest.approx(0.03)
     ok = {"psi_t": 0.9, "psi_f": 0.0, "delta_tp": 0.7, "fbeta": 0.8, "latency_s": 100.0}
     v, f = objective_value({"motor": {**ok, "psi_f_sudden": 0.03}}, "delta")
-    assert not f and v == pytest.approx(0.7 - 1.0)
-    assert objective_value({"motor": {**ok, "psi_f_sudden": 0.02}}, "delta") == (0.7, True)
+    assert not f and v == pytest.approx(0.7 - 2.0)  # 100 per unit over the 0.01 budget
+    assert objective_value({"motor": {**ok, "psi_f_sudden": 0.01}}, "delta") == (0.7, True)
     s = SeedSet("train", 5, 1, SHORT)
     for bad in (-1, 10, True):
         with pytest.raises(ConfigError, match="--sudden"):
@@ -311,7 +311,7 @@ def test_the_sudden_drop_constraint_scores_its_own_runs_and_is_validated(tmp_pat
     assert seen.count(3) >= 1 + 2  # one training sudden run per trial, then held-out ones
     assert "psi_f_sudden" in summary["train_scores"]["best"]["sensor"]
     assert "psi_f_sudden" in summary["held_out_scores"]["best"]["motor"]
-    assert "K = 3" in (tmp_path / "t" / "tuned.toml").read_text()
+    assert "Ψ_F ≤ 0.01 at K = 3" in (tmp_path / "t" / "tuned.toml").read_text()
 
 
 def test_equal_values_go_to_the_trial_with_fewer_false_alarms():
