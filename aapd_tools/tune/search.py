@@ -217,8 +217,9 @@ def run_study(
     if not study.trials:
         first = {k.name: paper_params()[k.name] for k in knobs}
         study.enqueue_trial(first)
-        if begin is not None and {k.name: begin[k.name] for k in knobs} != first:
-            study.enqueue_trial({k.name: begin[k.name] for k in knobs})  # (else trial 0 again)
+        own = None if begin is None else {k.name: begin[k.name] for k in knobs}
+        if own is not None and own != first:  # (else trial 0 again)
+            study.enqueue_trial(own)
     folder = out / "telemetry"
 
     def fn(trial: optuna.Trial) -> float:

@@ -67,22 +67,23 @@ def searched(channels: tuple[str, ...]) -> tuple[Knob, ...]:
     return tuple(k for k in KNOBS if k.name.split(".")[0] in channels)
 
 
+def _value(config: ModelConfig, knob: Knob) -> float:
+    """A knob's value in ``config``: unset weights are 1, an unset stride |W|."""
+    if knob.name in WEIGHTS:
+        w = config.motor.weights
+        return w[WEIGHTS.index(knob.name)] if w else 1.0
+    if knob.name in STRIDES:
+        return float(config.period(knob.name.split(".")[0]))
+    obj: Any = config
+    for part in knob.name.split("."):
+        obj = getattr(obj, part)
+    return float(obj)
+
+
 def paper_params() -> dict[str, float]:
     """The knobs at the paper's values (Table 1; weights 1, stride |W|)."""
     cfg = ModelConfig()
-    out = {}
-    for knob in KNOBS:
-        if knob.name in WEIGHTS:
-            out[knob.name] = 1.0
-            continue
-        if knob.name in STRIDES:
-            out[knob.name] = float(_W)
-            continue
-        obj: Any = cfg
-        for part in knob.name.split("."):
-            obj = getattr(obj, part)
-        out[knob.name] = float(obj)
-    return out
+    return {knob.name: _value(cfg, knob) for knob in KNOBS}
 
 
 def _knob_paths() -> set[tuple[str, ...]]:
@@ -123,16 +124,7 @@ def start_of(
     """
     params: dict[str, float] = {}
     for knob in KNOBS:
-        if knob.name in WEIGHTS:
-            w = config.motor.weights
-            value = w[WEIGHTS.index(knob.name)] if w else 1.0
-        elif knob.name in STRIDES:
-            value = float(config.period(knob.name.split(".")[0]))
-        else:
-            obj: Any = config
-            for part in knob.name.split("."):
-                obj = getattr(obj, part)
-            value = float(obj)
+        value = _value(config, knob)
         if knob not in knobs:
             params[knob.name] = value  # held as given
             continue
