@@ -39,6 +39,7 @@ __all__ = [
     "print_warning",
     "print_warnings",
     "progress",
+    "real_console",
     "settle",
 ]
 
@@ -66,6 +67,19 @@ class _LazyConsole:
 
     def __getattr__(self, name: str) -> Any:
         return getattr(self._get(), name)
+
+    def __enter__(self) -> Console:
+        return self._get().__enter__()
+
+    def __exit__(self, *exc: Any) -> None:
+        self._get().__exit__(*exc)
+
+
+def real_console(console: Any) -> Console:
+    """The rich `Console` behind one of the two lazy proxies (rich's `Progress` and
+    `Live` use it as a context manager and compare it by identity, so they are handed
+    the console itself, never the proxy)."""
+    return console._get() if isinstance(console, _LazyConsole) else console
 
 
 #: Progress and warnings (stderr).
@@ -172,7 +186,7 @@ def progress(items: Iterable[T], *, total: int | None = None, label: str = "") -
         MofNCompleteColumn(),
         TimeElapsedColumn(),
         TimeRemainingColumn(),
-        console=err_console,
+        console=real_console(err_console),
         transient=True,
     ) as bar:
         task = bar.add_task(label, total=total)

@@ -10,7 +10,8 @@ from typing import Annotated
 
 import typer
 
-from aapd_tools.cli.common import err_console, fail, handle_errors, out_console, print_json
+from aapd_tools.cli import common as c
+from aapd_tools.cli.common import fail, handle_errors, out_console, print_json
 from aapd_tools.cli.manpage import AapdCommand
 from aapd_tools.cli.options import ExecutorOpt, Force, Json, Scheduler, Workers
 from aapd_tools.vocab import ExperimentName, choices
@@ -28,7 +29,7 @@ def _bar() -> Iterator[Callable[[int, int], None] | None]:
 
     columns = (rp.TextColumn("reproduce"), rp.BarColumn(), rp.MofNCompleteColumn(),
                rp.TimeElapsedColumn())  # fmt: skip
-    with rp.Progress(*columns, console=err_console._get(), transient=True) as bar:
+    with rp.Progress(*columns, console=c.real_console(c.err_console), transient=True) as bar:
         task = bar.add_task("reproduce", total=None)
 
         def update(done: int, total: int) -> None:

@@ -53,6 +53,7 @@ from aapd_tools.vocab import ChannelSelection, DetectorName
 from aapd_tools.warnlog import LEGACY_KEYS, META_KEY, WarningLog
 from aapd_tools.workflows.detectors import detector_meta, resolve_detector
 from aapd_tools.workflows.inputs import InputRun, Progress, iter_runs
+from aapd_tools.workflows.recordings import split_folders
 from aapd_tools.workflows.stream_detect import Hooks, stream_files
 
 if TYPE_CHECKING:
@@ -262,6 +263,7 @@ def detect_files(
     """
     given = [*inputs, repertoire, config, topic_map, model, *train]
     check_outputs({"--out": out, "--annotate": annotate}, inputs=given, force=force)
+    inputs = split_folders(inputs)  # a folder of separate recordings: one run each
     if annotate is not None and len(inputs) != 1:
         msg = f"--annotate takes exactly one input recording, got {len(inputs)}"
         raise OutputError(msg)

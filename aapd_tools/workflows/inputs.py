@@ -113,8 +113,13 @@ def iter_runs(
 ) -> Iterator[InputRun]:
     """Read the inputs one at a time, each just before the caller runs it.
 
-    The run names are checked (`run_names`) before the first input is read.
+    A folder of separate recordings is one run per recording
+    (`aapd_tools.workflows.recordings.split_folders`). The run names are checked
+    (`run_names`) before the first input is read.
     """
+    from aapd_tools.workflows.recordings import split_folders
+
+    inputs = split_folders(inputs)
     pairs: Iterable[Any] = zip(inputs, run_names(inputs), strict=True)
     if progress is not None:
         pairs = progress(pairs, len(inputs))

@@ -4,7 +4,9 @@
 in order, each once:
 
 - a file is one recording (a bag, an MCAP, a ``.db3``, a telemetry ``.parquet``);
-- a rosbag2 folder (it holds ``metadata.yaml``) is one recording;
+- a rosbag2 folder (it holds ``metadata.yaml``, or, without one, the split files of one
+  recording as a crashed or still-running recorder leaves them:
+  `aapd_tools.rosio.read.parts`) is one recording;
 - any other folder stands for the recordings directly inside it (files with a
   recording suffix, rosbag2 sub-folders), sorted by name; names starting with ``.`` or
   ``_`` are skipped (temporary files, our own ``_summary.json``), and so are the
@@ -25,9 +27,16 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import NamedTuple
 
-from aapd_tools.errors import ModelError
+from aapd_tools.errors import IngestError, ModelError
+from aapd_tools.rosio.read.parts import separate_reason, storage_files
 
-__all__ = ["BAG_SUFFIXES", "RECORDING_SUFFIXES", "Recording", "expand_recordings"]
+__all__ = [
+    "BAG_SUFFIXES",
+    "RECORDING_SUFFIXES",
+    "Recording",
+    "expand_recordings",
+    "split_folders",
+]
 
 #: File suffixes of bags (what ``aapd ingest`` reads).
 BAG_SUFFIXES = (".mcap", ".bag", ".db3")
@@ -44,8 +53,30 @@ class Recording(NamedTuple):
     run: str
 
 
+def _separate(p: Path) -> bool | None:
+    """For a folder without ``metadata.yaml``: whether it holds separate recordings
+    (True), the split files of one (False), or neither kind of folder (None: fewer than
+    two storage files and nothing else, or a file that cannot be read)."""
+    if (p / "metadata.yaml").is_file():
+        return None
+    files = storage_files(p)
+    others = [
+        q for q in p.iterdir()
+        if not _hidden(q) and ((q.is_dir() and (q / "metadata.yaml").is_file())
+                               or (q.is_file() and q.suffix.lower() in (".bag", ".parquet")))
+    ]  # fmt: skip
+    if files and others:
+        return True
+    if len(files) < 2:
+        return None
+    try:
+        return separate_reason(files) is not None
+    except IngestError:
+        return None
+
+
 def _is_bag_dir(p: Path) -> bool:
-    return (p / "metadata.yaml").is_file()
+    return (p / "metadata.yaml").is_file() or _separate(p) is False
 
 
 #: The simulator's events tables, written beside its telemetry: not recordings.
@@ -121,4 +152,22 @@ def expand_recordings(
             )
             raise ModelError(msg)
         by_run[rec.run] = rec.path
+    return out
+
+
+def split_folders(inputs: Sequence[Path]) -> list[Path]:
+    """The inputs with each folder of separate recordings replaced by its recordings.
+
+    The one-output forms (``aapd detect ... --out FILE.parquet``, ``train-repertoire``,
+    ``fit``) run each input as its own run: a folder without ``metadata.yaml`` whose
+    storage files are not the split files of one recording (``aapd simulate
+    --replicates 3``'s folder) becomes one run per recording (`_in_folder`), never one
+    mashed-up recording. Rosbag2 folders and files stay as they are.
+    """
+    out: list[Path] = []
+    for p in inputs:
+        if p.is_dir() and _separate(p):
+            out.extend(_in_folder(p, RECORDING_SUFFIXES))
+        else:
+            out.append(p)
     return out

@@ -4,8 +4,10 @@ Inputs (docs/design.md §4): an MCAP file (`aapd_tools.rosio.read.mcap_scan`); a
 rosbag2 ``.db3`` file (`aapd_tools.rosio.read.db3`); a ROS 1 ``.bag``
 (`aapd_tools.rosio.read.rosbag1`); or a rosbag2 directory: ``metadata.yaml`` names the
 storage files and the expected message count; without it (the input of ``ros2 bag
-reindex``) or when it names files that are missing, the ``.mcap``/``.db3`` files found
-in the folder are read in natural name order. The storage files are always read
+reindex``, or a recorder that crashed) or when it names files that are missing, the
+``.mcap``/``.db3`` files found in the folder are read in natural name order, once they
+are known to be the split files of one recording (`aapd_tools.rosio.read.parts`): a
+folder of separate recordings is refused, never merged. The storage files are always read
 directly, never through rosbags' rosbag2 reader, which returns no messages from some
 valid bags (docs/decisions.md, "Reading rosbag2 storage directly"); the caller compares
 the count read with the expected one.
@@ -13,7 +15,6 @@ the count read with the expected one.
 
 from __future__ import annotations
 
-import re
 from pathlib import Path
 
 from ruamel.yaml import YAML, YAMLError
@@ -21,15 +22,22 @@ from ruamel.yaml import YAML, YAMLError
 from aapd_tools.errors import IngestError
 from aapd_tools.rosio.read.db3 import Db3Source
 from aapd_tools.rosio.read.mcap_scan import McapScan
+from aapd_tools.rosio.read.parts import separate_reason, storage_files
 from aapd_tools.rosio.read.raw import Source
 from aapd_tools.rosio.read.rosbag1 import Bag1Source
 from aapd_tools.rosio.signatures import MCAP_MAGIC, ROSBAG1_MAGIC, SQLITE_MAGIC
 
-__all__ = ["open_input"]
+__all__ = ["open_input", "separate_message"]
 
 
-def _natural(path: Path) -> list[object]:
-    return [int(s) if s.isdigit() else s for s in re.split(r"(\d+)", path.name)]
+def separate_message(folder: Path, files: list[Path], why: str) -> str:
+    """The one line refusing to read a folder of separate recordings as one."""
+    names = ", ".join(f.name for f in files[:3]) + (" ..." if len(files) > 3 else "")
+    return (
+        f"{folder}: holds {len(files)} separate recordings ({names}; {why}), not the split "
+        f"files of one rosbag2 recording: name one file ({files[0]}), or give the folder "
+        "with --out FOLDER for one output per recording"
+    )
 
 
 def _file_source(path: Path) -> Source:
@@ -84,12 +92,20 @@ def _rosbag2_dir(path: Path) -> tuple[list[Source], int | None, list[str]]:
             warnings.append(
                 f"{path}: metadata.yaml names missing {missing[0].name}; reading files found"
             )
-        elif not meta_file.is_file():
-            warnings.append(f"{path}: no metadata.yaml; reading the storage files found")
-        files = sorted(
-            (f for f in path.iterdir() if f.suffix in (".mcap", ".db3") and f.is_file()),
-            key=_natural,
-        )
+        files = storage_files(path)
+        if not missing and not meta_file.is_file() and files:
+            others = sorted(
+                q.name for q in path.iterdir()
+                if (q.is_dir() and (q / "metadata.yaml").is_file()) or q.suffix == ".bag"
+            )  # fmt: skip
+            why = (f"beside them: {', '.join(others[:3])}" if others
+                   else separate_reason(files))  # fmt: skip
+            if why is not None:
+                raise IngestError(separate_message(path, files, why))
+            warnings.append(
+                f"{path}: no metadata.yaml; reading its {len(files)} storage file(s) as the "
+                "split files of one recording"
+            )
     if not files:
         msg = f"{path}: folder holds no metadata.yaml, .mcap or .db3 storage file"
         raise IngestError(msg)
