@@ -11,6 +11,7 @@ __all__ = [
     "AapdError",
     "AapdWarning",
     "ConfigError",
+    "EmptyResultError",
     "ExecutorError",
     "IngestError",
     "ModelError",
@@ -56,6 +57,13 @@ class ModelError(AapdError):
 
 class ReportError(AapdError):
     """Metrics or a report cannot be computed from the given detections."""
+
+
+class EmptyResultError(AapdError):
+    """The work ran, but its result is unusable (a repertoire of no paratopes): nothing
+    is written and the command exits 1, not 2 (`exit_code`)."""
+
+    exit_code = 1
 
 
 class ExecutorError(AapdError):

@@ -29,6 +29,7 @@ if TYPE_CHECKING:
     from aapd_tools.warnlog import WarningLog
 
 __all__ = [
+    "RUNNING",
     "bar",
     "err_console",
     "fail",
@@ -62,7 +63,8 @@ class _LazyConsole:
 
             stream = sys.stderr if self._stderr else sys.stdout
             width = None if stream.isatty() else PIPE_WIDTH
-            self._console = Console(stderr=self._stderr, width=width)
+            # markup off: topic names, paths and notes with [...] print as they are
+            self._console = Console(stderr=self._stderr, width=width, markup=False)
         return self._console
 
     def __getattr__(self, name: str) -> Any:
@@ -101,11 +103,20 @@ def settle() -> None:
         gc.freeze()
 
 
+#: The running command: whether it was given ``--json``, and its warning log (a
+#: refusal under ``--json`` is one JSON object on stdout too, with the warnings so far).
+RUNNING: dict[str, Any] = {"json": False, "log": None}
+
+
 def fail(message: str, code: int = 2) -> typer.Exit:
-    """Print ``error: message`` on stderr and return the `typer.Exit` to raise."""
+    """Print ``error: message`` on stderr (and, under ``--json``, the object
+    ``{"error", "exit", "warnings"}`` on stdout); return the `typer.Exit` to raise."""
     first = " ".join(str(message).split("\n")[0].split())
     sys.stderr.write(f"error: {first}\n")
     sys.stderr.flush()
+    if RUNNING["json"]:
+        log = RUNNING["log"]
+        print_json({"error": first, "exit": code, "warnings": list(log.lines) if log else []})
     return typer.Exit(code=code)
 
 
@@ -115,10 +126,12 @@ def handle_errors(func: F) -> F:
 
     @functools.wraps(func)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
+        RUNNING["json"] = bool(kwargs.get("json_out") or kwargs.get("as_json"))
+        RUNNING["log"] = None
         try:
             return func(*args, **kwargs)
         except AapdError as err:
-            raise fail(str(err)) from None
+            raise fail(str(err), code=getattr(err, "exit_code", 2)) from None
         except MemoryError as err:  # an input too big for this machine, not a bug
             raise fail(f"not enough memory: {err or 'allocation failed'}") from None
         except KeyboardInterrupt:
@@ -138,7 +151,9 @@ def new_log() -> WarningLog:
     a refused command prints its one ``error:`` line and nothing else)."""
     from aapd_tools.warnlog import WarningLog
 
-    return WarningLog()
+    log = WarningLog()
+    RUNNING["log"] = log
+    return log
 
 
 def print_warnings(lines: Iterable[str]) -> None:

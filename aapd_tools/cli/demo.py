@@ -35,11 +35,13 @@ def demo(
     force: Force = False,
     json_out: Json = False,
 ) -> None:
-    """Run the main job on an embedded default and write everything into DIR.
+    """Run the main job on an embedded default and write everything into --out.
 
-    Simulates 10 robots for 900 s (tb3_0's motors wear out), writes the MCAP, ingests
-    it, trains Y_1 on 4 training runs, detects with orders 0 and 1, prints the table and
-    writes the report.
+    Simulates 10 robots for 900 s (seed 1; tb3_0's motors wear out), writes the MCAP,
+    ingests it, trains Y_1 on 4 training runs (seed 1001), detects with orders 0 and 1,
+    prints the table and writes the report. The set-up is fixed (no model or scenario
+    options): aapd simulate, train-repertoire, detect and report do each step with
+    yours (README: Worked example).
     """
     from aapd_tools.cli.tables import demo_robots_table, demo_summary_table
     from aapd_tools.workflows.demo import DEMO_STEPS, run_demo

@@ -116,7 +116,10 @@ def main(argv: list[str] | None = None) -> None:
             if ctx is not None:
                 text = f"{text} (see '{ctx.command_path} --help')"
             sys.stderr.write(f"error: {text}\n")
-            raise SystemExit(getattr(err, "exit_code", 2) or 2) from None
+            code = getattr(err, "exit_code", 2) or 2
+            if "--json" in args:  # a script asked for JSON: it gets JSON, even here
+                common.print_json({"error": text, "exit": code, "warnings": []})
+            raise SystemExit(code) from None
         raise
     except typer.Abort:
         sys.stderr.write("error: aborted\n")

@@ -17,6 +17,7 @@ __all__ = [
     "drift_table",
     "ingest_table",
     "metrics_lines",
+    "never_ran_lines",
     "print_detect",
     "print_runs",
     "runs_table",
@@ -81,6 +82,8 @@ def print_detect(res: Any) -> None:
     out_console.print(detections_table(res.robots, MIN_COMPUTATIONS))
     for line in metrics_lines(res.metrics or {}):
         say(line)
+    for line in never_ran_lines(res.warnings):
+        say(line)
     judged = [r for r in res.robots if r["judged"]]
     if not judged:
         say(f"Nothing could be judged: no robot × channel got {MIN_COMPUTATIONS} computations "
@@ -111,8 +114,32 @@ def metrics_lines(metrics: Mapping[str, Mapping[str, Any]]) -> list[str]:
         "  (Ψ pooled over robots and runs, δ medians); earliness limit at δ_TP "
         f"{num(m.get('psi_t_limit'))} (median Ψ_T {num(m.get('psi_t_median'))})"
         + (f"; ρ(d_est, d_true) {num(m['d_est_rho'])}" if m.get("d_est_rho") is not None else "")
+        + f"; latency {_latency(m)}; FP onsets per healthy robot-hour "
+        f"{num(m.get('fp_per_robot_hour'), 2)}"
         for ch, m in metrics.items()
     ]
+
+
+def _latency(m: Mapping[str, Any]) -> str:
+    """Median latency (s: first detected faulty sample − first faulty sample) and how
+    many faulty robots were never detected."""
+    missed = m.get("latency_missed")
+    tail = f" ({missed} faulty robot rows missed)" if missed else ""
+    value = m.get("latency_s")
+    return (f"{num(value, 1)} s" if value is not None else MISSING) + tail
+
+
+def never_ran_lines(warnings: Iterable[str]) -> list[str]:
+    """``sensor: never ran (the input has no ...)`` for each channel the model could not
+    run on the input (its warning says why), so it reads as not watched, never as a
+    blank or a clean row."""
+    out: list[str] = []
+    for w in warnings:
+        head, sep, why = str(w).partition(" channel cannot run: ")
+        ch = head.rsplit(" ", 1)[-1].rsplit(":", 1)[-1]
+        if sep and ch and not any(line.startswith(f"{ch}: never ran") for line in out):
+            out.append(f"{ch}: never ran ({why}); not watched, not found healthy")
+    return out
 
 
 def demo_robots_table(robots: Iterable[Mapping[str, Any]]) -> Table:

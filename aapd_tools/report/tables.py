@@ -80,16 +80,20 @@ def table2(data: ReportData) -> str:
     params = {i.label: i.params for i in data.inputs}
     out = []
     for ch in CHANNELS:
-        cells = [g for g in data.groups if g.channel == ch]
+        ran = [g for g in data.groups if g.channel == ch]
         cells = [
             g
-            for g in cells
+            for g in ran
             if str(params.get(g.label, {}).get("channel", ch)) not in set(CHANNELS) - {ch}
         ]
+        if not ran and data.groups:  # the model never ran this channel on these inputs
+            out.append(f"**{CHANNEL_HEAD[ch]} ({ch})**: never ran on these inputs (the "
+                       "Warnings say why): not watched, not found healthy.")  # fmt: skip
         if not cells:
             continue
-        titles = {i.label: i.title for i in data.inputs}
-        header = ["", *(f"{titles.get(g.label, g.label)} · {order_name(g.order)}" for g in cells)]
+        titles = {i.label: i.title or i.label for i in data.inputs}
+        header = ["", *(f"{titles.get(g.label) or g.label} · {order_name(g.order)}"
+                        for g in cells)]  # fmt: skip
         rows = [
             ["Ψ_T", *(g.summary["psi_t"] for g in cells)],
             ["Ψ_F", *(g.summary["psi_f"] for g in cells)],
@@ -180,27 +184,23 @@ def robots_table(data: ReportData) -> str:
         "Ψ_F", "F_β", "onsets", "TP", "FP", "first onset s", "δ first", "min d_true",
     ]  # fmt: skip
     n_min = data.config.min_computations
-    rows = [
-        [
-            x.file,
-            x.run,
-            x.robot,
-            x.channel,
-            int(x.computations),
+    rows = []
+    for x in r.itertuples(index=False):
+        # without ground truth nothing is faulty or healthy: TP, FP and faulty time are
+        # not 0 but unknown
+        known = x.min_d_true is not None and bool(np.isfinite(x.min_d_true))
+        rows.append([
+            x.file, x.run, x.robot, x.channel, int(x.computations),
             verdict(int(x.computations), int(x.onsets), n_min).value,
-            x.time_faulty_s,
-            x.psi_t,
-            x.psi_f,
-            x.fbeta,
-            int(x.onsets),
-            int(x.tp_onsets),
-            int(x.fp_onsets),
-            x.first_onset_s,
-            x.delta_first,
-            x.min_d_true,
-        ]
-        for x in r.itertuples(index=False)
-    ]
+            x.time_faulty_s if known else MISSING, x.psi_t, x.psi_f, x.fbeta, int(x.onsets),
+            int(x.tp_onsets) if known else MISSING, int(x.fp_onsets) if known else MISSING,
+            x.first_onset_s, x.delta_first, x.min_d_true,
+        ])  # fmt: skip
+    ran = set(data.rows["channel"].astype(str)) if len(data.rows) else set()
+    never = [str(ch) for ch in CHANNELS if str(ch) not in ran]
+    if ran and never:
+        note += "".join(f"\n\n_{ch}: never ran on these inputs (the Warnings say why): no "
+                        "row, since no robot was watched on it._" for ch in never)  # fmt: skip
     return md_table(header, rows) + note
 
 

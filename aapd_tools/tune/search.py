@@ -50,7 +50,14 @@ from aapd_tools.tune.space import KNOBS, config_from, paper_params, searched
 from aapd_tools.tune.trial import CHANNELS, SeedSet, TrialJob, run_job, score_results
 from aapd_tools.vocab import Objective, choices
 
-__all__ = ["OBJECTIVES", "check_study", "evaluate", "objective_value", "run_study"]
+__all__ = [
+    "OBJECTIVES",
+    "check_study",
+    "describe_objective",
+    "evaluate",
+    "objective_value",
+    "run_study",
+]
 
 OBJECTIVES = choices(Objective)
 PSI_F_BUDGET = 0.01
@@ -90,6 +97,27 @@ def objective_value(
             gain = -lat / 100.0
         value += gain - pen
     return value, bool(feasible)
+
+
+def describe_objective(
+    objective: str, channels: tuple[str, ...], min_psi_t: float = PSI_T_FLOOR, sudden: int = 0
+) -> str:
+    """What a trial's value means, in one line (printed once before the trials)."""
+    gain = {
+        "delta": "median δ_TP (higher: caught earlier)",
+        "fbeta": "pooled F_β",
+        "latency": "−median latency / 100 s",
+    }[objective]
+    pens = [f"100 per unit of pooled Ψ_F over {PSI_F_BUDGET:g}"]
+    if objective == "delta":
+        pens.append(f"2 per unit of median Ψ_T under {min_psi_t:g}")
+    if sudden:
+        pens.append(f"100 per unit of sudden-drop Ψ_F over {SUDDEN_BUDGET:g}")
+    return (
+        f"trial values: higher is better; {gain} minus penalties ({'; '.join(pens)}), summed "
+        f"over {' and '.join(channels)}; 'feasible': every constraint holds on the training "
+        "seeds" + ("" if objective == "latency" else " (below 0: a penalised, infeasible trial)")
+    )
 
 
 def sudden_replicates(seeds: SeedSet) -> int:

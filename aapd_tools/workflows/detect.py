@@ -146,6 +146,14 @@ def _channels(rep: Repertoire | None, selection: ChannelSelection) -> tuple[str,
             ModelWarning,
             stacklevel=1,
         )
+    for c in chans:
+        if rep.size(c) == 0:
+            warnings.warn(
+                f"the Y_{rep.order} repertoire holds no {c} paratopes: order {rep.order} on "
+                f"{c} adds nothing to order 0 (train it on runs in which {c} degrades)",
+                ModelWarning,
+                stacklevel=1,
+            )
     return chans
 
 

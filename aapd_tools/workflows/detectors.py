@@ -154,9 +154,16 @@ def resolve_detector(
         det.repertoire_ = repertoire
         return det, []
     if not train:
-        if det.needs_training:
+        explicit = "threshold" in (params or {})
+        if det.needs_training or (not isinstance(det, AapdDetector) and not explicit):
+            # an untrained peer's threshold is set at no false-positive budget (zscore's
+            # 3.5 flags every robot 10-12 % of the time): only a threshold given by hand
             msg = f"the {detector} detector needs training: give --train TRAIN or --model MODEL"
+            if not det.needs_training:
+                msg += " (or its threshold, --set threshold=X)"
             raise ModelError(msg)
+        if not isinstance(det, AapdDetector):
+            det.threshold_given = explicit
         return det, []
     paths = expand_inputs(train)
     log = log if log is not None else WarningLog()

@@ -35,6 +35,7 @@ import pandas as pd
 from aapd_tools.atomic import atomic_file
 from aapd_tools.errors import ConfigError
 from aapd_tools.model.metrics import Metrics, compute_metrics
+from aapd_tools.units import NS_PER_S
 
 __all__ = [
     "DEFAULT_TOLERANCE",
@@ -202,7 +203,11 @@ def compare_values(
 
 
 def _onset_name(o: Mapping[str, Any]) -> str:
-    return f"onset {o.get('robot')} {o.get('channel')} t_ns={o.get('t_ns')}"
+    """``onset tb3_0 motor at 134.83 s`` (the time in seconds of the recording; a 6 Hz
+    sample is 1/6 s, so two decimals tell every sample apart)."""
+    t = o.get("t_ns")
+    when = f"at {t / NS_PER_S:.2f} s" if isinstance(t, int | float) else f"at {t}"
+    return f"onset {o.get('robot')} {o.get('channel')} {when}"
 
 
 def _compare_onsets(got: list, want: list, tolerance: float) -> list[tuple[str, Any, Any]]:

@@ -14,13 +14,16 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any, NamedTuple
 
+import numpy as np
+
 from aapd_tools.atomic import check_outputs
-from aapd_tools.errors import ModelError
+from aapd_tools.errors import EmptyResultError, ModelError
 from aapd_tools.ingest import load_topic_map
 from aapd_tools.model.diagnosis import log_labeller, read_maintenance_log
 from aapd_tools.model.normal import build_normal
 from aapd_tools.model.repertoire import Repertoire
 from aapd_tools.model.training import gather_candidates, normal_candidates
+from aapd_tools.units import NS_PER_S, SAMPLE_PERIOD_S
 from aapd_tools.vocab import ChannelSelection
 from aapd_tools.warnlog import WarningLog
 from aapd_tools.workflows.inputs import InputRun, Progress, iter_runs
@@ -106,9 +109,12 @@ def train_files(
     log = log if log is not None else WarningLog()
     many = len(inputs) > 1
 
+    seen: list[_Facts] = []
+
     def runs(items: Iterator[InputRun]) -> Iterator[tuple[str, Any, Any]]:
         for r in items:
             log.extend(r.warnings, prefix=r.run if many else "")
+            seen.append(_facts(r))
             yield r.run, r.table, r.config
 
     with log.capture():
@@ -123,9 +129,69 @@ def train_files(
             labeller = log_labeller(repairs) if repairs is not None else None
             rep, built = found.build(d0=d0, labeller=labeller), found.channels
             order, n_cands = found.order, len(found.candidates)
-    rep.save(out, force=force)
     sizes = {c: rep.size(c) for c in built}
+    if not any(sizes.values()):
+        raise EmptyResultError(_empty_reason(seen, d0, repairs is not None, normal))
+    for c in built:
+        if not sizes[c]:
+            log.add(f"{c}: no paratopes (no {c} population exceeded "
+                    f"{'normal_f' if normal else 'F'}): this channel of the repertoire is "
+                    "empty, so detection at its order is order 0 there")  # fmt: skip
+    rep.save(out, force=force)
     labels = {c: rep.info[c]["label"].value_counts().to_dict() for c in built}
     return TrainResult(
         out, order, rep, built, sizes, labels, n_cands, len(inputs), log.lines
     )  # fmt: skip
+
+
+class _Facts(NamedTuple):
+    """What a training run held, to say why it gave no paratope."""
+
+    span_s: float
+    window_s: float
+    truth: bool
+    min_d: float
+
+
+def _facts(r: InputRun) -> _Facts:
+    t = r.table["t_ns"].to_numpy()
+    span = float(t.max() - t.min()) / NS_PER_S + SAMPLE_PERIOD_S if len(t) else 0.0
+    d = r.table[["d_l", "d_r", "d_s"]].to_numpy(dtype=np.float64)
+    finite = d[np.isfinite(d)]
+    return _Facts(span, r.config.window_len * SAMPLE_PERIOD_S, bool(finite.size),
+                  float(finite.min()) if finite.size else float("nan"))  # fmt: skip
+
+
+def _empty_reason(facts: Sequence[_Facts], d0: float, logged: bool, normal: bool) -> str:
+    """Why the runs gave no paratope at all, in one line (nothing is written)."""
+    n = len(facts)
+    head = f"no paratopes learned from {n} run{'s' if n != 1 else ''}, nothing written: "
+    longest = max((f.span_s for f in facts), default=0.0)
+    window = facts[0].window_s if facts else 0.0
+    if longest < window:
+        return head + (
+            f"every recording is too short (the longest spans {longest:.1f} s; the model's "
+            f"first computation needs {window:.0f} s)"
+        )
+    if normal:
+        return head + "no healthy robot's population exceeded normal_f"
+    if logged:
+        return head + (
+            "no population exceeded F, so the maintenance log's repairs label nothing "
+            "(the parts it names never degraded in these runs)"
+        )
+    if not any(f.truth for f in facts):
+        return head + (
+            "the recordings carry no ground truth (d_l, d_r, d_s) and no population "
+            "exceeded F: give runs with a known degradation, or a --maintenance-log"
+        )
+    low = min(f.min_d for f in facts if f.truth)
+    if low > d0:
+        return head + (
+            f"no robot degraded (the lowest true coefficient is {low:.2f}, above d0 = "
+            f"{d0:g}) and no population exceeded F: give runs in which a robot degrades"
+        )
+    return head + (
+        f"no population exceeded F, although a robot degraded to {low:.2f}: give more or "
+        "longer runs"
+    )

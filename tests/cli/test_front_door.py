@@ -287,8 +287,12 @@ def test_detect_takes_the_topic_map(capsys, tmp_path):
     assert code == 0 and {r["robot"] for r in doc["robots"]} == {"one", "two"}
     assert {r["computations"] for r in doc["robots"]} == {1}  # 60 s: one computation
     code, out, _ = aapd(capsys, "train-repertoire", bag, "--topic-map", tmap, "--out",
-                        tmp_path / "y.parquet", "--json")  # fmt: skip
-    assert code == 0 and _json(out)["runs"] == 1
+                        tmp_path / "y.parquet", "--json", codes=(1,))  # fmt: skip
+    # read with the map (no odometry refusal), but one computation without ground truth
+    # gives no paratope: refused with exit 1 and nothing written
+    doc = _json(out)
+    assert doc["exit"] == 1 and "carry no ground truth" in doc["error"]
+    assert not (tmp_path / "y.parquet").exists()
     # the detectors' training inputs are read with it too (aapd fit, detect --train)
     code, _, err = aapd(capsys, "fit", bag, "--out", tmp_path / "m.model")
     assert code == 2 and "no odometry topic" in err and not (tmp_path / "m.model").exists()
@@ -312,8 +316,10 @@ def test_every_json_has_warnings(capsys, bags, tmp_path):
         ["train-repertoire", bags["long"], "--out", tmp_path / "y.parquet"],
         ["report", tmp_path / "d.parquet", "--out", tmp_path / "r", "--max-timelines", "0"],
     ):  # fmt: skip
-        code, out, _ = aapd(capsys, *argv, "--json")
-        assert code == 0 and isinstance(_json(out)["warnings"], list), argv
+        empty = argv[0] == "train-repertoire"  # no robot degrades: no paratope, exit 1
+        _, out, _ = aapd(capsys, *argv, "--json", codes=(1,) if empty else (0,))
+        assert isinstance(_json(out)["warnings"], list), argv
+        assert ("error" in _json(out)) == empty
 
 
 def test_results_on_stdout_progress_and_warnings_on_stderr(capsys, bags, tmp_path):

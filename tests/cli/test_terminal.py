@@ -31,13 +31,18 @@ def _clean(run, what: str) -> None:
 
 @pytest.fixture(scope="module")
 def small(tmp_path_factory) -> Path:
-    """Three small recordings made at the terminal (4 robots, 120 s each)."""
+    """Three small recordings made at the terminal (4 robots, 120 s each), and in
+    ``rec/train/`` a training run long enough to learn paratopes from (6 robots, 450 s)."""
     root = tmp_path_factory.mktemp("tty")
     run = run_pty([AAPD, "simulate", "--scenario", "single-degrading", "--set", "robots=4",
                    "--set", "duration_s=120", "--replicates", "3", "--seed", "5",
                    "--format", "mcap", "--out", "rec"], cwd=root)  # fmt: skip
     _clean(run, "simulate")
     assert "simulate single-degrading" in run.text  # the bar was drawn on the terminal
+    run = run_pty([AAPD, "simulate", "--scenario", "training", "--set", "robots=6",
+                   "--set", "duration_s=450", "--seed", "5", "--format", "mcap",
+                   "--out", "rec/train"], cwd=root)  # fmt: skip
+    _clean(run, "simulate training")
     return root
 
 
@@ -55,7 +60,11 @@ def test_the_readme_worked_example_runs_as_written(tmp_path):
         assert (out / name).is_file(), name
     # the progress bars were drawn on the terminal, and gone when each command ended
     assert "━" in run.raw
-    assert "wrote out/det0.parquet" in " ".join(run.text.split())
+    flat = " ".join(run.text.split())
+    assert "wrote out/det0.parquet" in flat
+    # the detect table's footer: latency and false alarms per healthy robot-hour
+    assert re.search(r"motor: Ψ_T \d\.\d\d .* latency \d+\.\d s; FP onsets per healthy "
+                     r"robot-hour \d+\.\d\d", flat), flat[-3000:]  # fmt: skip
 
 
 def test_demo_at_a_terminal(tmp_path):
@@ -90,7 +99,7 @@ def _copy(small: Path, tmp_path: Path) -> Path:
          ["tables/_summary.json"]),
         ("fit", ["fit", "rec", "--detector", "zscore", "--out", "z.aapdmodel"],
          ["z.aapdmodel"]),
-        ("train-repertoire", ["train-repertoire", "rec", "--out", "Y1.parquet"],
+        ("train-repertoire", ["train-repertoire", "rec/train", "--out", "Y1.parquet"],
          ["Y1.parquet"]),
         ("detect many", ["detect", "rec", "--out", "det", "--workers", "2"],
          ["det/_summary.json", "det/_robots.csv"]),
@@ -106,6 +115,10 @@ def test_each_kind_of_command_at_a_terminal(small, tmp_path, name, argv, made):
     _clean(run, name)
     for rel in made:
         assert (tmp_path / rel).exists(), (name, rel, run.text[-2000:])
+    if name == "tune --quick":  # the bare trial values come with what they mean
+        flat = " ".join(run.text.split())
+        assert "trial values: higher is better; median δ_TP" in flat
+        assert re.search(r"trial 0: -?\d+\.\d{3} \((in)?feasible; ", flat), flat
 
 
 @pytest.mark.parametrize(

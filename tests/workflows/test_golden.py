@@ -41,17 +41,21 @@ def _onset(t_ns: int, x: float = 2.0) -> dict:
             "d_true": 0.5, "diagnosis": "left"}  # fmt: skip
 
 
+#: Onset times on the 6 Hz grid (samples 809, 810, 811): the drift names them in seconds.
+T10, T20, T30 = (k * 1_000_000_000 // 6 for k in (809, 810, 811))
+
+
 def test_compare_runs_names_what_moved():
-    want = {"a": {"onsets": [_onset(10), _onset(20)], "metrics": {"motor": {"tp_onsets": 2}}},
+    want = {"a": {"onsets": [_onset(T10), _onset(T20)], "metrics": {"motor": {"tp_onsets": 2}}},
             "b": {"onsets": []}, "c": {"onsets": []}}  # fmt: skip
-    got = {"a": {"onsets": [_onset(20, 2.5), _onset(30)], "metrics": {"motor": {"tp_onsets": 2}}},
+    got = {"a": {"onsets": [_onset(T20, 2.5), _onset(T30)], "metrics": {"motor": {"tp_onsets": 2}}},
            "c": {"onsets": []}, "d": {"onsets": []}}  # fmt: skip
     drift = g.compare_runs(got, want, failed={"b": "b.mcap: not a bag"})
     got_rows = {(d.run, d.what, str(d.golden), str(d.now)) for d in drift}
     assert got_rows == {
-        ("a", "onset tb3_0 motor t_ns=10", "onset", "gone"),
-        ("a", "onset tb3_0 motor t_ns=20 x", "2.0", "2.5"),
-        ("a", "onset tb3_0 motor t_ns=30", "none", "new onset"),
+        ("a", "onset tb3_0 motor at 134.83 s", "onset", "gone"),
+        ("a", "onset tb3_0 motor at 135.00 s x", "2.0", "2.5"),
+        ("a", "onset tb3_0 motor at 135.17 s", "none", "new onset"),
         ("b", "run", "present", "missing (b.mcap: not a bag)"),
         ("d", "run", "missing", "new run"),
     }

@@ -339,6 +339,14 @@ class WindowDetector:
         if self.needs_training and not self.fitted:
             msg = f"the {self.name} detector needs training: give --train or --model"
             raise ModelError(msg)
+        if not self.fitted and not self._calibrated():
+            warnings.warn(
+                f"the {self.name} detector is not trained: its threshold "
+                f"{self.default_threshold(channels[0] if channels else 'motor'):g} is not "
+                "calibrated to a false-positive budget (fit it on healthy runs)",
+                ModelWarning,
+                stacklevel=2,
+            )
         datas = self._channel_data(table, channels, warn=True)
         comps: list[Computation] = []
         for ch, data in datas.items():
@@ -353,6 +361,16 @@ class WindowDetector:
         return timeline_of(table, comps, tuple(datas), run)
 
     # -- helpers ----------------------------------------------------------------
+    #: Set where the threshold was given explicitly (``--set threshold=X``).
+    threshold_given = False
+
+    def _calibrated(self) -> bool:
+        """Whether an untrained detector's threshold was chosen by its user: given
+        explicitly, or a value other than its parameters' default."""
+        if self.threshold_given or not hasattr(self.params, "threshold"):
+            return True
+        return bool(self.params.threshold != type(self.params)().threshold)
+
     def _channel_data(
         self, table: pd.DataFrame, channels: Sequence[str], *, warn: bool = False
     ) -> dict[str, ChannelData]:

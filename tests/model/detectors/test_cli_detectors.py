@@ -128,6 +128,16 @@ def test_train_is_repeatable_and_a_needed_fit_is_asked_for(train_dir, tmp_path):
     assert res.exit_code == 2
     assert "needs training" in res.stderr and len(res.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "g.parquet").exists()
+    # zscore untrained would flag every robot 10-12 % of the time: refused the same way,
+    # unless its threshold is given by hand (then no warning: the user chose it)
+    z = tmp_path / "z0.parquet"
+    res = r.invoke(app, ["detect", str(BAG), "--detector", "zscore", "--out", str(z)])
+    assert res.exit_code == 2 and not z.exists()
+    (line,) = res.stderr.strip().splitlines()
+    assert "zscore detector needs training" in line and "--set threshold=X" in line
+    res = r.invoke(app, ["detect", str(BAG), "--detector", "zscore", "--set", "threshold=3.5",
+                         "--out", str(z), "--json"])  # fmt: skip
+    assert res.exit_code == 0 and not any("not calibrated" in w for w in _json(res)["warnings"])
 
 
 @pytest.mark.parametrize(

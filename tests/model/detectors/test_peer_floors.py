@@ -10,6 +10,7 @@ from __future__ import annotations
 import pandas as pd
 import pytest
 
+from aapd_tools.model.config import ModelWarning
 from aapd_tools.model.metrics import compute_metrics
 
 TRAIN_SEED, EVAL_SEED = 9_100, 31  # as conftest.py: never the same
@@ -39,7 +40,8 @@ def test_every_peer_sees_a_dead_robot(name, fitted, h1_tables):
 def test_zscore_untrained_sees_a_dead_robot(h1_tables):
     from aapd_tools.model.detectors import ZScoreDetector
 
-    tls = [ZScoreDetector().detect(t) for t in h1_tables]
+    with pytest.warns(ModelWarning, match="not calibrated"):  # the library's untrained form
+        tls = [ZScoreDetector().detect(t) for t in h1_tables]
     psi_t, _ = _pooled(tls, "motor")
     assert psi_t >= 0.9
 

@@ -10,6 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from aapd_tools.errors import ConfigError, ModelError
+from aapd_tools.model.config import ModelWarning
 from aapd_tools.model.detectors import (
     DETECTORS,
     AapdDetector,
@@ -69,7 +70,8 @@ def test_bad_params_are_refused(name, params):
 def test_decisions_fall_on_aapds_computation_samples(h1_tables):
     t = h1_tables[0]
     a = AapdDetector().detect(t)
-    z = make_detector("zscore").detect(t)
+    with pytest.warns(ModelWarning, match="not calibrated"):
+        z = make_detector("zscore").detect(t)
     for ch in ("motor", "sensor"):
         ka = a.loc[(a["channel"] == ch) & a["computed"], ["robot", "t_ns"]]
         kz = z.loc[(z["channel"] == ch) & z["computed"], ["robot", "t_ns"]]
