@@ -30,6 +30,7 @@ import pyarrow.parquet as pq
 
 from aapd_tools.atomic import atomic_file
 from aapd_tools.errors import TelemetryError
+from aapd_tools.pointers import parquet_error
 from aapd_tools.units import NS_PER_S, SAMPLE_PERIOD_NS, SAMPLE_RATE_HZ
 
 __all__ = [
@@ -384,8 +385,7 @@ def _read(
     try:
         table = pq.read_table(path)
     except (OSError, pa.ArrowException) as err:
-        msg = f"{path}: not a readable Parquet file ({err})"
-        raise TelemetryError(msg) from err
+        raise TelemetryError(parquet_error(path, err)) from err
     names = table.column_names
     for old, new in (renamed or {}).items():
         if old in names and new not in names:

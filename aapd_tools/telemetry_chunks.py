@@ -29,6 +29,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from aapd_tools.errors import TelemetryError
+from aapd_tools.pointers import parquet_error
 from aapd_tools.telemetry import COLUMNS, _from_arrow, grid_index, validate
 
 __all__ = ["CHUNK_SAMPLES", "POSITIONS", "VALUE_COLUMNS", "Chunk", "TelemetryChunks"]
@@ -124,7 +125,7 @@ class TelemetryChunks:
             self.meta = {k.decode(): v.decode() for k, v in md.items() if k.startswith(b"aapd.")}
             self._fill(self._frame(pa.Table.from_batches([b])) for b in batches)
         except (OSError, pa.ArrowException) as err:
-            msg = f"{self.path}: not a readable Parquet file ({err})"
+            msg = parquet_error(self.path, err)
             raise TelemetryError(msg) from err
 
     @classmethod

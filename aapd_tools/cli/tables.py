@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
+import math
+from collections.abc import Callable, Iterable, Mapping
 from typing import Any
 
 from rich import box
@@ -21,6 +22,7 @@ __all__ = [
     "print_detect",
     "print_runs",
     "runs_table",
+    "trial_printer",
 ]
 
 
@@ -243,3 +245,27 @@ def _cell(v: Any) -> str:
     if isinstance(v, float):
         return repr(v)
     return MISSING if v is None else str(v)
+
+
+def trial_printer(
+    objective: str, channels: tuple[str, ...], min_psi_t: float, sudden: int
+) -> Callable[[int, float, bool], None]:
+    """``aapd tune``'s progress on stderr: what the trial values mean (once, before the
+    first), then each trial's value, whether it is feasible, and the best feasible so far."""
+    from aapd_tools.cli.common import err_console
+    from aapd_tools.tune.search import describe_objective
+
+    best: dict[str, float] = {}
+
+    def tick(number: int, value: float, feasible: bool) -> None:
+        if not best:
+            err_console.print(describe_objective(objective, channels, min_psi_t, sudden))
+        if feasible and value > best.get("feasible", -math.inf):
+            best["feasible"] = value
+        best["any"] = max(best.get("any", -math.inf), value)
+        top = best.get("feasible")
+        so_far = f"best feasible {top:.3f}" if top is not None else "none feasible yet"
+        err_console.print(f"trial {number}: {value:.3f} "
+                          f"({'feasible' if feasible else 'infeasible'}; {so_far})")  # fmt: skip
+
+    return tick

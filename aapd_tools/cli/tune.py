@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 import shlex
 import sys
 from pathlib import Path
@@ -11,7 +10,6 @@ from typing import Annotated
 import typer
 
 from aapd_tools.cli.common import (
-    err_console,
     fail,
     handle_errors,
     new_log,
@@ -87,20 +85,9 @@ def tune_command(
     chans = tuple(map(str, channel.channels))
     begin, fixed, origin = (None, None, "") if start is None else read_start(start, chans)
 
-    from aapd_tools.tune.search import describe_objective
+    from aapd_tools.cli.tables import trial_printer
 
-    best: dict[str, float] = {}
-
-    def tick(number: int, value: float, feasible: bool) -> None:
-        if not best:  # what the numbers mean, once, before the first
-            err_console.print(describe_objective(objective.value, chans, min_psi_t, sudden))
-        if feasible and value > best.get("feasible", -math.inf):
-            best["feasible"] = value
-        best["any"] = max(best.get("any", -math.inf), value)
-        top = best.get("feasible")
-        so_far = f"best feasible {top:.3f}" if top is not None else "none feasible yet"
-        err_console.print(f"trial {number}: {value:.3f} "
-                          f"({'feasible' if feasible else 'infeasible'}; {so_far})")  # fmt: skip
+    tick = trial_printer(objective.value, chans, min_psi_t, sudden)
 
     cmd = "aapd " + shlex.join(sys.argv[1:]) if sys.argv[1:] else "aapd tune"
     log = new_log()

@@ -48,6 +48,7 @@ from aapd_tools.model.config import MODEL_VERSION, ModelConfig
 from aapd_tools.model.diagnosis import label_from_truth
 from aapd_tools.model.paratopes import CHANNEL_COLUMNS
 from aapd_tools.model.signed import signed_admits
+from aapd_tools.pointers import parquet_error
 from aapd_tools.vocab import Reduce, Residual
 
 __all__ = ["KIND_FAULT", "KIND_NORMAL", "Candidate", "Repertoire", "build_repertoire",
@@ -239,7 +240,7 @@ class Repertoire:
         try:
             table = pq.read_table(path)
         except (OSError, pa.ArrowException) as err:
-            msg = f"{path}: not a readable Parquet file ({err})"
+            msg = parquet_error(path, err)
             raise ModelError(msg) from err
         md = table.schema.metadata or {}
         if b"aapd.repertoire" not in md:

@@ -39,6 +39,7 @@ from aapd_tools.model.metrics import MetricsConfig, compute_metrics, has_ground_
 from aapd_tools.model.repertoire import Repertoire
 from aapd_tools.model.stream import stream_detection
 from aapd_tools.model.timeline import timeline_writer
+from aapd_tools.pointers import parquet_error
 from aapd_tools.telemetry import read_meta
 from aapd_tools.telemetry_chunks import TelemetryChunks
 from aapd_tools.units import NS_PER_S, SAMPLE_PERIOD_S
@@ -92,7 +93,7 @@ def read_input_meta(path: Path) -> dict[str, str]:
     try:
         return read_meta(path)
     except (OSError, ValueError) as err:  # pyarrow's errors are both
-        msg = f"{path}: not a readable Parquet file ({err})"
+        msg = parquet_error(path, err)
         raise TelemetryError(msg) from err
 
 

@@ -68,3 +68,23 @@ def test_no_ground_truth_is_unknown_not_zero_and_a_channel_that_never_ran_says_s
         assert (faulty_s, tp, fp) == ("–", "–", "–"), row  # cannot be counted: not 0
     assert "_sensor: never ran on these inputs" in md
     assert json.loads(out)["warnings"]
+
+
+LFS = (
+    "version https://git-lfs.github.com/spec/v1\n"
+    "oid sha256:4d7a214614ab2935c943f9e0ff69d22eadbb8f32b1258daaa5e2ca24d17e2393\n"
+    "size 12345678\n"
+)
+
+
+@pytest.mark.parametrize("name", ["run.mcap", "run.bag", "run.db3", "run.parquet"])
+@pytest.mark.parametrize("command", ["ingest", "detect"])
+def test_a_git_lfs_pointer_says_it_is_one(capsys, tmp_path, name, command):
+    p = tmp_path / name
+    p.write_text(LFS)
+    out = tmp_path / ("t.parquet" if command == "ingest" else "d.parquet")
+    code, _, err = _aapd(capsys, command, p, "--out", out)
+    assert code == 2 and not out.exists()
+    (line,) = err.strip().splitlines()
+    assert "a Git LFS pointer, not the recording itself" in line, line
+    assert "git lfs pull" in line and "12345678 bytes" in line

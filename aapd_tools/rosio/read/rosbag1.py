@@ -58,11 +58,53 @@ class Bag1Source:
         except Exception as err:  # (see the docstring)
             why = f"{type(err).__name__}: {err}" if str(err) else type(err).__name__
             if done == 0:
-                msg = f"{self.path}: not a readable ROS 1 bag ({why})"
-                raise IngestError(msg) from err
+                yield from self._scanned(why, err)
+                return
             self.warnings.append(
                 f"{self.path}: damaged bag, reading stopped after {done} messages ({why})"
             )
+
+    def _scanned(self, why: str, err: Exception) -> Iterator[Batch]:
+        """The bag read record by record, without its index (`rosbag1_scan`), when
+        rosbags cannot open it: a recorder that died never wrote the index, a bag cut
+        short lost it. A warning says so; no message found is an `IngestError`."""
+        from aapd_tools.rosio.read.rosbag1_scan import scan_bag1
+
+        conns: dict[int, tuple[str, str, str]] = {}
+        stops: list[str] = []
+        cids: list[int] = []
+        times: list[int] = []
+        datas: list[bytes] = []
+        found = 0
+        for m in scan_bag1(self.path, conns, stops):
+            for cid, (topic, typ, text) in conns.items():
+                if cid not in self.channels:
+                    self.channels[cid] = Channel(topic, normalize_type(typ), "ros1", "ros1msg",
+                                                 text)  # fmt: skip
+            if m.conn not in self.channels:  # a message before its connection: damage
+                continue
+            cids.append(m.conn)
+            times.append(m.t_ns)
+            datas.append(m.raw)
+            if len(cids) >= BATCH:
+                found += len(cids)
+                yield self._batch(cids, times, datas)
+                cids, times, datas = [], [], []
+        found += len(cids)
+        if found == 0:
+            msg = (
+                f"{self.path}: not a readable ROS 1 bag ({why}); reading its records without "
+                "the index found no message either"
+            )
+            raise IngestError(msg) from err
+        if cids:
+            yield self._batch(cids, times, datas)
+        self.expected = None
+        self.warnings.append(
+            f"{self.path}: its index is missing or damaged ({why}): read by scanning its "
+            f"chunks, as `rosbag reindex` would ({found} messages)"
+        )
+        self.warnings.extend(stops)
 
     @staticmethod
     def _batch(cids: list[int], times: list[int], datas: list[bytes]) -> Batch:

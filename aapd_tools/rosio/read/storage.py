@@ -20,6 +20,7 @@ from pathlib import Path
 from ruamel.yaml import YAML, YAMLError
 
 from aapd_tools.errors import IngestError
+from aapd_tools.pointers import pointer_message
 from aapd_tools.rosio.read.db3 import Db3Source
 from aapd_tools.rosio.read.mcap_scan import McapScan
 from aapd_tools.rosio.read.parts import separate_reason, storage_files
@@ -43,7 +44,7 @@ def separate_message(folder: Path, files: list[Path], why: str) -> str:
 def _file_source(path: Path) -> Source:
     try:
         with path.open("rb") as f:
-            head = f.read(16)
+            head = f.read(512)
     except OSError as err:
         msg = f"{path}: cannot open ({err.strerror})"
         raise IngestError(msg) from err
@@ -59,7 +60,9 @@ def _file_source(path: Path) -> Source:
     if head.startswith(b"#ROSBAG"):
         msg = f"{path}: unsupported ROS bag version {head[:12].decode('ascii', 'replace')!r}"
         raise IngestError(msg)
-    msg = f"{path}: not a bag (expected MCAP, rosbag2 .db3 or ROS 1 .bag)"
+    msg = pointer_message(path, head) or (
+        f"{path}: not a bag (expected MCAP, rosbag2 .db3 or ROS 1 .bag)"
+    )
     raise IngestError(msg)
 
 
