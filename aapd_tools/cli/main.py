@@ -28,6 +28,7 @@ from aapd_tools.cli import (
     reproduce,
     simulate,
     tune,
+    watch,
 )
 
 __all__ = ["app", "main"]
@@ -44,7 +45,9 @@ app = typer.Typer(
 )
 
 #: Command modules, in the order they appear in --help.
-COMMAND_MODULES = (simulate, ingest, detect, fit, repertoire, report, demo, reproduce, tune)
+COMMAND_MODULES = (
+    simulate, ingest, detect, watch, fit, repertoire, report, demo, reproduce, tune,
+)
 
 
 def _version(value: bool) -> None:

@@ -16,6 +16,7 @@ __all__ = [
     "demo_summary_table",
     "detections_table",
     "drift_table",
+    "event_line",
     "ingest_table",
     "metrics_lines",
     "never_ran_lines",
@@ -72,7 +73,7 @@ def detections_table(rows: Iterable[Mapping[str, Any]], min_computations: int = 
     return table
 
 
-def print_detect(res: Any) -> None:
+def print_detect(res: Any, *, written: bool = True) -> None:
     """``aapd detect``'s result on stdout: the table, the metrics, what was not judged,
     what was written (the detections file and the ``--annotate`` MCAP)."""
     from aapd_tools.cli.common import out_console
@@ -96,7 +97,8 @@ def print_detect(res: Any) -> None:
             "were not judged (too few computations).")  # fmt: skip
     how = (f"order {res.order}, {res.matching} matching" if res.detector == "aapd"
            else f"detector {res.detector}")  # fmt: skip
-    say(f"wrote {res.out} ({res.rows} rows, {how})")
+    if written:
+        say(f"wrote {res.out} ({res.rows} rows, {how})")
     if res.annotated is not None:
         a = res.annotated
         topics = len(a.to_dict()["detection_topics"])
@@ -269,3 +271,20 @@ def trial_printer(
                           f"({'feasible' if feasible else 'infeasible'}; {so_far})")  # fmt: skip
 
     return tick
+
+
+def event_line(ev: Any) -> str:
+    """``aapd watch``'s line of an event: wall time, what, robot and channel, when."""
+    from datetime import datetime
+
+    at = "" if ev.t_s is None else f" at t = {ev.t_s:.1f} s"
+    more = []
+    if ev.kind == "detected":
+        if ev.x is not None:
+            more.append(f"x {ev.x:.2f}")
+        if ev.d_est is not None:
+            more.append(f"d_est {ev.d_est:.2f}")
+        if ev.diagnosis:
+            more.append(f"diagnosis {ev.diagnosis}")
+    tail = f" ({', '.join(more)})" if more else ""
+    return f"{datetime.now():%H:%M:%S} {ev.kind}: {ev.robot} {ev.channel}{at}{tail}"
