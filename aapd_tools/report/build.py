@@ -1,7 +1,9 @@
-"""Write a report folder: ``report.md``, ``metrics.json`` and the PNG figures, atomically.
+"""Write a report folder: ``report.md``, ``report.html``, ``metrics.json`` and the PNG
+figures, atomically.
 
 `write_report` is what ``aapd report`` calls: read the detections files, compute the
-metrics per (scenario, order, channel), draw the figures into a temporary sibling of the
+metrics per (scenario, order, channel), draw the figures and the page
+(`aapd_tools.report.page`: one self-contained HTML file) into a temporary sibling of the
 output folder and rename it into place (`aapd_tools.atomic.atomic_dir`), so a failure
 leaves no half report. An existing folder is refused before any work unless ``force``.
 """
@@ -18,12 +20,21 @@ from typing import Any, NamedTuple
 from aapd_tools import __version__
 from aapd_tools.atomic import atomic_dir, check_outputs
 from aapd_tools.model.metrics import FIRST_COMPUTATION, MIN_COMPUTATIONS, MetricsConfig, jsonable
-from aapd_tools.report import figures, frontier, tables
+from aapd_tools.report import figures, frontier, page, tables
 from aapd_tools.report.collect import ReportData, collect, metrics_document
 from aapd_tools.report.inputs import DetectionsInput, load_detections
 from aapd_tools.report.severity import severity_lines
 
-__all__ = ["MAX_TIMELINES", "ReportResult", "render_markdown", "summary_json", "write_report"]
+__all__ = [
+    "CAPTIONS",
+    "MAX_TIMELINES",
+    "ReportResult",
+    "figure_lines",
+    "html_sections",
+    "render_markdown",
+    "summary_json",
+    "write_report",
+]
 
 #: Timeline figures drawn at most (one per run); the report says how many were left out.
 MAX_TIMELINES = 12
@@ -85,6 +96,23 @@ def _draw_all(data: ReportData, tmp: Path, max_timelines: int) -> tuple[list[str
     return names, "\n\n".join(notes)
 
 
+#: Captions of the report's figures (a timeline's is made from its name).
+CAPTIONS = {
+    "orders.png": "Ψ_T/Ψ_F (row i) and δ (row ii) per model order (paper Fig. 6).",
+    "groups.png": "δ and TP/FP onset counts against the grouping variable (Figs. 7-8).",
+    "diagnosis.png": "True categories and diagnoses of motor detections (Fig. 9).",
+    "frontier.png": "The earliness limit: median Ψ_T of the ideal detector against δ "
+    "(lines), each group's detector at (δ_TP, Ψ_T) (points) and the limit at its δ_TP "
+    "(dashes).",
+}
+
+
+def figure_lines(name: str) -> list[str]:
+    """A figure's Markdown: the image and its caption."""
+    cap = CAPTIONS.get(name, f"Run timeline: {name[len('timeline-') : -4]}.")
+    return [f"![{name}]({name})", "", cap, ""]
+
+
 def render_markdown(data: ReportData, figure_names: Sequence[str], timeline_note: str) -> str:
     """The ``report.md`` text."""
     cfg = data.config
@@ -112,6 +140,17 @@ def render_markdown(data: ReportData, figure_names: Sequence[str], timeline_note
         tables.inputs_table(data),
         "",
     ]
+    if peers := page.peers_table(data):
+        lines += [
+            "## Detectors side by side",
+            "",
+            "The inputs hold several detectors (AAPD and its peers): each one's medians "
+            "over its own files, its latency (first faulty sample to the first detected "
+            "while faulty) and its false-positive onsets per healthy robot-hour.",
+            "",
+            peers,
+            "",
+        ]
     if len(data.rows) == 0:
         lines += ["**The detections files have no rows**: nothing to measure or draw.", ""]
     elif not data.ground_truth:
@@ -183,20 +222,31 @@ def render_markdown(data: ReportData, figure_names: Sequence[str], timeline_note
         "## Figures",
         "",
     ]
-    captions = {
-        "orders.png": "Ψ_T/Ψ_F (row i) and δ (row ii) per model order (paper Fig. 6).",
-        "groups.png": "δ and TP/FP onset counts against the grouping variable (Figs. 7-8).",
-        "diagnosis.png": "True categories and diagnoses of motor detections (Fig. 9).",
-        "frontier.png": "The earliness limit: median Ψ_T of the ideal detector against δ "
-        "(lines), each group's detector at (δ_TP, Ψ_T) (points) and the limit at its δ_TP "
-        "(dashes).",
-    }
     for name in figure_names:
-        cap = captions.get(name, f"Run timeline: {name[len('timeline-') : -4]}.")
-        lines += [f"![{name}]({name})", "", cap, ""]
+        lines += figure_lines(name)
     if timeline_note:
         lines += [timeline_note, ""]
     return "\n".join(lines)
+
+
+#: report.md sections report.html leaves out: it shows them its own way (the verdict,
+#: warnings and provenance at the top, the robot table and timelines interactive).
+_HTML_SKIPS = ("Warnings", "What was read", "Per robot", "Figures")
+
+
+def html_sections(markdown: str, figure_names: Sequence[str]) -> list[tuple[str, str]]:
+    """(heading, body) of the report.md sections report.html shows below its own parts,
+    and the figures other than the run timelines and the frontier (which the page draws
+    interactively)."""
+    out: list[tuple[str, str]] = []
+    for block in ("\n" + markdown).split("\n## ")[1:]:
+        head, _, body = block.partition("\n")
+        if head.strip() not in _HTML_SKIPS:
+            out.append((head.strip(), body))
+    figs = [n for n in figure_names if not n.startswith("timeline-") and n != "frontier.png"]
+    if figs:
+        out.append(("Figures", "\n".join(line for n in figs for line in figure_lines(n))))
+    return out
 
 
 def _matching(config_json: str) -> str:
@@ -235,7 +285,8 @@ def write_report(
     max_timelines: int = MAX_TIMELINES,
     min_computations: int = MIN_COMPUTATIONS,
 ) -> ReportResult:
-    """Read detections files and write ``out/`` with report.md, metrics.json and PNGs.
+    """Read detections files and write ``out/`` with report.md, report.html, metrics.json
+    and PNGs.
 
     Args:
         paths: detections Parquet files (`aapd_tools.model.timeline`).
@@ -262,8 +313,13 @@ def write_report(
         (tmp / "metrics.json").write_text(
             json.dumps(doc, indent=1, sort_keys=True, allow_nan=False) + "\n"
         )
-        (tmp / "report.md").write_text(render_markdown(data, names, note))
-    files = sorted(["report.md", "metrics.json", *names])
+        text = render_markdown(data, names, note)
+        (tmp / "report.md").write_text(text)
+        (tmp / "report.html").write_text(
+            page.page_html(data, html_sections(text, names), lambda n: page.png_uri(tmp / n)),
+            encoding="utf-8",
+        )
+    files = sorted(["report.md", "report.html", "metrics.json", *names])
     return ReportResult(out, files, doc["summary"], doc["groups"], data.ground_truth, data.warnings)
 
 
