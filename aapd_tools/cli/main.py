@@ -104,6 +104,10 @@ def main(argv: list[str] | None = None) -> None:
         sys.stdout.write(page + "\n")
         raise SystemExit(0)
     common.CONSOLE_SCRIPT["on"] = argv is None
+    if argv is None:
+        from aapd_tools.provenance import set_command
+
+        set_command(args)  # outputs' metadata name their command (aapd.command)
     try:
         code = command.main(args=argv, prog_name="aapd", standalone_mode=False)
     except TyperException as err:

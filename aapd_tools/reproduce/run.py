@@ -1,4 +1,4 @@
-"""`reproduce`: run the named experiments and write OUT/REPRODUCTION.md (+ figures, JSON)."""
+"""`reproduce`: run the named experiments and write OUT/REPRODUCTION.md (+ .html, figures, JSON)."""
 
 from __future__ import annotations
 
@@ -19,7 +19,7 @@ from aapd_tools.execute.executor import Executor, make_executor
 from aapd_tools.model.config import ModelConfig
 from aapd_tools.reproduce.context import Context, Section
 from aapd_tools.reproduce.experiments import EXPERIMENTS, ORDER
-from aapd_tools.reproduce.writer import render, splice
+from aapd_tools.reproduce.writer import html_beside, render, splice
 
 __all__ = ["ReproduceResult", "reproduce", "resolve_targets"]
 
@@ -227,6 +227,7 @@ def _splice_into(path: Path, sections: list[Section], header: dict[str, Any]) ->
         text = splice(text, s, note)
     with atomic_file(path, force=True) as tmp:
         tmp.write_text(text, encoding="utf-8")
+    html_beside(path, text)
 
 
 def _counters(
@@ -249,10 +250,11 @@ def _counters(
 
 
 def _write(report: Path, doc_path: Path, sections: list[Section], header: dict[str, Any]) -> None:
-    """REPRODUCTION.md and reproduction.json, each written atomically."""
+    """REPRODUCTION.md, REPRODUCTION.html and reproduction.json, each written atomically."""
     text = render(sections, header)
     with atomic_file(report, force=True) as tmp:
         tmp.write_text(text, encoding="utf-8")
+    html_beside(report, text)
     doc = {
         "header": header,
         "sections": {

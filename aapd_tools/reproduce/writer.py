@@ -1,13 +1,38 @@
-"""REPRODUCTION.md: the sections of a reproduction run under one header."""
+"""REPRODUCTION.md: the sections of a reproduction run under one header, and
+REPRODUCTION.html beside it: the same text as one self-contained page, figures inline."""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
+from aapd_tools.atomic import atomic_file
 from aapd_tools.reproduce.context import Section
 
-__all__ = ["render", "render_section", "splice"]
+__all__ = ["html_beside", "render", "render_section", "splice"]
+
+
+def html_beside(md: Path, text: str) -> Path:
+    """Write ``md``'s HTML twin (``REPRODUCTION.html``) from its text, atomically.
+
+    The page is `aapd_tools.report.page.sections_page`: the Markdown as HTML, every
+    ``figures/*.png`` it names inline as a ``data:`` URI (a figure that is not there is
+    named, not linked), no script and no request.
+    """
+    from aapd_tools.report.page import png_uri, sections_page
+
+    root = md.parent.resolve()
+
+    def image(src: str) -> str | None:
+        path = (root / src).resolve()
+        return png_uri(path) if path.is_relative_to(root) else None
+
+    out = md.with_suffix(".html")
+    with atomic_file(out, force=True) as tmp:
+        tmp.write_text(sections_page("Reproduction of the AAPD paper", text, image),
+                       encoding="utf-8")  # fmt: skip
+    return out
 
 
 def render(sections: Sequence[Section], header: dict[str, Any]) -> str:

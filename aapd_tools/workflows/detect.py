@@ -32,6 +32,7 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import numpy as np
 import pandas as pd
 
+from aapd_tools import __version__
 from aapd_tools.atomic import check_outputs
 from aapd_tools.errors import ModelError, OutputError
 from aapd_tools.ingest import load_topic_map
@@ -48,6 +49,7 @@ from aapd_tools.model.metrics import (
 from aapd_tools.model.repertoire import Repertoire
 from aapd_tools.model.severity import spearman_at_onsets
 from aapd_tools.model.timeline import write_timeline
+from aapd_tools.provenance import command
 from aapd_tools.units import NS_PER_S, SAMPLE_PERIOD_S, samples_to_s
 from aapd_tools.vocab import ChannelSelection, DetectorName
 from aapd_tools.warnlog import LEGACY_KEYS, META_KEY, WarningLog
@@ -199,7 +201,9 @@ def detections_meta(
     rep: Repertoire | None,
     inputs: Sequence[Path],
 ) -> dict[str, str]:
-    """The detections file's metadata: what every input agrees on, plus the model's."""
+    """The detections file's metadata: what every input agrees on, plus the model's and
+    the provenance a report shows (the package version that detected and the ``aapd``
+    command line, `aapd_tools.provenance`)."""
     first = metas[0]  # keep the input metadata every input agrees on (scenario, seed, ...)
     meta = {
         k: v for k, v in first.items() if k not in _FILE_KEYS and all(m.get(k) == v for m in metas)
@@ -211,6 +215,8 @@ def detections_meta(
         "aapd.order": str(order),
         "aapd.repertoire": json.dumps(rep.provenance(), sort_keys=True) if rep else "",
         "aapd.inputs": json.dumps([str(p) for p in inputs]),
+        "aapd.detect_version": __version__,
+        "aapd.command": command(),
     }
     return meta
 
