@@ -1,4 +1,5 @@
-"""``aapd report``: turn detections files into report.md, metrics.json and figures."""
+"""``aapd report``: turn detections files into report.md, report.html, metrics.json and
+figures."""
 
 from __future__ import annotations
 
@@ -64,7 +65,10 @@ def report(
         ),
     ] = MIN_COMPUTATIONS,
 ) -> None:
-    """Write DIR/report.md, DIR/metrics.json and DIR/*.png from detections files.
+    """Write DIR/report.md, DIR/report.html, DIR/metrics.json and DIR/*.png from detections.
+
+    report.html is one self-contained page (opens offline): the verdict, warnings and
+    provenance, a sortable robot × channel table, a zoomable timeline per robot × channel.
 
     Metrics need ground truth; for real bags the report lists detections and timelines.
     """
@@ -101,5 +105,5 @@ def register(app: typer.Typer) -> None:
     app.command(
         "report",
         cls=AapdCommand,
-        short_help="Write report.md, metrics.json and figures from detections.",
+        short_help="Write report.md, report.html, metrics.json and figures from detections.",
     )(report)

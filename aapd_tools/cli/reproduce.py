@@ -49,7 +49,9 @@ def reproduce_command(
     out: Annotated[
         Path,
         typer.Option(
-            "--out", metavar="DIR", help="Output folder: REPRODUCTION.md, figures/, cache/."
+            "--out",
+            metavar="DIR",
+            help="Output folder: REPRODUCTION.md (and .html), figures/, cache/.",
         ),
     ] = ...,  # type: ignore[assignment]
     replicates: Annotated[
@@ -74,7 +76,7 @@ def reproduce_command(
     ] = None,
     json_out: Json = False,
 ) -> None:
-    """Run the paper's experiments on the simulator and write DIR/REPRODUCTION.md.
+    """Run the paper's experiments on the simulator and write DIR/REPRODUCTION.md (.html).
 
     Experiments: repertoires, d0-sweep, single-degrading, earliness, swarm-size,
     multi-degrading, diagnosis, complete-failure, sudden, foraging, comparison,

@@ -29,7 +29,6 @@ import html
 import json
 import math
 from collections.abc import Callable, Sequence
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -63,7 +62,8 @@ MAX_POINTS = 6000
 
 
 def _asset(name: str) -> str:
-    return resources.files("aapd_tools").joinpath("data", name).read_text(encoding="utf-8")
+    path = Path(__file__).resolve().parents[1] / "data" / name  # package data
+    return path.read_text(encoding="utf-8")
 
 
 def embed_json(doc: Any) -> str:
