@@ -153,6 +153,15 @@
     view.s = s; view.a = s.t0; view.b = s.t1;
     draw();
     legend(s);
+    const sw = document.getElementById("channel-switch");
+    sw.replaceChildren();
+    doc.rows.filter(r => r.file === s.file && r.run === s.run && r.robot === s.robot)
+      .forEach(r => {
+        const b = el("button", { type: "button", "data-channel": r.channel }, r.channel);
+        b.disabled = r.key === key;
+        b.addEventListener("click", () => select(r.key, false));
+        sw.appendChild(b);
+      });
     if (scroll) document.getElementById("timeline").scrollIntoView({ block: "start" });
   }
 

@@ -417,7 +417,8 @@ def page_html(
         "<tbody></tbody></table></div>",
         "<p class=\"hint\">Click a column to sort, a row to open its timeline.</p></section>",
         '<section id="timeline"><h2>Timeline <span id="timeline-title"></span></h2>',
-        '<div class="controls"><button id="zoom-in" type="button">zoom in</button> '
+        '<div class="controls"><span id="channel-switch"></span> '
+        '<button id="zoom-in" type="button">zoom in</button> '
         '<button id="zoom-out" type="button">zoom out</button> '
         '<button id="zoom-reset" type="button">reset</button> '
         '<span class="hint">wheel: zoom, drag: pan, double-click: reset</span></div>',

@@ -13,12 +13,16 @@ from __future__ import annotations
 import io
 import os
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
 from report_pages import EVIL, ROBOTS, page_data, write
 
+from aapd_tools.model.timeline import read_timeline
 from aapd_tools.report import write_report
+
+FIXTURES = Path(__file__).resolve().parents[2] / "data" / "fixtures"
 
 CHROMIUM = os.environ.get("AAPD_CHROMIUM") or next(
     (p for n in ("chromium", "chromium-browser", "google-chrome", "chrome")
@@ -139,7 +143,42 @@ def test_picked_robot_opens_its_timeline_and_hover_shows_values(page):
     assert f"d_true = {s['d_true'][k]:.2f}" in lines[1]
     assert any(line.startswith("x = 1.500 (F = 1)") for line in lines)
     assert any(line.startswith("detected, ") for line in lines)
+    pg.click("#channel-switch button[data-channel='sensor']")  # the same robot's other channel
+    assert pg.text_content("#timeline-title") == "· tb3_10 · sensor · run run-1"
+    assert pg.locator("#channel-switch button[data-channel='motor']").is_enabled()
     assert trouble["errors"] == []
+
+
+def test_a_detected_recording_opens_with_every_robot(browser, tmp_path):
+    """The whole path on a fixture bag: detect (AAPD, order 0), report, open offline."""
+    from aapd_tools.workflows.detect import detect_files
+
+    det = detect_files([FIXTURES / "motor.mcap"], tmp_path / "d.parquet").out
+    page_path = write_report([det], tmp_path / "rep", max_timelines=0).out / "report.html"
+    doc = page_data(page_path.read_text(encoding="utf-8"))
+    tl, _ = read_timeline(det)
+    pg = browser.new_page(viewport={"width": 1280, "height": 900})
+    asked: list[str] = []
+    errors: list[str] = []
+    pg.route("**/*", lambda r: r.continue_() if r.request.url.startswith("file:")
+             else (asked.append(r.request.url), r.abort()))  # fmt: skip
+    pg.on("console", lambda m: m.type == "error" and errors.append(m.text))
+    pg.on("pageerror", lambda e: errors.append(str(e)))
+    pg.goto(page_path.as_uri())
+    pg.wait_for_selector("body[data-ready='1']", timeout=10_000)
+    assert asked == [] and errors == []
+    assert set(_column(pg, "robot")) == {str(r) for r in tl["robot"].unique()}
+    det_rows = [r for r in doc["rows"] if r["verdict"] == "detected"]
+    assert det_rows  # the fixture's degrading robot
+    s = doc["series"][det_rows[0]["key"]]
+    assert s["F"] is not None and any(x is not None and x > s["F"] for x in s["x"])
+    box = pg.locator("#timeline-hit").bounding_box()
+    k = max(i for i, x in enumerate(s["x"]) if x is not None)
+    pg.mouse.move(box["x"] + (s["t"][k] - s["t0"]) / (s["t1"] - s["t0"]) * box["width"] - 0.5,
+                  box["y"] + 10)  # fmt: skip
+    lines = pg.locator("#tooltip div").all_text_contents()
+    assert f"x = {s['x'][k]:.3f} (F = {s['F']:g})" in lines
+    pg.close()
 
 
 def test_zoom_pan_and_reset(page):
