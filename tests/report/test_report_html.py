@@ -162,3 +162,20 @@ def test_reproduction_html_beside_the_markdown(tmp_path):
     assert "[figure g.png not embedded]" in page and "[figure up not embedded]" in page
     assert '<a id="x"></a>' in page and "<h2>X &lt;y&gt;</h2>" in page
     assert "<script" not in page
+
+
+def test_long_series_keep_every_kth_computation_and_every_onset(pages):
+    from aapd_tools.report.inputs import load_detections
+    from aapd_tools.report.page import _series
+
+    inp = load_detections([pages["one"]])[0]
+    full = {(s["run"], s["robot"], s["channel"]): s for s in _series(inp)}
+    thin = {(s["run"], s["robot"], s["channel"]): s for s in _series(inp, thin=5)}
+    for key, s in thin.items():
+        f = full[key]
+        n = sum(f["computed"])
+        step = -(-n // 5)  # every k-th computation, k = ceil(n / 5)
+        comp_t = [t for t, c in zip(f["t"], f["computed"], strict=True) if c]
+        kept = set(comp_t[::step]) | {f["t"][0], f["t"][-1]} | {o[0] for o in f["onsets"]}
+        assert set(s["t"]) == kept and len(s["t"]) < len(f["t"])
+        assert s["spans"] == f["spans"] and s["onsets"] == f["onsets"]
