@@ -40,6 +40,7 @@ from aapd_tools.model.metrics import jsonable, summarise
 from aapd_tools.model.timeline import CHANNELS
 from aapd_tools.report import frontier
 from aapd_tools.report.collect import ReportData
+from aapd_tools.report.figures import natural_key
 from aapd_tools.report.format import num
 from aapd_tools.report.inputs import DetectionsInput, order_name
 from aapd_tools.report.markdown import to_html
@@ -228,7 +229,8 @@ def _verdict_line(data: ReportData, rows: list[dict[str, Any]]) -> str:
 
 
 def _rows(data: ReportData, series: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
-    """The robot × channel table: one entry per metrics row, with its series key."""
+    """The robot × channel table: one entry per metrics row, with its series key, in
+    file, run, robot (natural order: tb3_2 before tb3_10) and channel order."""
     o = data.onsets
     diag: dict[str, list[str]] = {}
     for x in o.itertuples(index=False):
@@ -254,6 +256,9 @@ def _rows(data: ReportData, series: dict[str, dict[str, Any]]) -> list[dict[str,
             "latency_s": getattr(x, "latency_s", None),
             "fp_onsets": int(x.fp_onsets),
         })  # fmt: skip
+    files = {i.name: k for k, i in enumerate(data.inputs)}
+    out.sort(key=lambda r: (files.get(r["file"], 0), natural_key(r["run"]),
+                            natural_key(r["robot"]), CHANNELS.index(r["channel"])))  # fmt: skip
     return out
 
 
@@ -417,7 +422,7 @@ def page_html(
         "<tbody></tbody></table></div>",
         "<p class=\"hint\">Click a column to sort, a row to open its timeline.</p></section>",
         '<section id="timeline"><h2>Timeline <span id="timeline-title"></span></h2>',
-        '<div class="controls"><span id="channel-switch"></span> '
+        '<div class="controls"><span>channel <span id="channel-switch"></span></span> '
         '<button id="zoom-in" type="button">zoom in</button> '
         '<button id="zoom-out" type="button">zoom out</button> '
         '<button id="zoom-reset" type="button">reset</button> '

@@ -86,6 +86,9 @@ def test_every_robot_row_and_its_series(pages):
             tl[["run", "robot", "channel"]].drop_duplicates().itertuples(index=False)}  # fmt: skip
     rows = {(r["run"], r["robot"], r["channel"]) for r in doc["rows"]}
     assert rows == keys and len(doc["rows"]) == 2 * len(ROBOTS) * 2
+    first = [r["robot"] for r in doc["rows"] if r["run"] == "run-0" and r["channel"] == "motor"]
+    assert first[1:] == ["tb3_0", "tb3_1", "tb3_2", "tb3_9", "tb3_10"]  # natural order
+    assert [r["channel"] for r in doc["rows"][:2]] == ["motor", "sensor"]
     for r in doc["rows"]:
         s = doc["series"][r["key"]]
         g = tl[(tl["run"] == r["run"]) & (tl["robot"] == r["robot"])
