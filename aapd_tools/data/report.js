@@ -414,7 +414,62 @@
     box.appendChild(keys);
   }
 
+  // ---- at a glance: per run, the detected rows' spans on one time axis ---------------
+  function drawGlance() {
+    const box = document.getElementById("glance");
+    if (!box) return;
+    const MAX = 40;
+    const byRun = new Map();
+    doc.rows.forEach(r => {
+      const k = r.file + "\u001f" + r.run;
+      if (!byRun.has(k)) byRun.set(k, []);
+      if (r.onsets > 0) byRun.get(k).push(r);
+    });
+    byRun.forEach((rows, k) => {
+      const [file, run] = k.split("\u001f");
+      const head = el("h3", {}, "run " + run + (doc.files > 1 ? " · " + file : ""));
+      box.appendChild(head);
+      if (!rows.length) { box.appendChild(el("p", { class: "hint" }, "no detections in this run")); return; }
+      rows.sort((a, b) => a.first_onset_s - b.first_onset_s);
+      const shown = rows.slice(0, MAX);
+      const series = shown.map(r => doc.series[r.key]).filter(Boolean);
+      const t0 = Math.min(...series.map(s => s.t0)), t1 = Math.max(...series.map(s => s.t1));
+      const W = Math.max(520, box.clientWidth || 900), L = 170, R = 18, rowH = 16, T = 4;
+      const H = T + rowH * shown.length + 24, pw = W - L - R;
+      const X = t => L + (t - t0) / (t1 - t0 || 1) * pw;
+      const svg = sv("svg", { width: W, height: H, viewBox: "0 0 " + W + " " + H, class: "glance", role: "img" });
+      for (const t of niceTicks(t0, t1, Math.max(3, Math.floor(pw / 110)))) {
+        svg.appendChild(sv("line", { x1: X(t), x2: X(t), y1: T, y2: H - 20, class: "grid" }));
+        svg.appendChild(sv("text", { x: X(t), y: H - 6, class: "tick", "text-anchor": "middle" },
+          tickLabel(t, t1 - t0, t1 >= 3600)));
+      }
+      shown.forEach((r, i) => {
+        const s = doc.series[r.key];
+        const y = T + i * rowH;
+        const g = sv("g", { class: "glance-row", "data-key": r.key, tabindex: "0" });
+        g.appendChild(sv("rect", { x: 0, y: y, width: W, height: rowH, class: "glance-bg" }));
+        g.appendChild(sv("text", { x: L - 6, y: y + rowH - 4, class: "tick", "text-anchor": "end" },
+          r.robot + " · " + r.channel));
+        for (const [a, b] of (s ? s.spans : [])) {
+          g.appendChild(sv("rect", { x: X(a), y: y + 3, width: Math.max(1.5, X(b) - X(a)), height: rowH - 6,
+            fill: r.channel === "motor" ? "#c0392b" : "#2e6fba" }));
+        }
+        g.appendChild(sv("title", {}, r.robot + " · " + r.channel + ": first detection " +
+          fmt(r.first_onset_s, 1) + " s, " + r.onsets + " onset(s)"));
+        g.addEventListener("click", () => select(r.key, true));
+        g.addEventListener("keydown", e => { if (e.key === "Enter") select(r.key, true); });
+        svg.appendChild(g);
+      });
+      box.appendChild(svg);
+      if (rows.length > MAX) {
+        box.appendChild(el("p", { class: "hint" }, "the first " + MAX + " of " + rows.length +
+          " detected rows by first detection; the table below lists them all"));
+      }
+    });
+  }
+
   renderTable();
+  drawGlance();
   drawFrontier();
   const first = doc.rows.find(r => r.verdict === "detected") || doc.rows[0];
   if (first) select(first.key, false);

@@ -395,7 +395,8 @@ def page_html(
     parts = [
         '<header><h1>AAPD detection report</h1>',
         f'<p id="verdict" class="verdict">{_esc(doc["verdict"])}</p></header>',
-        '<nav id="toc"><a href="#robots">Robots</a> · <a href="#timeline">Timeline</a>'
+        '<nav id="toc"><a href="#at-a-glance">At a glance</a> · <a href="#robots">Robots</a>'
+        ' · <a href="#timeline">Timeline</a>'
         + (' · <a href="#frontier">Earliness frontier</a>' if doc["frontier"] else "")
         + "".join(f' · <a href="#sec-{k}">{_esc(h)}</a>' for k, (h, _) in enumerate(sections))
         + "</nav>",
@@ -412,6 +413,10 @@ def page_html(
         "computations.</p>",
         _provenance_html(_provenance(data)),
         "</section>",
+        '<section id="at-a-glance"><h2>Detections at a glance</h2>',
+        '<p class="hint">Per run, each robot × channel with a detection, earliest first: '
+        "its detection spans (motor red, sensor blue). Click a row for its timeline.</p>",
+        '<div id="glance"></div></section>',
         '<section id="robots"><h2>Robots × channels</h2>',
         '<div class="controls"><label>verdict <select id="verdict-filter">'
         '<option value="">all</option>'

@@ -132,6 +132,7 @@ def test_picked_robot_opens_its_timeline_and_hover_shows_values(page):
     s = _series(doc, "tb3_10", "motor", "run-1")
     view = [float(v) for v in pg.get_attribute("#timeline-svg", "data-view").split(",")]
     assert view == pytest.approx([s["t0"], s["t1"]], abs=0.01)
+    pg.locator("#timeline-hit").scroll_into_view_if_needed()
     box = pg.locator("#timeline-hit").bounding_box()
     k = next(i for i, t in enumerate(s["t"]) if s["spans"][0][0] <= t < s["spans"][0][1])
     px = box["x"] + (s["t"][k] - s["t0"]) / (s["t1"] - s["t0"]) * box["width"]
@@ -172,6 +173,7 @@ def test_a_detected_recording_opens_with_every_robot(browser, tmp_path):
     assert det_rows  # the fixture's degrading robot
     s = doc["series"][det_rows[0]["key"]]
     assert s["F"] is not None and any(x is not None and x > s["F"] for x in s["x"])
+    pg.locator("#timeline-hit").scroll_into_view_if_needed()
     box = pg.locator("#timeline-hit").bounding_box()
     k = max(i for i, x in enumerate(s["x"]) if x is not None)
     pg.mouse.move(box["x"] + (s["t"][k] - s["t0"]) / (s["t1"] - s["t0"]) * box["width"] - 0.5,
@@ -179,6 +181,20 @@ def test_a_detected_recording_opens_with_every_robot(browser, tmp_path):
     lines = pg.locator("#tooltip div").all_text_contents()
     assert f"x = {s['x'][k]:.3f} (F = {s['F']:g})" in lines
     pg.close()
+
+
+def test_at_a_glance_lists_detected_rows_and_opens_them(page):
+    pg, doc, _ = page
+    keys = pg.eval_on_selector_all("#glance .glance-row", "(gs) => gs.map(g => g.dataset.key)")
+    want = [r for r in doc["rows"] if r["onsets"] > 0]
+    assert sorted(keys) == sorted(r["key"] for r in want) and len(keys) == 4
+    for run in ("run-0", "run-1"):  # earliest first detection first, per run
+        firsts = [next(r["first_onset_s"] for r in want if r["key"] == k)
+                  for k in keys if doc["series"][k]["run"] == run]  # fmt: skip
+        assert firsts == sorted(firsts) and len(firsts) == 2
+    target = next(r for r in want if r["robot"] == "tb3_0" and r["run"] == "run-1")
+    pg.locator(f"#glance .glance-row >> nth={keys.index(target['key'])}").click()
+    assert pg.text_content("#timeline-title") == "· tb3_0 · motor · run run-1"
 
 
 def test_zoom_pan_and_reset(page):
@@ -191,6 +207,7 @@ def test_zoom_pan_and_reset(page):
     pg.click("#zoom-in")
     a1, b1 = view()
     assert b1 - a1 == pytest.approx((b - a) / 2, rel=1e-3)
+    pg.locator("#timeline-hit").scroll_into_view_if_needed()
     box = pg.locator("#timeline-hit").bounding_box()
     y = box["y"] + box["height"] / 2
     pg.mouse.move(box["x"] + box["width"] * 0.5, y)
