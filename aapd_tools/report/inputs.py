@@ -10,8 +10,7 @@ The scenario label is the scenario name plus the parameters whose values differ 
 the files read together (so ``healthy_range`` separates the Table 2 columns while
 parameters shared by all files stay out of the way); seeds, replicate indices and
 versions never enter the label (a choice: they vary per replicate, not per experiment
-cell). When the files hold several detectors (``aapd.detector``: AAPD and its peers),
-the detector joins the label, so no group pools two detectors.
+cell).
 """
 
 from __future__ import annotations
@@ -149,14 +148,9 @@ def _pretty(key: str, value: Any) -> str:
     return f"{key}={_fmt(value)}"
 
 
-def _detector(i: DetectionsInput) -> str:
-    return i.meta.get("aapd.detector") or "aapd"
-
-
 def _labels(inputs: Sequence[DetectionsInput]) -> list[tuple[str, str]]:
     keys = sorted({k for i in inputs for k in i.params})
     varying = [k for k in keys if len({_fmt(i.params.get(k)) for i in inputs}) > 1]
-    peers = len({_detector(i) for i in inputs}) > 1
     labels = []
     for i in inputs:
         name = i.scenario or "unnamed"
@@ -164,9 +158,6 @@ def _labels(inputs: Sequence[DetectionsInput]) -> list[tuple[str, str]]:
         label = " ".join([name, *(f"{k}={_fmt(i.params[k])}" for k in here)])
         shown = [_pretty(k, i.params[k]) for k in here if k.split(".")[-1] != "channel"]
         title = " ".join([i.scenario, *shown]).strip()
-        if peers:  # detectors are not pooled into one group
-            label += f" detector={_detector(i)}"
-            title = f"{title} {_detector(i)}".strip()
         labels.append((label, title))
     return labels
 

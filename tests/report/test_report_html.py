@@ -136,9 +136,6 @@ def test_peers_table_when_several_detectors(pages):
     cells = [c.strip() for c in line.strip("|").split("|")]
     assert cells[3:6] == [num(s["psi_t"]), num(s["psi_f"]), num(s["delta_tp"])]
     assert "Detectors side by side" in _html(pages, "both")
-    groups = json.loads((pages["both"] / "metrics.json").read_text())["groups"]
-    assert {g["scenario"] for g in groups} == {"single-degrading detector=aapd",
-                                               "single-degrading detector=zscore"}  # fmt: skip
 
 
 def test_markdown_subset_is_escaped():
