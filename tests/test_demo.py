@@ -24,7 +24,7 @@ def small(tmp_path_factory):
 def test_reduced_demo_writes_report_and_metrics(small):
     res, steps = small
     assert steps[0] == "simulate" and steps[-1] == "report" and len(steps) == 7
-    for name in ("report.md", "metrics.json", "demo.mcap", "Y1.parquet",
+    for name in ("report.md", "report.html", "metrics.json", "demo.mcap", "Y1.parquet",
                  "detections-order0.parquet", "detections-order1.parquet"):  # fmt: skip
         assert (res.out / name).is_file(), name
     doc = json.loads((res.out / "metrics.json").read_text())

@@ -58,7 +58,8 @@ def demo(
     sizes = ", ".join(f"{k} {v}" for k, v in result.repertoire_sizes.items())
     say(f"Y_1: {sizes} paratopes", highlight=False, markup=False)
     say(
-        f"wrote {result.out}: report {result.out / 'report.md'} and {len(result.files)} files",
+        f"wrote {result.out}: report {result.out / 'report.md'} (open "
+        f"{result.out / 'report.html'} in a browser) and {len(result.files)} files",
         highlight=False,
         markup=False,
     )

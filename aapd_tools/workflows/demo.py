@@ -13,7 +13,7 @@ unless ``force``):
    (`aapd_tools.model.training.train_repertoire`);
 5. detect on the ingested table with order 0 (Y empty) and order 1 (Y_1):
    ``detections-order0.parquet``, ``detections-order1.parquet``;
-6. write the report (`aapd_tools.report.write_report`): ``report.md``,
+6. write the report (`aapd_tools.report.write_report`): ``report.md``, ``report.html``,
    ``metrics.json`` and the figures, in the folder itself.
 
 Choices: the defaults (N = 10, 900 s, 4 training replicates) are the paper's swarm and
