@@ -89,7 +89,10 @@ def _r(values: np.ndarray, digits: int = 4) -> list[float | None]:
 
 
 def _threshold(meta: dict[str, str]) -> float | None:
-    """The detection threshold F from the detections' ``aapd.config`` (None: a peer's)."""
+    """The detection threshold F from the detections' ``aapd.config`` (None for a peer's
+    detections: they have no populations)."""
+    if (meta.get("aapd.detector") or "aapd") != "aapd":
+        return None
     try:
         doc = json.loads(meta.get("aapd.config", "") or "{}")
     except ValueError:

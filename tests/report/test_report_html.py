@@ -136,6 +136,9 @@ def test_peers_table_when_several_detectors(pages):
     cells = [c.strip() for c in line.strip("|").split("|")]
     assert cells[3:6] == [num(s["psi_t"]), num(s["psi_f"]), num(s["delta_tp"])]
     assert "Detectors side by side" in _html(pages, "both")
+    series = page_data(_html(pages, "both"))["series"].values()
+    assert {s["F"] for s in series if s["file"] == "zscore"} == {None}  # a peer: no F
+    assert {s["F"] for s in series if s["file"] == "aapd"} == {1.0}
 
 
 def test_markdown_subset_is_escaped():
