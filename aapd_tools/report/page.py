@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 
 from aapd_tools import __version__
+from aapd_tools.errors import AapdError
 from aapd_tools.model.judged import Verdict, verdict
 from aapd_tools.model.metrics import jsonable, summarise
 from aapd_tools.model.timeline import CHANNELS
@@ -150,7 +151,7 @@ def _series(inp: DetectionsInput, thin: int = MAX_POINTS) -> list[dict[str, Any]
             "curves": {c: _r(col[c][keep]) for c in curves if np.isfinite(col[c][a:b]).any()},
             "spans": [[round(float(t[i]), 2), round(float(t[j]) + SAMPLE_PERIOD_S, 2)]
                       for i, j in zip(sa.tolist(), sb.tolist(), strict=True)],
-            "onsets": [[round(float(t[i]), 2), None if diag[i] is None else str(diag[i])]
+            "onsets": [[round(float(t[i]), 2), diag[i] if isinstance(diag[i], str) else None]
                        for i in (np.flatnonzero(onset[a:b]) + a).tolist()],
             "t0": round(float(t[a]), 2),
             "t1": round(float(t[b - 1]) + SAMPLE_PERIOD_S, 2),
@@ -172,7 +173,7 @@ def _profile_names() -> dict[str, str]:
     for name in PROFILES:
         try:
             out.setdefault(profile_config(name).config_hash(), name)
-        except Exception:
+        except (AapdError, OSError):  # a profile that does not load names nothing
             continue
     return out
 

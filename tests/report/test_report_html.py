@@ -109,6 +109,7 @@ def test_every_robot_row_and_its_series(pages):
             list(t[g["onset"].to_numpy(dtype=bool)]), abs=0.01)
         assert r["detected_s"] == pytest.approx(det.sum() * SAMPLE_PERIOD_S, abs=0.01)
         assert s["F"] == 1.0
+        assert all(o[1] == "undiagnosed" for o in s["onsets"] if r["channel"] == "motor")
     degr = next(r for r in doc["rows"] if r["robot"] == "tb3_0" and r["channel"] == "motor")
     fp = next(r for r in doc["rows"] if r["robot"] == "tb3_10" and r["channel"] == "motor")
     assert degr["verdict"] == "detected" and degr["psi_t"] > 0.5
@@ -185,3 +186,18 @@ def test_long_series_keep_every_kth_computation_and_every_onset(pages):
         kept = set(comp_t[::step]) | {f["t"][0], f["t"][-1]} | {o[0] for o in f["onsets"]}
         assert set(s["t"]) == kept and len(s["t"]) < len(f["t"])
         assert s["spans"] == f["spans"] and s["onsets"] == f["onsets"]
+
+
+def test_an_onset_without_diagnosis_has_none():
+    from pathlib import Path
+
+    from aapd_tools.report import synthetic_timeline
+    from aapd_tools.report.inputs import DetectionsInput
+    from aapd_tools.report.page import _series
+
+    det = np.zeros((1, 2, 900), dtype=bool)
+    det[0, 0, 400:] = True
+    labels = np.full(det.shape, None, dtype=object)
+    tl = synthetic_timeline({"motor": det}, diagnosis={"motor": labels}, period=60)
+    (s, _) = _series(DetectionsInput(Path("p.parquet"), "p", tl, {}, 0, "", {}))
+    assert s["onsets"] == [[pytest.approx(s["spans"][0][0]), None]]
