@@ -1,13 +1,15 @@
 """`crm`: the cross-regulation model of Tarapore, Christensen & Timmis (PLOS ONE 2017).
 
 Reimplemented from the paper ("Generic, scalable and decentralized fault detection for
-robot swarms", doi 10.1371/journal.pone.0182058; the readings, checked against the
-authors' code, are in docs/decisions.md, "CRM readings"): every robot observes the
-others' binary behavioural feature vectors (FVs), runs the CRM's T-cell dynamics
-(`crm_kernel`, the paper's parameters) on the FV distribution it senses, and votes
-attack or tolerate on each robot it observes; a robot is faulty when more observers
+robot swarms", doi 10.1371/journal.pone.0182058) as its authors' code computes it (the
+readings, each with the authors' repository, commit and function, are in
+docs/decisions.md, "CRM readings"): every robot observes the others' binary behavioural
+feature vectors (FVs), runs the CRM's T-cell dynamics (`crm_kernel`: the authors'
+parameters, an affinity exp(−HD/0.9) between every clonotype and every FV) on the FV
+distribution it senses, and decides attack, tolerate or don't know (counted as tolerate,
+as the authors' controller does) on each FV; a robot is faulty when more observers
 attack it than tolerate it (the paper's decision). Rare FVs are attacked, FVs most of
-the swarm shares are tolerated.
+the swarm shares (or near neighbours of them) are tolerated.
 
 Our FVs (6 bits, as the paper's: two quantities at several time scales, each bit "the
 quantity is beyond a threshold over the last τ seconds"), from the channel's telemetry
@@ -19,12 +21,14 @@ only, over the last 1 s and 5 s (motor) or 1, 2.5 and 5 s (sensor) of each 5 s b
 "Low" and "high" are the (1 − q) and q quantiles of healthy training blocks (d_true
 > d0), with q the least extreme of ``quantiles`` whose training Ψ_F ≤ ``budget`` (the
 paper's thresholds were set for its e-pucks; ours are set on training runs, as every
-baseline's are). A decision at AAPD's computation time presents the 10 blocks of W:
-each other robot contributes 1/10 robot to the FV of each of its blocks; an observer
-votes attack on a robot when more than half of that robot's blocks carry attacked FVs
-(the paper's decision filter with threshold 0.5). T-cell populations persist from
-decision to decision of a run, per observer. The score is the share of observers
-voting attack; detected when it exceeds one half.
+baseline's are). A decision at AAPD's computation time presents the 10 blocks of W (our
+adaptation to the offline clock): each other robot contributes 1/10 robot to the FV of
+each of its blocks in one CRM run; an observer votes attack on a robot when more than
+half of that robot's blocks carry attacked FVs. ``filter_before_vote`` instead runs the
+CRM once per block, each robot a whole robot, and votes attack when more than half of
+the ten runs attacked the robot's FV (the authors' controller's filter over successive
+CRM runs). T-cell populations persist from run to run of a recording, per observer. The
+score is the share of observers voting attack; detected when it exceeds one half.
 """
 
 from __future__ import annotations
@@ -44,7 +48,7 @@ from aapd_tools.model.detectors.base import (
     check_fraction,
     threshold_at_budget,
 )
-from aapd_tools.model.detectors.crm_kernel import crm_decide, neighbours
+from aapd_tools.model.detectors.crm_kernel import ATTACK, DONT_KNOW, TOLERATE, affinity, crm_decide
 from aapd_tools.model.detectors.windows import BlockFeatures, ChannelData, SwarmWindow
 from aapd_tools.vocab import Channel
 
@@ -86,17 +90,29 @@ def crm_statistics(channel: str, dims: tuple[str, ...]) -> BlockFeatures:
 
 @dataclass(frozen=True)
 class CrmParams:
-    """The CRM's parameters (the paper's values) and the FV thresholds' search.
+    """The CRM's parameters (the authors' values) and the FV thresholds' search.
 
     Attributes:
-        seed_cells: E and R cells added to a presented FV's clonotype per decision (10).
+        seed_cells: E and R cells added to a presented FV's clonotype per CRM run (10).
         apc_scale: APC density per robot sensing an FV (2·10⁻³, linear).
         sites: binding sites per APC (3).
         k_pe, k_de, k_pr, k_dr: proliferation and death rates of effector and
             regulatory cells (10⁻³, 10⁻⁶, 0.7·10⁻³, 10⁻⁶).
-        t_int: integration time per decision (5·10⁷).
-        err, h_max, h_min, conv: integrator tolerance (10⁻²), step bounds (5·10⁵,
-            10⁻⁶) and convergence (10⁻⁷ per cent per step).
+        cross_affinity: k of the affinity exp(−(1/k)·HD/6), for every Hamming
+            distance (0.15).
+        t_int: integration time per CRM run (5·10⁷).
+        err, h_max, h_min: integrator tolerance (10⁻²) and step bounds (5·10⁵, 10⁻⁶).
+        stop: the run stops when the population with the largest absolute increment
+            of a step moves by ≤ ``stop`` per cent (10⁻³, i.e. 0.001 %).
+        dead: a clonotype with E + R ≤ ``dead`` dies (10⁻³).
+        dont_know: an FV is neither attacked nor tolerated ("don't know", counted as
+            tolerated) when E_w + R_w or |E_w − R_w| ≤ ``dont_know`` (10⁻³).
+        filter_before_vote: False (default, our adaptation): one CRM run per decision
+            presents the ten 5 s blocks of W, each other robot as 1/10 robot per block;
+            True (the authors' controller's filter): ten successive CRM runs, one per
+            block, each other robot a whole robot showing that block's FV; either way
+            an observer votes attack when more than half of the robot's blocks (runs)
+            attacked its FV.
         quantiles: candidate q of the FV thresholds (module docstring).
         budget: training Ψ_F the chosen q allows (AAPD's 0.01).
         d0: healthy when d_true > d0.
@@ -109,19 +125,27 @@ class CrmParams:
     k_de: float = 1e-6
     k_pr: float = 0.7e-3
     k_dr: float = 1e-6
+    cross_affinity: float = 0.15
     t_int: float = 5e7
     err: float = 1e-2
     h_max: float = 5e5
     h_min: float = 1e-6
-    conv: float = 1e-7
+    stop: float = 1e-3
+    dead: float = 1e-3
+    dont_know: float = 1e-3
+    filter_before_vote: bool = False
     quantiles: tuple[float, ...] = field(default=(0.9, 0.95, 0.98, 0.99, 0.995, 0.999))
     budget: float = 0.01
     d0: float = 0.75
 
     def __post_init__(self) -> None:
         for name in ("seed_cells", "apc_scale", "sites", "k_pe", "k_de", "k_pr", "k_dr",
-                     "t_int", "err", "h_max", "h_min", "conv"):  # fmt: skip
+                     "cross_affinity", "t_int", "err", "h_max", "h_min", "stop", "dead",
+                     "dont_know"):  # fmt: skip
             check_fraction(name, getattr(self, name), low=1e-300, high=1e300)
+        if not isinstance(self.filter_before_vote, bool):
+            msg = f"filter_before_vote must be true or false, got {self.filter_before_vote!r}"
+            raise ConfigError(msg)
         qs = tuple(float(q) for q in self.quantiles)
         if not qs or any(not (0.5 < q < 1.0) for q in qs):
             msg = f"quantiles must be numbers in (0.5, 1), got {self.quantiles!r}"
@@ -133,7 +157,8 @@ class CrmParams:
     def kernel(self) -> np.ndarray:
         """The kernel's parameter vector (`crm_kernel.crm_decide`)."""
         return np.array([self.sites, self.k_pe, self.k_de, self.k_pr, self.k_dr, self.t_int,
-                         self.err, self.h_max, self.h_min, self.conv, 1e-3])  # fmt: skip
+                         self.err, self.h_max, self.h_min, self.stop, self.dead,
+                         self.dont_know])  # fmt: skip
 
 
 class CrmDetector(WindowDetector):
@@ -149,7 +174,9 @@ class CrmDetector(WindowDetector):
         self.quantile_: dict[str, float] = {}
         self._healthy: dict[str, np.ndarray] = {}
         self._state: dict[str, tuple[np.ndarray, np.ndarray]] = {}
-        self._nbr = neighbours(6)
+        #: FV decisions of the last run scored, per channel: attack, tolerate, don't know.
+        self.fv_states_: dict[str, dict[str, int]] = {}
+        self._aff = affinity(6, self.params.cross_affinity)
 
     def block_features(self, channel: str, dims: tuple[str, ...]) -> BlockFeatures:
         return crm_statistics(channel, dims)
@@ -183,10 +210,25 @@ class CrmDetector(WindowDetector):
         return 0.5
 
     def decisions(self, table: pd.DataFrame, data: ChannelData) -> Decisions:
-        n = len(data.robots)
-        k = 1 << 6
-        self._state[data.channel] = (np.zeros((n, k)), np.zeros((n, k)))  # a fresh run
+        self.start_run(data.channel, len(data.robots))
         return super().decisions(table, data)
+
+    def start_run(self, channel: str, n_robots: int) -> None:
+        """A fresh run: no T cells in any observer, no FV decisions counted."""
+        k = 1 << 6
+        self._state[channel] = (np.zeros((n_robots, k)), np.zeros((n_robots, k)))
+        self.fv_states_[channel] = {"attack": 0, "tolerate": 0, "dont_know": 0}
+
+    def _run(self, channel: str, apc: np.ndarray) -> np.ndarray:
+        """One CRM run of every observer (rows of apc): [observer, 64] FV states."""
+        e, r = self._state[channel]
+        p = self.params
+        states = crm_decide(e, r, apc, self._aff, p.seed_cells, p.kernel())
+        tally = self.fv_states_[channel]
+        tally["attack"] += int((states == ATTACK).sum())
+        tally["tolerate"] += int((states == TOLERATE).sum())
+        tally["dont_know"] += int((states == DONT_KNOW).sum())
+        return states == ATTACK  # don't know counts as tolerate (the authors' controller)
 
     def window_scores(self, channel: str, window: SwarmWindow) -> np.ndarray:
         cuts = self.cuts_[channel]
@@ -199,19 +241,28 @@ class CrmDetector(WindowDetector):
             return out
         bits = np.where(sides > 0, x > cuts, x < cuts)  # [robot, blocks, 6]
         fv = (bits * (1 << np.arange(6))).sum(axis=2).astype(np.int64)  # [robot, blocks]
-        counts = np.zeros((n, 1 << 6))  # FV distribution each robot would present
-        for j in np.flatnonzero(full):
-            np.add.at(counts[j], fv[j], 1.0 / nb)
-        total = counts.sum(axis=0)
-        apc = (total[None, :] - counts) * self.params.apc_scale  # others' FVs per observer
-        apc[~full] = 0.0
-        e, r = self._state[channel]
-        attack = crm_decide(e, r, apc, self._nbr, self.params.seed_cells, self.params.kernel())
         obs = np.flatnonzero(full)
+        if self.params.filter_before_vote:  # ten runs, block b of every robot in run b
+            hits = np.zeros((n, n))  # [observer, observed] runs that attacked its FV
+            for b in range(nb):
+                counts = np.zeros((n, 1 << 6))
+                counts[obs, fv[obs, b]] = 1.0
+                apc = (counts.sum(axis=0)[None, :] - counts) * self.params.apc_scale
+                apc[~full] = 0.0
+                attack = self._run(channel, apc)
+                hits += attack[:, fv[:, b]]
+            frac = hits / nb
+        else:  # one run, each robot as 1/10 robot per block (our adaptation)
+            counts = np.zeros((n, 1 << 6))  # FV distribution each robot would present
+            for j in obs:
+                np.add.at(counts[j], fv[j], 1.0 / nb)
+            apc = (counts.sum(axis=0)[None, :] - counts) * self.params.apc_scale
+            apc[~full] = 0.0
+            attack = self._run(channel, apc)
+            frac = attack[:, fv].mean(axis=2)  # [observer, observed]
         for j in np.flatnonzero(window.deciding & full):
             voters = obs[obs != j]
-            att = attack[voters][:, fv[j]].mean(axis=1) > 0.5  # [voters]
-            out[j] = att.mean()
+            out[j] = (frac[voters, j] > 0.5).mean()
         return out
 
     def state_arrays(self) -> dict[str, np.ndarray]:
