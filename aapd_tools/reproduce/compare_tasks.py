@@ -21,6 +21,7 @@ from typing import Any
 from aapd_tools.model.config import ModelWarning
 from aapd_tools.model.detectors import TrainingRun, make_detector
 from aapd_tools.model.metrics import compute_metrics, rows_json
+from aapd_tools.model.profiles import profile_config
 from aapd_tools.reproduce.cache import code_fingerprint, digest
 from aapd_tools.reproduce.tasks import ONSET_KEEP, repertoire_digest, simulate_replicate
 from aapd_tools.sim import simulate
@@ -49,13 +50,25 @@ def _single_thread() -> Any:
 
 @dataclass(frozen=True)
 class FitJob:
-    """Fit one detector on the training runs (module docstring)."""
+    """Fit one detector on the training runs (module docstring).
+
+    Attributes:
+        name: the row's name in every output (``aapd-tuned``: the profile carried).
+        seed, replicates, duration_s: the training runs.
+        params: the detector's parameters.
+        detector: the registry name (`make_detector`; default ``name``).
+        profile: the model config's profile (`aapd_tools.model.profiles`).
+        fit: False: used as made, unfitted (AAPD at order 0); no training run simulated.
+    """
 
     name: str
     seed: int
     replicates: int
     duration_s: float
     params: tuple[tuple[str, Any], ...] = ()
+    detector: str = ""
+    profile: str = "paper"
+    fit: bool = True
 
     def train_seed(self) -> int:
         """The seed of the training runs."""
@@ -64,6 +77,9 @@ class FitJob:
 
 def fit_job(job: FitJob) -> tuple[Any, float]:
     """The fitted detector and the CPU seconds of its fit (simulation excluded)."""
+    det = make_detector(job.detector or job.name, dict(job.params), profile_config(job.profile))
+    if not job.fit:
+        return det, 0.0
     sims = simulate(
         TRAIN_SCENARIO,
         seed=job.train_seed(),
@@ -71,7 +87,6 @@ def fit_job(job: FitJob) -> tuple[Any, float]:
         overrides={"duration_s": job.duration_s},
     )
     runs = [TrainingRun(f"train/r{k}", s.telemetry) for k, s in enumerate(sims)]
-    det = make_detector(job.name, dict(job.params))
     with _single_thread(), warnings.catch_warnings():
         warnings.simplefilter("ignore", ModelWarning)
         t0 = time.process_time()
@@ -82,10 +97,13 @@ def fit_job(job: FitJob) -> tuple[Any, float]:
 
 
 def detector_key(det: Any) -> str:
-    """What fixes a fitted detector's output: its description and, for AAPD, its Y."""
+    """What fixes a fitted detector's output: its description, its model config (a
+    profile's rows differ there only) and, for AAPD, its Y."""
     rep = getattr(det, "repertoire_", None)
+    cfg = getattr(det, "config", None)
     return digest([json.dumps(det.describe(), sort_keys=True, default=str),
-                   repertoire_digest(rep)])  # fmt: skip
+                   repertoire_digest(rep),
+                   cfg.config_hash() if cfg is not None else None])  # fmt: skip
 
 
 @dataclass(frozen=True)

@@ -137,9 +137,10 @@ def test_compare_quick_scores_every_detector(smoke):
     out, res = smoke
     data = {s.name: s.data for s in res.sections}["compare"]
     from aapd_tools.model.detectors import DETECTORS
+    from aapd_tools.reproduce.experiments.detectors import ROWS
 
     h1 = data["cells"]["H1-N10/motor"]
-    assert set(h1) == set(DETECTORS)
+    assert set(h1) == {r[0] for r in ROWS} > set(DETECTORS)  # + AAPD with the tuned profile
     for name in ("zscore", "iforest"):  # a baseline that cannot see a dead robot is a bug
         assert h1[name]["psi_t"] >= 0.5, name
     assert data["readme_table"].startswith("| scenario group | aapd |")

@@ -95,14 +95,18 @@ def readme_table(
     cells: Mapping[str, Mapping[str, Mapping[str, Any]]],
     spec: Mapping[str, tuple[Any, ...]],
     detectors: Sequence[str],
+    needs: Mapping[str, str] | None = None,
 ) -> str:
-    """Markdown: median over the cells of each group of each detector's pooled F_β."""
+    """Markdown: median over the cells of each group of each detector's pooled F_β, after
+    a first row of what each detector needs to be fitted (``needs``)."""
     groups: dict[str, list[str]] = {}
     for key in cells:
         label, ch = key.split("/")
         groups.setdefault(f"{spec[label][3]} ({ch})", []).append(key)
     head = "| scenario group | " + " | ".join(detectors) + " |"
     out = [head, "|" + "---|" * (len(detectors) + 1)]
+    if needs is not None:
+        out.append("| needs to be fitted | " + " | ".join(needs[d] for d in detectors) + " |")
     for g, keys in groups.items():
         vals = []
         for d in detectors:

@@ -2,8 +2,10 @@
 
 Every detector of `aapd_tools.model.detectors` is fitted once on the training runs
 (the paper's training scenario on seeds `TRAIN_SEED_OFFSET` away from every evaluation
-seed; AAPD's fit is its Y_1, so AAPD runs at order 1, as a user who trains it would),
-then all run on each evaluation replicate of every cell:
+seed; AAPD's fit is its Y_1, so AAPD runs at order 1, as a user who trains it would;
+`ROWS` adds AAPD with the tuned profile, `aapd-tuned` at order 1 with a Y_1 built with
+its own config and `aapd-tuned-o0` at order 0), then all run on each evaluation
+replicate of every cell. Each row says what it needed to be fitted (`needs`). Cells:
 
 - Table 2's six cells: one robot wears its motors or its sensor, the others healthy in
   (0.75, 1), (0.85, 1) or (0.95, 1);
@@ -44,7 +46,7 @@ from aapd_tools.reproduce.experiments.compare_view import (
 )
 from aapd_tools.vocab import Channel
 
-__all__ = ["CELLS", "cells", "exp_compare", "fitted_detectors"]
+__all__ = ["CELLS", "ROWS", "cells", "exp_compare", "fitted_detectors", "needs"]
 
 M, S = Channel.motor.value, Channel.sensor.value
 
@@ -92,8 +94,36 @@ def cells(ctx: Context) -> list[str]:
     return list(_QUICK) if ctx.quick else list(CELLS)
 
 
+#: The rows: (name in every output, registry detector, profile, fitted). AAPD runs with
+#: the paper's parameters at order 1 (Y_1 from the training runs), and with the tuned
+#: profile at order 1 (its Y_1 built with its own config) and at order 0, the order the
+#: profile was validated at (docs/decisions.md, "Tuned profile").
+ROWS: tuple[tuple[str, str, str, bool], ...] = (
+    ("aapd", "aapd", "paper", True),
+    ("aapd-tuned", "aapd", "tuned", True),
+    ("aapd-tuned-o0", "aapd", "tuned", False),
+    *((n, n, "paper", True) for n in DETECTORS if n != "aapd"),
+)
+#: What each row needs to be fitted (`needs`).
+LABELLED, HEALTHY, NOTHING = "labelled faulty runs", "runs known to be healthy", "nothing"
+
+
+def needs(det: Any) -> str:
+    """What a fitted detector needed to be fitted: labelled faulty runs (a supervised
+    model; AAPD's Y at order 1-2, whose labels come from runs with known degradation),
+    runs known to be healthy (a threshold set at a training false-positive budget), or
+    nothing (AAPD at order 0, an unfitted peer)."""
+    if getattr(det, "supervised", False):
+        return LABELLED
+    order = getattr(det, "order", None)
+    if order is not None:
+        return LABELLED if order >= 1 else NOTHING
+    return HEALTHY if det.fitted else NOTHING
+
+
 def fitted_detectors(ctx: Context) -> tuple[dict[str, Any], dict[str, float], int]:
-    """Every detector fitted on the training runs (in the executor), its fit CPU s, runs."""
+    """Every row's detector fitted on the training runs (in the executor), its fit CPU s,
+    the number of training runs."""
     if "compare-fit" in ctx.store:
         return ctx.store["compare-fit"]
     n_train = 2 if ctx.quick else ctx.reps(minimum=2)
@@ -103,9 +133,12 @@ def fitted_detectors(ctx: Context) -> tuple[dict[str, Any], dict[str, float], in
             ctx.seed,
             n_train,
             ctx.duration_s,
-            _QUICK_PARAMS.get(name, ()) if ctx.quick else (),
+            _QUICK_PARAMS.get(det, ()) if ctx.quick else (),
+            detector=det,
+            profile=profile,
+            fit=fit,
         )
-        for name in DETECTORS
+        for name, det, profile, fit in ROWS
     ]
     fitted: dict[str, Any] = {}
     cpu: dict[str, float] = {}
@@ -116,7 +149,8 @@ def fitted_detectors(ctx: Context) -> tuple[dict[str, Any], dict[str, float], in
         cpu[jobs[i].name] = s
         if ctx.advance:
             ctx.advance(1)
-    out = ({n: fitted[n] for n in DETECTORS}, {n: cpu[n] for n in DETECTORS}, n_train)
+    names = [r[0] for r in ROWS]
+    out = ({n: fitted[n] for n in names}, {n: cpu[n] for n in names}, n_train)
     ctx.store["compare-fit"] = out
     return out
 
@@ -159,13 +193,16 @@ def _iqr(v: Any, iqr: Any, digits: int = 2) -> str:
     return f"{num(v, digits)} [{num(lo, digits)}–{num(hi, digits)}]"
 
 
-def _rows(label: str, ch: str, stats: dict[str, dict[str, Any]]) -> list[list[str]]:
+def _rows(
+    label: str, ch: str, stats: dict[str, dict[str, Any]], need: dict[str, str]
+) -> list[list[str]]:
     out = []
     for name, s in stats.items():
         if not s:
             continue
         out.append([
-            label, ch, name, _iqr(s["psi_t"], s["psi_t_iqr"]), num(s["psi_f_pooled"], 3),
+            label, ch, name, need[name], _iqr(s["psi_t"], s["psi_t_iqr"]),
+            num(s["psi_f_pooled"], 3),
             _iqr(s["delta_tp"], s["delta_tp_iqr"]), num(s["fbeta"]),
             _iqr(s["latency_s"], s["latency_iqr"], 0), str(s["latency_missed"]),
             num(s["fp_per_robot_hour"], 1), num(s["cpu_s"], 3),
@@ -177,7 +214,9 @@ def exp_compare(ctx: Context) -> Section:
     """AAPD and its peers on the same replicates (module docstring)."""
     fitted, fit_cpu, n_train = fitted_detectors(ctx)
     tasks = _tasks(ctx, fitted)
-    data: dict[str, Any] = {"cells": {}, "fit_cpu_s": fit_cpu, "train_runs": n_train}
+    need = {n: needs(d) for n, d in fitted.items()}
+    data: dict[str, Any] = {"cells": {}, "fit_cpu_s": fit_cpu, "train_runs": n_train,
+                            "needs": need}  # fmt: skip
     rows: list[list[str]] = []
     verdicts: list[str] = []
     sim_cpu: list[float] = []
@@ -187,17 +226,17 @@ def exp_compare(ctx: Context) -> Section:
         for ch in CELLS[label][2]:
             stats = {name: _stats(results, name, ch) for name in fitted}
             data["cells"][f"{label}/{ch}"] = stats
-            rows += _rows(label, ch, stats)
+            rows += _rows(label, ch, stats, need)
             verdicts.append(verdict(f"{label} ({ch})", stats))
     fig = compare_figure(ctx.figures / "compare_detectors.png", data["cells"], list(fitted))
-    data["readme_table"] = readme_table(data["cells"], CELLS, list(fitted))
+    data["readme_table"] = readme_table(data["cells"], CELLS, list(fitted), need)
     checks = []
     for h1 in ("H1-N10",):
         for name in ("zscore", "iforest"):
             s = data["cells"].get(f"{h1}/{M}", {}).get(name, {})
             pt = s.get("psi_t")
             checks.append((f"{name} sees H1 at N = 10 (Ψ_T ≥ 0.9)", pt is not None and pt >= 0.9))
-    header = ["cell", "channel", "detector", "Ψ_T [IQR]", "Ψ_F pooled", "δ_TP [IQR]",
+    header = ["cell", "channel", "detector", "needs", "Ψ_T [IQR]", "Ψ_F pooled", "δ_TP [IQR]",
               "F_β", "latency s [IQR]", "missed", "FP/robot-h", "CPU s/run"]  # fmt: skip
     thresholds = {
         n: d.describe().get("thresholds") or {"order": d.describe().get("order")}
@@ -208,7 +247,12 @@ def exp_compare(ctx: Context) -> Section:
             f"Every detector fitted once on {n_train} training runs (scenario "
             f"`{TRAIN_SCENARIO}`, seed {ctx.seed} + {TRAIN_SEED_OFFSET}, never an evaluation "
             f"seed), each baseline's threshold set on them at training Ψ_F ≤ 0.01 (AAPD: its "
-            f"Y_1, order 1); then all on the same {ctx.replicates} replicates per cell "
+            "Y_1, order 1, with the paper's parameters (`aapd`) and with the tuned profile "
+            "(`aapd-tuned`, its Y_1 built with its own config); `aapd-tuned-o0`: the tuned "
+            "profile at order 0, the order it was validated at, unfitted); 'needs': what "
+            "the detector needed to be fitted (labelled faulty runs: a lab without "
+            "labelled faults cannot use it; runs known to be healthy; nothing). Then all "
+            f"on the same {ctx.replicates} replicates per cell "
             f"(seed {ctx.seed}, {ctx.duration_s:.0f} s). Medians [IQR] over robots × "
             "replicates; Ψ_F, F_β (β = 1) and FP onsets per healthy robot-hour pooled; "
             "latency from the first counted faulty sample to the first detected faulty one "
