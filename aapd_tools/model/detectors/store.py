@@ -127,6 +127,10 @@ def load_detector(path: Path | str) -> Any:
             msg = f"{path}: unknown detector {name!r}"
             raise ModelError(msg)
         config = ModelConfig.from_dict(meta.get("config", {}))
+        if name == "crm" and "conv" in meta.get("params", {}):
+            msg = (f"{path}: a crm fitted before the CRM followed its authors' affinity and "
+                   "stop rule (docs/decisions.md, \"CRM readings\"): fit it again")  # fmt: skip
+            raise ModelError(msg)
         det = make_detector(name, meta.get("params", {}), config)
         if isinstance(det, AapdDetector):
             with tempfile.TemporaryDirectory() as d:

@@ -129,3 +129,21 @@ def test_a_pickle_is_not_a_model_file(tmp_path):
     p.write_bytes(pickle.dumps({"a": 1}))
     with pytest.raises(ModelError, match="not a detector model file"):
         load_detector(p)
+
+
+def test_a_crm_model_file_of_the_first_reading_asks_for_a_refit(fitted, tmp_path):
+    """A crm saved before issue 25 holds ``conv`` (its old stop rule): refused, refit."""
+    import json
+
+    path = save_detector(fitted["crm"], tmp_path / "crm.model")
+    old = tmp_path / "old.model"
+    with zipfile.ZipFile(path) as zin, zipfile.ZipFile(old, "w") as zout:
+        for item in zin.namelist():
+            data = zin.read(item)
+            if item == "detector.json":
+                meta = json.loads(data)
+                meta["params"]["conv"] = 1e-7
+                data = json.dumps(meta).encode()
+            zout.writestr(item, data)
+    with pytest.raises(ModelError, match="fit it again"):
+        load_detector(old)
