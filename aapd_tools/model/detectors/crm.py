@@ -22,12 +22,14 @@ only, over the last 1 s and 5 s (motor) or 1, 2.5 and 5 s (sensor) of each 5 s b
 > d0), with q the least extreme of ``quantiles`` whose training Ψ_F ≤ ``budget`` (the
 paper's thresholds were set for its e-pucks; ours are set on training runs, as every
 baseline's are). A decision at AAPD's computation time reads the 10 blocks of W: by
-default (``filter_before_vote``, the authors' controller's filter over successive CRM
-runs, carried to our clock) the CRM runs once per block, each other robot a whole robot
-showing that block's FV, and an observer votes attack on a robot when more than half of
-the ten runs attacked its FV; with ``filter_before_vote = false`` (our adaptation) one
-run presents the ten blocks at once, each other robot as 1/10 robot per block, and the
-vote is attack when more than half of the robot's blocks carry attacked FVs. T-cell
+default (our adaptation, ``filter_before_vote = false``) one run presents the ten blocks
+at once, each other robot as 1/10 robot per block, and the vote is attack when more than
+half of the robot's blocks carry attacked FVs; with ``filter_before_vote = true`` (the
+authors' controller's filter over successive CRM runs, carried to our clock, a labelled
+option) the CRM runs once per block, each other robot a whole robot showing that block's
+FV, and an observer votes attack on a robot when more than half of the ten runs attacked
+its FV (docs/decisions.md, "CRM decision filter": held-out Ψ_F over the budget in 7 of
+19 cells with it). T-cell
 populations persist from run to run of a recording, per observer. The score is the
 share of observers voting attack; detected when it exceeds one half.
 """
@@ -108,12 +110,12 @@ class CrmParams:
         dead: a clonotype with E + R ≤ ``dead`` dies (10⁻³).
         dont_know: an FV is neither attacked nor tolerated ("don't know", counted as
             tolerated) when E_w + R_w or |E_w − R_w| ≤ ``dont_know`` (10⁻³).
-        filter_before_vote: True (default; the authors' controller's filter, on in
-            their code): ten successive CRM runs per decision, one per 5 s block of W,
-            each other robot a whole robot showing that block's FV; False (our
-            adaptation): one run presents the ten blocks, each other robot as 1/10
-            robot per block. Either way an observer votes attack when more than half
-            of the robot's blocks (runs) attacked its FV.
+        filter_before_vote: False (default; our adaptation): one run presents the
+            ten blocks, each other robot as 1/10 robot per block; True (a labelled
+            option: the authors' controller's filter, on in their code): ten
+            successive CRM runs per decision, one per 5 s block of W, each other robot
+            a whole robot showing that block's FV. Either way an observer votes
+            attack when more than half of the robot's blocks (runs) attacked its FV.
         quantiles: candidate q of the FV thresholds (module docstring).
         budget: training Ψ_F the chosen q allows (AAPD's 0.01).
         d0: healthy when d_true > d0.
@@ -134,7 +136,7 @@ class CrmParams:
     stop: float = 1e-3
     dead: float = 1e-3
     dont_know: float = 1e-3
-    filter_before_vote: bool = True
+    filter_before_vote: bool = False
     quantiles: tuple[float, ...] = field(default=(0.9, 0.95, 0.98, 0.99, 0.995, 0.999))
     budget: float = 0.01
     d0: float = 0.75
