@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING, Any, TypeVar
 
 import typer
 
+from aapd_tools import interrupt
 from aapd_tools.errors import AapdError
 
 if TYPE_CHECKING:
@@ -97,7 +98,8 @@ def fail(message: str, code: int = 2) -> typer.Exit:
 
 def handle_errors(func: F) -> F:
     """Decorate a command: turn `AapdError` (and running out of memory, e.g. ``aapd
-    simulate --duration 1e12``) into one ``error:`` line, exit 2."""
+    simulate --duration 1e12``) into one ``error:`` line, exit 2; an interrupt into
+    ``error: interrupted``, exit 128 + the signal."""
 
     @functools.wraps(func)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
@@ -107,8 +109,9 @@ def handle_errors(func: F) -> F:
             raise fail(str(err)) from None
         except MemoryError as err:  # an input too big for this machine, not a bug
             raise fail(f"not enough memory: {err or 'allocation failed'}") from None
-        except KeyboardInterrupt:
-            raise fail("interrupted", code=130) from None
+        except KeyboardInterrupt as err:  # SIGINT, SIGTERM: 130, 143 (aapd_tools.interrupt)
+            interrupt.say()
+            raise typer.Exit(code=interrupt.code_of(err)) from None
 
     return wrapper  # type: ignore[return-value]
 

@@ -16,7 +16,7 @@ from typing import Any
 
 import typer
 
-from aapd_tools import __version__
+from aapd_tools import __version__, interrupt
 from aapd_tools.cli import (
     common,
     demo,
@@ -65,6 +65,14 @@ def _root(
 for _module in COMMAND_MODULES:
     _module.register(app)
 
+if "--multiprocessing-fork" in sys.orig_argv:
+    # a worker process spawned by multiprocessing (a Dask nanny's) imports the parent's
+    # main module, this one, first: from here on it ignores SIGINT, the driver decides
+    # (docs/decisions.md, "Interrupts")
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
 
 def _help_page(command: Any, args: list[str]) -> str | None:
     """The help page of ``aapd --help`` / ``aapd CMD ... --help``, made without parsing.
@@ -93,8 +101,22 @@ def main(argv: list[str] | None = None) -> None:
 
     Runs the app outside click's standalone mode so that a usage error (a bad option
     value, an unknown option, a missing argument) prints one line ``error: ...`` on
-    stderr and exits 2, like every other user error, instead of a usage box.
+    stderr and exits 2, like every other user error, instead of a usage box. As the
+    console script it turns SIGINT and SIGTERM into one line ``error: interrupted`` and
+    exit 130 / 143, with every worker stopped (`aapd_tools.interrupt`).
     """
+    if argv is None:
+        interrupt.install()
+    try:
+        _main(argv)
+    except KeyboardInterrupt as err:  # outside a command (parsing, start-up, settling)
+        interrupt.say()
+        raise SystemExit(interrupt.code_of(err)) from None
+    finally:
+        interrupt.ending()
+
+
+def _main(argv: list[str] | None) -> None:
     from typer.exceptions import TyperException
 
     command = typer.main.get_command(app)
@@ -118,7 +140,9 @@ def main(argv: list[str] | None = None) -> None:
             sys.stderr.write(f"error: {text}\n")
             raise SystemExit(getattr(err, "exit_code", 2) or 2) from None
         raise
-    except typer.Abort:
+    except typer.Abort as err:
+        if isinstance(err.__cause__, KeyboardInterrupt):  # click's own catch of one
+            raise err.__cause__ from None
         sys.stderr.write("error: aborted\n")
         raise SystemExit(130) from None
     finally:  # the process ends: no collection pass over the run's objects at exit

@@ -39,16 +39,21 @@ process pool (docs/decisions.md, "Executors: Dask beside the pool").
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import logging
 import pickle
+import signal
+import threading
 import uuid
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 import dask
 from distributed import Client, LocalCluster, WorkerPlugin, as_completed
+from distributed.core import Status
 from distributed.scheduler import KilledWorker
 
+from aapd_tools import interrupt
 from aapd_tools.errors import ExecutorError
 from aapd_tools.execute.worker import THREAD_ENV, WARMERS, prepare, warm
 
@@ -95,8 +100,14 @@ class WorkerSetup(WorkerPlugin):
         self.name = "aapd-worker-setup-" + "+".join(self.warm)
 
     async def setup(self, worker: Any) -> None:
-        """Prepare the worker's process (in a thread: the event loop stays responsive)."""
-        await asyncio.to_thread(prepare, self.warm)
+        """Prepare the worker's process (in a thread: the event loop stays responsive);
+        SIGINT is ignored there (the driver decides: docs/decisions.md, "Interrupts")."""
+        if threading.current_thread() is threading.main_thread():
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+        try:
+            await asyncio.to_thread(prepare, self.warm)
+        except asyncio.CancelledError:  # the worker closes (an interrupted driver): fine
+            return
 
 
 class DaskExecutor:
@@ -139,10 +150,15 @@ class DaskExecutor:
             warm(self.warm)  # compiled once here, the workers' slots are seeded from it
             # set while the cluster lives: a nanny restarting a dead worker reads it again
             self._config = dask.config.set(LOCAL_CONFIG)
-            self._cluster = self._local_cluster()
-            client = Client(self._cluster)
-        client.register_plugin(WorkerSetup(self.warm))
+            with interrupt.deferred():  # a cluster cut while starting can be neither used
+                self._cluster = self._local_cluster()  # nor closed: a signal waits for it
+                client = Client(self._cluster)
         self._client = client
+        try:
+            client.register_plugin(WorkerSetup(self.warm))
+        except BaseException:
+            self.close()
+            raise
         return client
 
     def _local_cluster(self) -> LocalCluster:
@@ -209,7 +225,13 @@ class DaskExecutor:
                 client.cancel(pending)
 
     def close(self) -> None:
-        """Disconnect; stop the LocalCluster if this executor started it."""
+        """Disconnect; stop the LocalCluster if this executor started it (quickly while
+        interrupted: `stop`)."""
+        from aapd_tools.execute.executor import interrupted
+
+        if interrupted():
+            self.stop()
+            return
         if self._client is not None:
             self._client.close()
             self._client = None
@@ -220,6 +242,29 @@ class DaskExecutor:
             self._config.__exit__(None, None, None)
             self._config = None
 
+
+    def stop(self) -> None:
+        """Stop now (an interrupt): tasks cancelled, the LocalCluster closed with a short
+        timeout, any of its worker processes still there terminated, then killed."""
+        client, cluster = self._client, self._cluster
+        self._client = self._cluster = None
+        procs = interrupt.children() if cluster is not None else []
+        if client is not None:
+            with contextlib.suppress(Exception):
+                client.close(timeout=STOP_TIMEOUT_S)
+        if cluster is not None:
+            with contextlib.suppress(Exception):
+                cluster.close(timeout=STOP_TIMEOUT_S)
+            if cluster.status != Status.closed:  # nothing left to close at exit either
+                cluster.status = Status.closed
+            interrupt.stop_processes(p for p in procs if p.is_running())
+        if self._config is not None:
+            self._config.__exit__(None, None, None)
+            self._config = None
+
+
+#: Seconds the client and the LocalCluster get to close on an interrupt (`DaskExecutor.stop`).
+STOP_TIMEOUT_S = 2.0
 
 #: Most items in one Dask task (`chunk_size`).
 MAX_CHUNK = 8

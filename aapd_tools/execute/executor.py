@@ -22,12 +22,15 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import signal
+import sys
 from collections import deque
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any, Protocol, runtime_checkable
 
+from aapd_tools import interrupt
 from aapd_tools.errors import ConfigError, ExecutorError
 from aapd_tools.execute.cache import Cache, to_json
 from aapd_tools.execute.worker import WARMERS, prepare, warm
@@ -82,8 +85,20 @@ class SerialExecutor:
 
 
 def _prepare_pool_worker(names: tuple[str, ...], own_cache: bool) -> None:
-    """A pool worker's initializer (`aapd_tools.execute.worker.prepare`)."""
+    """A pool worker's initializer: SIGINT ignored (the driver decides, and stops the
+    workers: docs/decisions.md, "Interrupts"), SIGTERM the default (a forked worker
+    would inherit the console script's handler), then
+    `aapd_tools.execute.worker.prepare`."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     prepare(names, own_cache=own_cache)
+
+
+def interrupted() -> bool:
+    """Whether the process is being interrupted: a signal (`aapd_tools.interrupt`), or a
+    `KeyboardInterrupt` on its way up (``close`` called from a ``finally``)."""
+    exc = sys.exc_info()[1]
+    return interrupt.stopping() or isinstance(exc, KeyboardInterrupt)
 
 
 def _given_up(index: int, failures: int) -> ExecutorError:
@@ -102,7 +117,9 @@ class ProcessExecutor:
     before the pool starts: forked workers inherit them compiled (and so never write
     numba's cache); spawned workers load them in `aapd_tools.execute.worker.prepare`.
     A worker that dies breaks the whole pool (every task in flight is lost with it):
-    the pool is replaced and the lost tasks are resubmitted first.
+    the pool is replaced and the lost tasks are resubmitted first. On an interrupt the
+    workers ignore SIGINT and the pool is stopped without waiting for its tasks
+    (`stop`).
 
     Args:
         workers: processes (≥ 1).
@@ -134,6 +151,16 @@ class ProcessExecutor:
         if self._pool is not None:
             self._pool.shutdown(wait=False, cancel_futures=True)
             self._pool = None
+
+    def stop(self) -> None:
+        """Stop the pool now: queued tasks cancelled, running ones abandoned, every worker
+        terminated (killed after `aapd_tools.interrupt.GRACE_S`)."""
+        pool, self._pool = self._pool, None
+        if pool is None:
+            return
+        procs = list((getattr(pool, "_processes", None) or {}).values())
+        pool.shutdown(wait=False, cancel_futures=True)
+        interrupt.stop_processes(procs)
 
     def map_unordered(
         self, fn: Callable[[Any], Any], items: Sequence[Any]
@@ -167,12 +194,17 @@ class ProcessExecutor:
                         if failures[i] > ALLOWED_FAILURES:
                             raise _given_up(i, failures[i])
                         todo.appendleft(i)
+        except KeyboardInterrupt:
+            self.stop()
+            raise
         finally:
             for fut in running:
                 fut.cancel()
 
     def close(self) -> None:
-        """Shut the pool down."""
+        """Shut the pool down (`stop` it while interrupted: no task is waited for)."""
+        if interrupted():
+            self.stop()
         if self._pool is not None:
             self._pool.shutdown(cancel_futures=True)
             self._pool = None

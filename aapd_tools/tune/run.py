@@ -34,6 +34,7 @@ from aapd_tools.tune.search import (
     best_trial,
     check_study,
     evaluate,
+    paper_trial,
     run_study,
 )
 from aapd_tools.tune.space import (
@@ -194,7 +195,7 @@ def tune(
         log.add(f"no trial met every constraint of the {objective} objective on the "
                 f"training seeds: tuned.toml holds the best penalised one (trial "
                 f"{best.number})")  # fmt: skip
-    paper_trial = next((t for t in study.trials if t.number == 0), None)
+    trial_0 = paper_trial(study, searched(channels))
     summary = {
         "command": command,
         "objective": objective,
@@ -213,7 +214,7 @@ def tune(
         "best_params": params,
         "paper_params": paper,
         "train_scores": {"best": best.user_attrs.get("scores"),
-                         "paper": paper_trial.user_attrs.get("scores") if paper_trial else None},
+                         "paper": trial_0.user_attrs.get("scores") if trial_0 else None},
         "held_out_scores": {"best": held_best, "paper": held_paper, "start": held_start},
         "config": config_from(params, fixed).to_dict(),
         "warnings": log.lines,

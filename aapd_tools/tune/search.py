@@ -4,7 +4,10 @@
   Optuna's `JournalStorage`), so a tune that is interrupted resumes where it stopped:
   ``--trials N`` is the total, finished trials are kept (a resumed run samples from a
   fresh seeded sampler over the kept history, so it is not bit-identical to an
-  uninterrupted one).
+  uninterrupted one). An interrupted trial is recorded as failed and the enqueued
+  trials (the paper's, the start point) are enqueued again until they have finished; a
+  journal cut inside a line (the process killed while writing) loses that line only
+  (`repair_journal`; docs/decisions.md, "Interrupts").
 - Trial 0 is the paper's parameters (enqueued), so the best is never worse than the
   paper on the training seeds. With a start point (``aapd tune --from CONFIG``, e.g. a
   profile to refine) trial 1 is that config, so the best is never worse than it either,
@@ -38,8 +41,10 @@
 
 from __future__ import annotations
 
+import contextlib
+import logging
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -187,6 +192,7 @@ def run_study(
                 min_psi_t=min_psi_t, sudden=sudden)  # fmt: skip
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     out.mkdir(parents=True, exist_ok=True)
+    repair_journal(out / "journal.log")
     storage = JournalStorage(JournalFileBackend(str(out / "journal.log")))
     sampler = optuna.samplers.TPESampler(seed=seed, n_startup_trials=min(8, max(1, trials // 3)))
     study = optuna.create_study(study_name=STUDY, storage=storage, sampler=sampler,
@@ -214,12 +220,11 @@ def run_study(
         raise ConfigError(msg)
     study.set_user_attr("setup", meta)
     done = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
-    if not study.trials:
-        first = {k.name: paper_params()[k.name] for k in knobs}
-        study.enqueue_trial(first)
-        own = None if begin is None else {k.name: begin[k.name] for k in knobs}
-        if own is not None and own != first:  # (else trial 0 again)
-            study.enqueue_trial(own)
+    first = {k.name: paper_params()[k.name] for k in knobs}
+    own = None if begin is None else {k.name: begin[k.name] for k in knobs}
+    for fixed_trial in (first, own if own != first else None):  # (else trial 0 again)
+        if fixed_trial is not None and _due(study, fixed_trial):  # a resume: once more
+            study.enqueue_trial(fixed_trial)
     folder = out / "telemetry"
 
     def fn(trial: optuna.Trial) -> float:
@@ -236,8 +241,74 @@ def run_study(
 
     left = trials - len(done)
     if left > 0:
-        study.optimize(fn, n_trials=left, catch=())
+        with _quiet_interrupt():
+            study.optimize(fn, n_trials=left, catch=())
     return study
+
+
+def _due(study: Any, params: dict[str, float]) -> bool:
+    """Whether an enqueued trial's values have neither finished nor are waiting (a new
+    study, or one whose enqueued trial was interrupted)."""
+    import optuna
+
+    ok = (optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.WAITING)
+    for t in study.get_trials(deepcopy=False, states=ok):
+        have = t.system_attrs.get("fixed_params", t.params)
+        if all(n in have and math.isclose(float(have[n]), float(v)) for n, v in params.items()):
+            return False
+    return True
+
+
+def paper_trial(study: Any, knobs: Any) -> Any:
+    """The finished trial of the paper's values of ``knobs`` (trial 0 unless it was
+    interrupted and ran again), or None."""
+    import optuna
+
+    first = {k.name: paper_params()[k.name] for k in knobs}
+    for t in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,)):
+        if all(n in t.params and math.isclose(float(t.params[n]), v) for n, v in first.items()):
+            return t
+    return None
+
+
+class _NoInterruptNotes(logging.Filter):
+    """Drops Optuna's "Trial N failed ... KeyboardInterrupt" (with its traceback): the
+    command says ``error: interrupted`` once (`aapd_tools.interrupt`)."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        exc = record.exc_info[1] if record.exc_info else None
+        return not isinstance(exc, KeyboardInterrupt) and "KeyboardInterrupt" not in str(
+            record.msg
+        )
+
+
+@contextlib.contextmanager
+def _quiet_interrupt() -> Iterator[None]:
+    """Optuna's handlers drop the notes of an interrupted trial while the study runs."""
+    handlers = logging.getLogger("optuna").handlers
+    note = _NoInterruptNotes()
+    for h in handlers:
+        h.addFilter(note)
+    try:
+        yield
+    finally:
+        for h in handlers:
+            h.removeFilter(note)
+
+
+def repair_journal(path: Path) -> bool:
+    """Cut a journal's last line if it was cut short (a process killed while writing):
+    Optuna would glue the next record to it and then refuse the whole file. Returns
+    whether the file was cut."""
+    try:
+        with open(path, "rb+") as f:
+            data = f.read()
+            if not data or data.endswith(b"\n"):
+                return False
+            f.truncate(data.rfind(b"\n") + 1)
+            return True
+    except FileNotFoundError:
+        return False
 
 
 def false_alarms(scores: dict[str, dict[str, float]] | None) -> float:
@@ -273,4 +344,4 @@ def evaluate(
                      sudden=sudden)  # fmt: skip
 
 
-__all__ += ["best_trial", "false_alarms", "scores_of"]
+__all__ += ["best_trial", "false_alarms", "paper_trial", "repair_journal", "scores_of"]

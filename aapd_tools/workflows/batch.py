@@ -24,7 +24,10 @@ that is not one of ours (`aapd_tools.errors.AapdError`) is a bug: it is reported
 same way, with its traceback kept in the summary, so one bad bag never costs the
 others' results.
 
-When every job is back the driver writes ``DET_DIR/_summary.json`` (inputs, status and
+Before any job the folder is marked as a batch's (``DET_DIR/_incomplete.json``, removed
+once the summary is written), so a batch that was interrupted (or died) leaves a folder
+``--force`` replaces (docs/decisions.md, "Interrupts"). When every job is back the
+driver writes ``DET_DIR/_summary.json`` (inputs, status and
 rows per run, the model settings, pooled metrics, warnings) and ``DET_DIR/_robots.csv``
 (the per-robot table), atomically. With ``force`` an existing dataset folder is reused
 and ends holding exactly this batch's runs: partitions of runs not in this batch (or
@@ -82,6 +85,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "FORMAT",
+    "INCOMPLETE",
     "ROBOTS",
     "SUMMARY",
     "BatchResult",
@@ -90,6 +94,7 @@ __all__ = [
     "check_out_dir",
     "detect_many",
     "detect_one",
+    "done_out_dir",
     "prepare_out_dir",
 ]
 
@@ -97,6 +102,8 @@ __all__ = [
 SUMMARY = "_summary.json"
 #: The per-robot table beside it.
 ROBOTS = "_robots.csv"
+#: The mark of a batch under way (or interrupted): written first, removed last.
+INCOMPLETE = "_incomplete.json"
 #: The ``format`` of a detections dataset's ``_summary.json``.
 FORMAT = "aapd-detections-dataset/1"
 #: The onset columns a run returns for the pooled severity figure (`spearman_at_onsets`;
@@ -228,14 +235,18 @@ def detect_one(job: DetectJob) -> dict[str, Any]:
 
 
 def _ours(out: Path, formats: Sequence[str]) -> bool:
-    """Whether a folder is one a batch wrote (run=<name> partitions, or our summary)."""
+    """Whether a folder is one a batch wrote (run=<name> partitions, our summary, or the
+    mark of one that did not finish)."""
     if is_dataset(out):
         return True
-    try:
-        doc = json.loads((out / SUMMARY).read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return False
-    return isinstance(doc, dict) and doc.get("format") in formats
+    for name in (SUMMARY, INCOMPLETE):
+        try:
+            doc = json.loads((out / name).read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            continue
+        if isinstance(doc, dict) and doc.get("format") in formats:
+            return True
+    return False
 
 
 def check_out_dir(out: Path, *, force: bool, formats: Sequence[str] = (FORMAT,)) -> Path:
@@ -301,14 +312,24 @@ def check_batch_outputs(
 
 
 def prepare_out_dir(out: Path, *, force: bool, formats: Sequence[str] = (FORMAT,)) -> Path:
-    """The output folder, checked (`check_out_dir`) and created."""
+    """The output folder, checked (`check_out_dir`), created and marked as a batch's
+    under way (`INCOMPLETE`, with the first of ``formats``) before anything else in it."""
     out = check_out_dir(out, force=force, formats=formats)
     try:
         out.mkdir(exist_ok=True)
     except OSError as err:
         msg = f"{out} not made: {err.strerror or err}"
         raise OutputError(msg) from None
+    doc = {"format": formats[0], "note": "a batch that has not finished (or was interrupted) "
+           "wrote this folder; rerun it with --force to replace it"}  # fmt: skip
+    with atomic_file(out / INCOMPLETE, force=True) as tmp:
+        tmp.write_text(json.dumps(doc, indent=1) + "\n", encoding="utf-8")
     return out
+
+
+def done_out_dir(out: Path) -> None:
+    """The batch's summary is written: its folder is no longer marked under way."""
+    (Path(out) / INCOMPLETE).unlink(missing_ok=True)
 
 
 def _frame(parts: list[pd.DataFrame], columns: Sequence[str]) -> pd.DataFrame:
@@ -430,5 +451,6 @@ def _finish(
         pd.DataFrame(robots, columns=list(ROBOT_COLUMNS)).to_csv(tmp, index=False)
     with atomic_file(root / SUMMARY, force=True) as tmp:
         tmp.write_text(json.dumps(doc, indent=1, sort_keys=True) + "\n", encoding="utf-8")
+    done_out_dir(root)
     golden = {r["run"]: r["golden"] for r in ok}
     return BatchResult(root, runs, robots, metrics, golden, settings, log.lines)

@@ -7,7 +7,9 @@ parts of one recording, merged). Each bag named by the arguments
 `aapd_tools.workflows.ingest.ingest_files` writes one: the command's topic map, the
 moving-robots facts and the bag's warnings in the table's metadata
 (`aapd_tools.warnlog`), so a later ``aapd detect`` still reports them. The output
-folder is checked before any work (`aapd_tools.workflows.batch.check_batch_outputs`).
+folder is checked before any work (`aapd_tools.workflows.batch.check_batch_outputs`)
+and marked as a batch's until the summary is written (`prepare_out_dir`: an interrupted
+batch's folder is one ``--force`` replaces).
 A bag that cannot be read is reported and skipped (its error naming it), the others
 stand; ``DIR/_summary.json`` lists every input with its rows, robots, message count,
 warnings or error. With ``force`` an existing folder a batch wrote is reused:
@@ -30,7 +32,12 @@ from aapd_tools.ingest import TopicMap, ingest, load_topic_map
 from aapd_tools.ingest.core import moving_meta
 from aapd_tools.telemetry import write_table
 from aapd_tools.warnlog import WarningLog
-from aapd_tools.workflows.batch import SUMMARY, check_batch_outputs, prepare_out_dir
+from aapd_tools.workflows.batch import (
+    SUMMARY,
+    check_batch_outputs,
+    done_out_dir,
+    prepare_out_dir,
+)
 from aapd_tools.workflows.inputs import Progress
 from aapd_tools.workflows.recordings import BAG_SUFFIXES, expand_recordings
 
@@ -121,4 +128,5 @@ def ingest_many(
            "failed": sum(r["status"] != "ok" for r in runs), "runs": runs}  # fmt: skip
     with atomic_file(root / SUMMARY, force=True) as tmp:
         tmp.write_text(json.dumps(doc, indent=1, sort_keys=True) + "\n", encoding="utf-8")
+    done_out_dir(root)
     return IngestBatch(root, runs)
