@@ -94,12 +94,13 @@ def install() -> None:
 
 
 def ending() -> None:
-    """The command is over (the process exits): a signal now ends it at once (`install`;
-    no `Interrupted` raised inside an exit handler)."""
+    """The command is over (the process exits). After an interrupt, further signals are
+    ignored (the exit status is decided; the watchdog still ends a stuck exit); else a
+    signal now ends the process at once (no `Interrupted` inside an exit handler)."""
     if _STATE["on"] and threading.current_thread() is threading.main_thread():
+        then = signal.SIG_IGN if stopping() else _again
         for sig in (signal.SIGINT, signal.SIGTERM):
-            if signal.getsignal(sig) is _first:
-                signal.signal(sig, _again)
+            signal.signal(sig, then)
 
 
 @contextlib.contextmanager

@@ -65,14 +65,6 @@ def _root(
 for _module in COMMAND_MODULES:
     _module.register(app)
 
-if "--multiprocessing-fork" in sys.orig_argv:
-    # a worker process spawned by multiprocessing (a Dask nanny's) imports the parent's
-    # main module, this one, first: from here on it ignores SIGINT, the driver decides
-    # (docs/decisions.md, "Interrupts")
-    import signal
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
 
 def _help_page(command: Any, args: list[str]) -> str | None:
     """The help page of ``aapd --help`` / ``aapd CMD ... --help``, made without parsing.
