@@ -34,6 +34,7 @@ __all__ = [
     "deferred",
     "ending",
     "install",
+    "interrupted",
     "kill_children",
     "say",
     "stop_processes",
@@ -66,6 +67,13 @@ def code_of(err: BaseException | None = None) -> int:
 def stopping() -> bool:
     """Whether this process has been interrupted (workers are stopped, not waited for)."""
     return _STATE["signum"] is not None
+
+
+def interrupted() -> bool:
+    """Whether the process is being interrupted: a signal (`stopping`), or a
+    `KeyboardInterrupt` on its way up (an executor's ``close`` called from a ``finally``:
+    its workers are stopped, not waited for)."""
+    return stopping() or isinstance(sys.exc_info()[1], KeyboardInterrupt)
 
 
 def say() -> None:

@@ -227,9 +227,7 @@ class DaskExecutor:
     def close(self) -> None:
         """Disconnect; stop the LocalCluster if this executor started it (quickly while
         interrupted: `stop`)."""
-        from aapd_tools.execute.executor import interrupted
-
-        if interrupted():
+        if interrupt.interrupted():
             self.stop()
             return
         if self._client is not None:

@@ -23,7 +23,6 @@ from __future__ import annotations
 import multiprocessing
 import os
 import signal
-import sys
 from collections import deque
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -92,13 +91,6 @@ def _prepare_pool_worker(names: tuple[str, ...], own_cache: bool) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     prepare(names, own_cache=own_cache)
-
-
-def interrupted() -> bool:
-    """Whether the process is being interrupted: a signal (`aapd_tools.interrupt`), or a
-    `KeyboardInterrupt` on its way up (``close`` called from a ``finally``)."""
-    exc = sys.exc_info()[1]
-    return interrupt.stopping() or isinstance(exc, KeyboardInterrupt)
 
 
 def _given_up(index: int, failures: int) -> ExecutorError:
@@ -203,7 +195,7 @@ class ProcessExecutor:
 
     def close(self) -> None:
         """Shut the pool down (`stop` it while interrupted: no task is waited for)."""
-        if interrupted():
+        if interrupt.interrupted():
             self.stop()
         if self._pool is not None:
             self._pool.shutdown(cancel_futures=True)
