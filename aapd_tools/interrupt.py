@@ -16,7 +16,6 @@ and the process exits with the same code. Nothing of this prints a traceback
 from __future__ import annotations
 
 import contextlib
-import logging
 import os
 import signal
 import sys
@@ -134,6 +133,8 @@ def _first(signum: int, frame: Any) -> None:
         signal.signal(sig, _again)
     # the libraries' notes on workers that die with us (Dask's nanny, asyncio, Optuna's
     # "Trial failed") are not the user's concern: one line says what happened
+    import logging
+
     logging.disable(logging.CRITICAL)
     if not _STATE["defer"]:
         _raise()

@@ -78,10 +78,11 @@ def _env(tag: str) -> dict[str, str]:
 
 
 def interrupt(argv: list[str], tmp: Path, *, sig: int, group: bool, extra: tuple[float, float],
-              signals: int = 1) -> tuple[int, str, float]:  # fmt: skip
-    """Run ``argv``, wait until it has started a worker process, then a random
-    ``extra`` (seconds, from `RNG`), send ``sig`` (``signals`` times, 0.2 s apart) to its
-    main process or its group; returns (exit status, stderr, seconds to end)."""
+              signals: int = 1, workers: bool = True) -> tuple[int, str, float]:  # fmt: skip
+    """Run ``argv``, wait until it has started a worker process (``workers``; else from
+    its start), then a random ``extra`` (seconds, from `RNG`), send ``sig`` (``signals``
+    times, 0.2 s apart) to its main process or its group; returns (exit status, stderr,
+    seconds to end)."""
     tag = uuid.uuid4().hex
     err_path = tmp / f"stderr-{tag}.txt"
     with open(err_path, "w") as err, open(os.devnull, "w") as out:
@@ -89,7 +90,7 @@ def interrupt(argv: list[str], tmp: Path, *, sig: int, group: bool, extra: tuple
                                 start_new_session=True)  # fmt: skip
         try:
             t0 = time.monotonic()
-            while proc.poll() is None and time.monotonic() - t0 < 60:
+            while workers and proc.poll() is None and time.monotonic() - t0 < 60:
                 kids = psutil.Process(proc.pid).children(recursive=True)
                 if any("resource_tracker" not in " ".join(k.cmdline()) for k in kids):
                     break
@@ -163,12 +164,14 @@ def test_second_signal_during_cleanup(bags, tmp_path):
     _clean(code, err, took, signal.SIGINT)
 
 
-@pytest.mark.parametrize("how", [TERM_GROUP])
-def test_detect_interrupted_then_forced(bags, tmp_path, how):
+@pytest.mark.parametrize(("how", "workers"), [(TERM_GROUP, 2), (TERM_MAIN, 1)])
+def test_detect_interrupted_then_forced(bags, tmp_path, how, workers):
     out = tmp_path / "det"
-    argv = _aapd("detect", *bags, "--out", out, "--workers", 2)
-    _clean(*interrupt(argv, tmp_path, sig=how[0], group=how[1], extra=(0.0, 1.0)), how[0])
-    assert (out / INCOMPLETE).is_file()
+    argv = _aapd("detect", *bags, "--out", out, "--workers", workers)
+    extra = (0.0, 1.0) if workers > 1 else (3.0, 5.0)  # serial: from the start
+    _clean(*interrupt(argv, tmp_path, sig=how[0], group=how[1], extra=extra,
+                      workers=workers > 1), how[0])  # fmt: skip
+    assert (out / INCOMPLETE).is_file() or (workers == 1 and not out.exists())
     _ok([*argv, "--force"], tmp_path)
     doc = json.loads((out / "_summary.json").read_text())
     assert doc["ok"] == len(bags)
