@@ -25,8 +25,10 @@ from collections.abc import Iterable, Iterator
 from typing import Any
 
 __all__ = [
+    "CALLBACKS",
     "DEADLINE_S",
     "GRACE_S",
+    "RETRY_S",
     "Interrupted",
     "children",
     "code_of",
@@ -44,6 +46,11 @@ __all__ = [
 DEADLINE_S = 5.0
 #: Seconds a worker process has to end after SIGTERM before it is killed.
 GRACE_S = 1.0
+#: Where Python code runs as a callback from C (numba compiling: llvmlite's object cache
+#: hooks): an exception raised there is printed ("Exception ignored on calling ctypes
+#: callback function") and dropped, so a signal there is taken again `RETRY_S` later.
+CALLBACKS = (os.path.join("llvmlite", "binding", ""),)
+RETRY_S = 0.05
 
 _STATE: dict[str, Any] = {"signum": None, "said": False, "on": False, "defer": 0}
 _LOCK = threading.Lock()
@@ -129,15 +136,31 @@ def deferred() -> Iterator[None]:
 
 def _first(signum: int, frame: Any) -> None:
     _STATE["signum"] = signum
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, _again)
     # the libraries' notes on workers that die with us (Dask's nanny, asyncio, Optuna's
     # "Trial failed") are not the user's concern: one line says what happened
     import logging
 
     logging.disable(logging.CRITICAL)
+    if not _STATE["defer"] and _in_callback(frame):  # raised there, it would be dropped
+        import _thread
+
+        retry = threading.Timer(RETRY_S, _thread.interrupt_main, (signum,))
+        retry.daemon = True
+        retry.start()
+        return
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, _again)
     if not _STATE["defer"]:
         _raise()
+
+
+def _in_callback(frame: Any) -> bool:
+    """Whether the main thread is in Python code that C calls back (`CALLBACKS`)."""
+    while frame is not None:
+        if any(part in frame.f_code.co_filename for part in CALLBACKS):
+            return True
+        frame = frame.f_back
+    return False
 
 
 def _raise() -> None:

@@ -240,7 +240,6 @@ class DaskExecutor:
             self._config.__exit__(None, None, None)
             self._config = None
 
-
     def stop(self) -> None:
         """Stop now (an interrupt): tasks cancelled, the LocalCluster closed with a short
         timeout, any of its worker processes still there terminated, then killed."""

@@ -277,9 +277,7 @@ class _NoInterruptNotes(logging.Filter):
 
     def filter(self, record: logging.LogRecord) -> bool:
         exc = record.exc_info[1] if record.exc_info else None
-        return not isinstance(exc, KeyboardInterrupt) and "KeyboardInterrupt" not in str(
-            record.msg
-        )
+        return not isinstance(exc, KeyboardInterrupt) and "KeyboardInterrupt" not in str(record.msg)
 
 
 @contextlib.contextmanager
