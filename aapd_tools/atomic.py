@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import re
 import shutil
 import tempfile
 from collections.abc import Iterable, Iterator, Mapping
@@ -20,7 +21,14 @@ from pathlib import Path
 
 from aapd_tools.errors import OutputError
 
-__all__ = ["atomic_dir", "atomic_file", "check_outputs", "check_writable", "os_error_text"]
+__all__ = [
+    "atomic_dir",
+    "atomic_file",
+    "check_outputs",
+    "check_writable",
+    "os_error_text",
+    "sweep_leftovers",
+]
 
 
 def os_error_text(err: OSError) -> str:
@@ -194,3 +202,31 @@ def atomic_dir(path: Path | str, *, force: bool = False) -> Iterator[Path]:
         if isinstance(err, OSError):
             raise _failed(path, err) from None
         raise
+
+
+#: What `atomic_file` / `atomic_dir` leave beside an output when their process is killed
+#: mid-write: the temporary (``.NAME.XXXXXXXX.tmp``) or the old folder being replaced
+#: (``.NAME.old-PID``).
+_LEFTOVER = re.compile(r"^\..+(\.tmp|\.old-\d+)$")
+
+
+def sweep_leftovers(folder: Path | str) -> list[str]:
+    """Remove the leftovers of killed atomic writes (`_LEFTOVER`) directly in ``folder``
+    (a folder a command writes into again, e.g. a batch's after an interrupt whose
+    workers were killed mid-write: docs/decisions.md, "Interrupts"). Returns their names.
+    """
+    gone: list[str] = []
+    try:
+        entries = list(Path(folder).iterdir())
+    except OSError:
+        return gone
+    for p in entries:
+        if not _LEFTOVER.match(p.name):
+            continue
+        with contextlib.suppress(OSError):
+            if p.is_dir() and not p.is_symlink():
+                shutil.rmtree(p)
+            else:
+                p.unlink()
+            gone.append(p.name)
+    return sorted(gone)

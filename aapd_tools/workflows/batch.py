@@ -52,7 +52,7 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 
 import pandas as pd
 
-from aapd_tools.atomic import atomic_file, check_outputs, check_writable
+from aapd_tools.atomic import atomic_file, check_outputs, check_writable, sweep_leftovers
 from aapd_tools.errors import AapdError, OutputError
 from aapd_tools.execute import Executor, map_in_order
 from aapd_tools.ingest import load_topic_map
@@ -312,14 +312,17 @@ def check_batch_outputs(
 
 
 def prepare_out_dir(out: Path, *, force: bool, formats: Sequence[str] = (FORMAT,)) -> Path:
-    """The output folder, checked (`check_out_dir`), created and marked as a batch's
-    under way (`INCOMPLETE`, with the first of ``formats``) before anything else in it."""
+    """The output folder, checked (`check_out_dir`), created, swept of what killed
+    workers' atomic writes left (`aapd_tools.atomic.sweep_leftovers`) and marked as a
+    batch's under way (`INCOMPLETE`, with the first of ``formats``) before anything else
+    in it."""
     out = check_out_dir(out, force=force, formats=formats)
     try:
         out.mkdir(exist_ok=True)
     except OSError as err:
         msg = f"{out} not made: {err.strerror or err}"
         raise OutputError(msg) from None
+    sweep_leftovers(out)  # the half-written files of workers killed by an interrupt
     doc = {"format": formats[0], "note": "a batch that has not finished (or was interrupted) "
            "wrote this folder; rerun it with --force to replace it"}  # fmt: skip
     with atomic_file(out / INCOMPLETE, force=True) as tmp:

@@ -27,6 +27,7 @@ import pytest
 if not Path(sys.executable).with_name("aapd").is_file():  # pragma: no cover
     pytest.skip("the console script is not installed beside this Python", allow_module_level=True)
 
+from aapd_tools.atomic import sweep_leftovers
 from aapd_tools.errors import OutputError
 from aapd_tools.rosio.write import write_bag
 from aapd_tools.sim import simulate
@@ -155,6 +156,7 @@ def test_ingest_interrupted_then_forced(bags, tmp_path, how, executor):
     doc = json.loads((out / "_summary.json").read_text())
     assert doc["inputs"] == len(bags) and doc["failed"] == 0
     assert len(list(out.glob("*.parquet"))) == len(bags) and not (out / INCOMPLETE).exists()
+    assert not list(out.glob(".*"))  # no half-written table of a killed worker is left
 
 
 def test_second_signal_during_cleanup(bags, tmp_path):
@@ -176,6 +178,7 @@ def test_detect_interrupted_then_forced(bags, tmp_path, how, workers):
     doc = json.loads((out / "_summary.json").read_text())
     assert doc["ok"] == len(bags)
     assert sorted(p.name for p in out.glob("run=*")) == [f"run=r{i}" for i in range(len(bags))]
+    assert not list(out.glob(".*"))
 
 
 def test_reproduce_interrupted_then_resumed(tmp_path):
@@ -216,6 +219,16 @@ def test_incomplete_mark_is_ours(tmp_path):
         check_out_dir(out, force=False)
     with pytest.raises(OutputError, match="folder of other things"):  # another batch's mark
         check_out_dir(out, force=True, formats=("aapd-telemetry-folder/1",))
+
+
+def test_leftovers_of_killed_writes_are_swept(tmp_path):
+    keep = ["r0.parquet", "_summary.json", ".hidden", "run=r0", ".r0.parquet.tmp.note"]
+    gone = [".r1.parquet.a8x2k1qz.tmp", ".run=r2.p0c3ab9e.tmp", ".run=r3.old-4242"]
+    for name in keep + gone:
+        (tmp_path / name).mkdir() if "run=" in name else (tmp_path / name).write_text("x")
+    (tmp_path / gone[1] / "part-0.parquet").write_text("x")  # a folder, with its files
+    assert sweep_leftovers(tmp_path) == sorted(gone)
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(keep)
 
 
 def test_journal_cut_inside_a_line_is_repaired(tmp_path):
