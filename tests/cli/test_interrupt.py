@@ -237,3 +237,20 @@ def test_journal_cut_inside_a_line_is_repaired(tmp_path):
     assert repair_journal(path)
     assert path.read_bytes() == b'{"op_code": 0}\n{"op_code": 1}\n'
     assert not repair_journal(path) and not repair_journal(tmp_path / "none.log")
+
+
+def test_optuna_notes_of_an_interrupted_trial_are_dropped():
+    import logging
+
+    from aapd_tools.tune.search import _NoInterruptNotes
+
+    note = _NoInterruptNotes()
+
+    def record(msg: str, exc: BaseException | None) -> logging.LogRecord:
+        info = (type(exc), exc, None) if exc is not None else None
+        return logging.LogRecord("optuna", logging.WARNING, "x", 1, msg, None, info)
+
+    assert not note.filter(record("Trial 0 failed with parameters: {}", KeyboardInterrupt()))
+    assert not note.filter(record("Trial 0 failed ... error: KeyboardInterrupt()", None))
+    assert note.filter(record("Trial 0 failed ... error: ValueError('x')", ValueError("x")))
+    assert note.filter(record("Trial 3 finished with value: 0.5", None))
