@@ -86,9 +86,18 @@ def interrupt(argv: list[str], tmp: Path, *, sig: int, group: bool, extra: tuple
     seconds to end)."""
     tag = uuid.uuid4().hex
     err_path = tmp / f"stderr-{tag}.txt"
+    # a SIGINT this process ignores (run from a script's background job) would be
+    # inherited, and the command rightly keeps ignoring it: give it the default
+    ignored = signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+    if ignored:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
     with open(err_path, "w") as err, open(os.devnull, "w") as out:
-        proc = subprocess.Popen(argv, stdout=out, stderr=err, env=_env(tag), cwd=tmp,
-                                start_new_session=True)  # fmt: skip
+        try:
+            proc = subprocess.Popen(argv, stdout=out, stderr=err, env=_env(tag), cwd=tmp,
+                                    start_new_session=True)  # fmt: skip
+        finally:
+            if ignored:
+                signal.signal(signal.SIGINT, signal.SIG_IGN)
         try:
             t0 = time.monotonic()
             while workers and proc.poll() is None and time.monotonic() - t0 < 60:
