@@ -176,7 +176,8 @@ def render_markdown(data: ReportData, figure_names: Sequence[str], timeline_note
             "## Every group: medians [IQR], pooled values",
             "",
             "Pooled values are time-pooled over all rows of the group (the quality floors "
-            "use these); F_β from pooled TP/FP/FN time.",
+            "use these); F_β from pooled TP/FP/FN time; FP/robot-h: false-positive onsets "
+            "per healthy robot-hour (the alarms an operator counts), pooled.",
             "",
             tables.groups_table(data.groups),
             "",

@@ -97,6 +97,8 @@ def table2(data: ReportData) -> str:
         rows = [
             ["Ψ_T", *(g.summary["psi_t"] for g in cells)],
             ["Ψ_F", *(g.summary["psi_f"] for g in cells)],
+            ["FP onsets per healthy robot-hour",
+             *(num(g.summary.get("fp_per_robot_hour"), 2) for g in cells)],
             ["δ (TP onsets)", *(g.summary["delta_tp"] for g in cells)],
             ["δ (all onsets)", *(g.summary["delta_all"] for g in cells)],
             ["rows in Ψ_T median", *(g.summary["n"]["psi_t"] for g in cells)],
@@ -115,7 +117,7 @@ def groups_table(groups: Sequence[Group]) -> str:
     header = [
         "scenario", "order", "channel", "robot rows", "not judged", "runs", "Ψ_T median [IQR]",
         "Ψ_F median [IQR]", "δ TP median [IQR]", "δ all median [IQR]", "TP onsets",
-        "FP onsets", "pooled Ψ_T", "pooled Ψ_F", "F_β (pooled)",
+        "FP onsets", "FP/robot-h", "pooled Ψ_T", "pooled Ψ_F", "F_β (pooled)",
     ]  # fmt: skip
     rows = [
         [
@@ -131,6 +133,7 @@ def groups_table(groups: Sequence[Group]) -> str:
             _iqr(g.summary, "delta_all"),
             g.summary["tp_onsets"],
             g.summary["fp_onsets"],
+            num(g.summary.get("fp_per_robot_hour"), 2),
             g.summary["pooled"]["psi_t"],
             g.summary["pooled"]["psi_f"],
             g.summary["fbeta"],

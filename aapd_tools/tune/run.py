@@ -256,7 +256,8 @@ def _score_rows(scores: dict[str, Any] | None) -> list[str]:
         s = (scores or {}).get(ch, {})
         out.append(f"{ch} Ψ_T {_fmt(s.get('psi_t'))}, Ψ_F {_fmt(s.get('psi_f'), 3)}, "
                    f"δ_TP {_fmt(s.get('delta_tp'))}, F1 {_fmt(s.get('fbeta'))}, "
-                   f"latency {_fmt(s.get('latency_s'), 0)} s"
+                   f"latency {_fmt(s.get('latency_s'), 0)} s, FP/robot-h "
+                   f"{_fmt(s.get('fp_per_robot_hour'), 2)}"
                    + (f", sudden-drop Ψ_F {_fmt(s['psi_f_sudden'], 3)}"
                       if "psi_f_sudden" in s else ""))  # fmt: skip
     return out

@@ -70,6 +70,9 @@ PSI_T_FLOOR = 0.8
 #: pooled Ψ_F after a sudden drop (--sudden K): the single-degrading budget, half the bars'
 #: 0.02, so that a winner picked at the budget on noisy training replicates keeps a margin
 SUDDEN_BUDGET = PSI_F_BUDGET
+#: False-positive onsets per healthy robot-hour a trial may raise (an operator counts
+#: alarms: one per 20 robot-hours); penalty 1 per alarm per robot-hour over it.
+FP_PER_HOUR_BUDGET = 0.05
 STUDY = "aapd-tune"
 
 
@@ -87,6 +90,10 @@ def objective_value(
         psi_t = s["psi_t"] if math.isfinite(s["psi_t"]) else 0.0
         pen = 100.0 * max(0.0, psi_f - PSI_F_BUDGET)
         feasible &= psi_f <= PSI_F_BUDGET
+        fph = s.get("fp_per_robot_hour", math.nan)
+        if math.isfinite(fph):
+            pen += max(0.0, fph - FP_PER_HOUR_BUDGET)
+            feasible &= fph <= FP_PER_HOUR_BUDGET
         if "psi_f_sudden" in s:
             drop = s["psi_f_sudden"] if math.isfinite(s["psi_f_sudden"]) else 0.0
             pen += 100.0 * max(0.0, drop - SUDDEN_BUDGET)
@@ -113,7 +120,8 @@ def describe_objective(
         "fbeta": "pooled F_β",
         "latency": "−median latency / 100 s",
     }[objective]
-    pens = [f"100 per unit of pooled Ψ_F over {PSI_F_BUDGET:g}"]
+    pens = [f"100 per unit of pooled Ψ_F over {PSI_F_BUDGET:g}",
+            f"1 per false alarm per healthy robot-hour over {FP_PER_HOUR_BUDGET:g}"]
     if objective == "delta":
         pens.append(f"2 per unit of median Ψ_T under {min_psi_t:g}")
     if sudden:

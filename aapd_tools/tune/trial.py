@@ -119,6 +119,7 @@ def run_job(job: TrialJob) -> dict[str, Any]:
         "rows": out_rows,
         "delta_tp": [float(d) for d in tp["delta"]],
         "latency_s": _latency(tl, tp),
+        "fp_onsets": int(ons["fp"].astype(bool).sum()),
     }
 
 
@@ -141,8 +142,9 @@ def _latency(tl, tp) -> list[float]:
 
 
 def score_results(results: list[dict[str, Any]]) -> dict[str, dict[str, float]]:
-    """Per channel: psi_t (median), psi_f (pooled), delta_tp (median), fbeta, latency_s of
-    the single-degrading results; with sudden-drop results also ``psi_f_sudden``, their
+    """Per channel: psi_t (median), psi_f (pooled), delta_tp (median), fbeta, latency_s,
+    fp_per_robot_hour (false-positive onsets per healthy robot-hour, pooled) of the
+    single-degrading results; with sudden-drop results also ``psi_f_sudden``, their
     pooled Ψ_F."""
     out = {}
     for ch in CHANNELS:
@@ -168,6 +170,9 @@ def score_results(results: list[dict[str, Any]]) -> dict[str, dict[str, float]]:
             "latency_s": float(np.median(lat)) if lat else math.nan,
             "tp_onsets": float(len(deltas)),
         }
+        if healthy and all("fp_onsets" in r for r in res):  # (results cached before it lack it)
+            fp_on = sum(int(r["fp_onsets"]) for r in res)
+            out[ch]["fp_per_robot_hour"] = fp_on / (healthy / 3600.0)
         if drops:
             dh = sum(row["time_healthy_s"] for row in drops)
             dfp = sum(row["time_fp_s"] for row in drops)

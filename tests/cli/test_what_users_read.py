@@ -7,6 +7,7 @@ real robot's recording, and its γ from another, so the sensor channel cannot ru
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -88,3 +89,13 @@ def test_a_git_lfs_pointer_says_it_is_one(capsys, tmp_path, name, command):
     (line,) = err.strip().splitlines()
     assert "a Git LFS pointer, not the recording itself" in line, line
     assert "git lfs pull" in line and "12345678 bytes" in line
+
+
+def test_false_alarms_per_robot_hour_are_a_figure_of_the_report(capsys, made, tmp_path):
+    det, rep = tmp_path / "d.parquet", tmp_path / "rep"
+    assert _aapd(capsys, "detect", made["bag"], "--out", det)[0] == 0
+    assert _aapd(capsys, "report", det, "--out", rep)[0] == 0
+    md = (rep / "report.md").read_text()
+    assert re.search(r"\| FP onsets per healthy robot-hour \| \d+\.\d\d \|", md), md[:3000]
+    head = next(ln for ln in md.splitlines() if ln.startswith("| scenario | order |"))
+    assert "FP/robot-h" in head

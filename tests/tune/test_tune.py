@@ -91,6 +91,26 @@ def test_objective_constraints():
     v5, f5 = objective_value(scores, "delta", min_psi_t=0.95)
     assert not f5 and v5 == pytest.approx(1.4 - 2 * 2 * 0.05)
     assert objective_value(scores, "delta", min_psi_t=0.9) == (pytest.approx(1.4), True)
+    # false alarms per healthy robot-hour: within 0.05 feasible, above it penalised 1 per
+    # alarm per robot-hour over (two sensor alarms an hour at N = 10: 0.2)
+    calm = {**ok, "fp_per_robot_hour": 0.05}
+    assert objective_value({"motor": calm, "sensor": calm}, "delta") == (pytest.approx(1.4), True)
+    alarms = {**ok, "fp_per_robot_hour": 0.2}
+    v6, f6 = objective_value({"motor": calm, "sensor": alarms}, "delta")
+    assert not f6 and v6 == pytest.approx(1.4 - 0.15)
+
+
+def test_scores_carry_false_alarms_per_robot_hour():
+    from aapd_tools.tune.trial import score_results
+
+    row = {"robot": "tb3_1", "psi_t": None, "time_tp_s": 0.0, "time_fp_s": 30.0,
+           "time_fn_s": 0.0, "time_healthy_s": 1800.0, "time_faulty_s": 0.0}  # fmt: skip
+    res = [{"channel": "motor", "replicate": k, "sudden": 0, "rows": [row], "delta_tp": [],
+            "latency_s": [], "fp_onsets": k} for k in (1, 2)]  # fmt: skip
+    s = score_results(res)["motor"]
+    assert s["fp_per_robot_hour"] == pytest.approx(3 / 1.0)  # 3 onsets in 2 × 0.5 h
+    old = [{k: v for k, v in r.items() if k != "fp_onsets"} for r in res]  # cached before
+    assert "fp_per_robot_hour" not in score_results(old)["motor"]
 
 
 def test_space_weights_and_strides_map_to_the_config():

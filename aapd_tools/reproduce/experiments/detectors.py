@@ -205,7 +205,7 @@ def _rows(
             num(s["psi_f_pooled"], 3),
             _iqr(s["delta_tp"], s["delta_tp_iqr"]), num(s["fbeta"]),
             _iqr(s["latency_s"], s["latency_iqr"], 0), str(s["latency_missed"]),
-            num(s["fp_per_robot_hour"], 1), num(s["cpu_s"], 3),
+            num(s["fp_per_robot_hour"], 2), num(s["cpu_s"], 3),
         ])  # fmt: skip
     return out
 

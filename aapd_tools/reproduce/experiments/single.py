@@ -24,8 +24,8 @@ from aapd_tools.vocab import Channel
 
 __all__ = ["exp_single", "table2_cells"]
 
-_HEADER = ("channel", "R2-R10 range", "order", "Ψ_T", "Ψ_F", "δ", "size of Y (mean LOO)",
-           "R1 Ψ_T = 0 / never faulty / runs")  # fmt: skip
+_HEADER = ("channel", "R2-R10 range", "order", "Ψ_T", "Ψ_F", "δ", "FP/robot-h",
+           "size of Y (mean LOO)", "R1 Ψ_T = 0 / never faulty / runs")  # fmt: skip
 
 
 def table2_cells(
@@ -117,9 +117,10 @@ def _rows(
             ours = _t2_numbers(off, ch, order)
             theirs = paper.TABLE2[(ch, lo, order)]
             ysz = num(mean_size(off.loo.get(order, {}), ch), 0) if order else MISSING
+            fph = summary_of(off.results[order], ch).get("fp_per_robot_hour")
             rows.append(
                 [ch, f"({lo}, 1)", order, *(_pair(t, o) for t, o in zip(theirs, ours, strict=True)),
-                 ysz, _r1_split(off.results[order])]
+                 num(fph, 2), ysz, _r1_split(off.results[order])]
             )  # fmt: skip
             data[f"{ch}-{lo}-{order}"] = {"ours": ours, "paper": theirs}
             if math.isfinite(ours[0]):
@@ -157,8 +158,10 @@ def exp_single(ctx: Context) -> Section:
     body = "\n\n".join(
         [
             f"Medians over {ctx.reps(minimum=2)} replicates (Ψ_T over the degrading robot R1, "
-            "Ψ_F over every robot, δ over R1's true-positive onsets); each cell reads "
-            "paper / ours (ours − paper). Y_n for replicate i is built leave-one-out from the "
+            "Ψ_F over every robot, δ over R1's true-positive onsets; FP/robot-h: "
+            "false-positive onsets per healthy robot-hour, pooled, the alarms an operator "
+            "counts); each cell reads paper / ours (ours − paper). Y_n for replicate i is "
+            "built leave-one-out from the "
             f"other replicates' order-(n−1) detections ({paper.TABLE2_SOURCE}; protocol "
             f"{paper.PaperSection.problem}).",
             table(_HEADER, rows),
