@@ -114,7 +114,31 @@ def figure_lines(name: str) -> list[str]:
 
 
 def render_markdown(data: ReportData, figure_names: Sequence[str], timeline_note: str) -> str:
-    """The ``report.md`` text."""
+    """The ``report.md`` text: the head, what was read, the metrics (with ground truth),
+    the robots, the onsets and the figures."""
+    lines = _head_lines(data)
+    if len(data.rows) == 0:
+        lines += ["**The detections files have no rows**: nothing to measure or draw.", ""]
+    elif not data.ground_truth:
+        lines += [
+            "**Metrics need ground truth** (d_l, d_r, d_s in the telemetry, as the "
+            "simulator writes); these detections have none (real bags?), so Ψ_T, Ψ_F, δ "
+            "and diagnosis accuracy are not computed. The detections and per-robot "
+            "timelines follow.",
+            "",
+        ]
+    else:
+        lines += _metrics_lines(data)
+    lines += _robot_lines(data)
+    for name in figure_names:
+        lines += figure_lines(name)
+    if timeline_note:
+        lines += [timeline_note, ""]
+    return "\n".join(lines)
+
+
+def _head_lines(data: ReportData) -> list[str]:
+    """Title and settings, the warnings, what was read, the peers side by side."""
     cfg = data.config
     count = (
         "from each robot's first computation"
@@ -134,12 +158,7 @@ def render_markdown(data: ReportData, figure_names: Sequence[str], timeline_note
         lines += ["## Warnings", "", "What the inputs' stages reported (reading the bags, "
                   "the model, too little to judge):", ""]  # fmt: skip
         lines += [f"- {w}" for w in data.warnings] + [""]
-    lines += [
-        "## What was read",
-        "",
-        tables.inputs_table(data),
-        "",
-    ]
+    lines += ["## What was read", "", tables.inputs_table(data), ""]
     if peers := page.peers_table(data):
         lines += [
             "## Detectors side by side",
@@ -151,62 +170,63 @@ def render_markdown(data: ReportData, figure_names: Sequence[str], timeline_note
             peers,
             "",
         ]
-    if len(data.rows) == 0:
-        lines += ["**The detections files have no rows**: nothing to measure or draw.", ""]
-    elif not data.ground_truth:
+    return lines
+
+
+def _metrics_lines(data: ReportData) -> list[str]:
+    """With ground truth: Table 2's layout, every group, the earliness limit, diagnosis."""
+    cfg = data.config
+    lines = [
+        "## Medians (layout of the paper's Table 2)",
+        "",
+        "Medians over robots and runs, as the paper's boxplots: Ψ_T over the rows "
+        "(run × robot) where it is defined, i.e. robots that were faulty "
+        f"(d_true ≤ {cfg.d0:g}) at some time; Ψ_F over every row where it is "
+        "defined (robots healthy at some time); δ over detection onsets. The paper's "
+        "Table 2 takes its medians over the degrading robot's per-run values.",
+        "",
+        tables.table2(data),
+        "",
+        "## Every group: medians [IQR], pooled values",
+        "",
+        "Pooled values are time-pooled over all rows of the group (the quality floors "
+        "use these); F_β from pooled TP/FP/FN time; FP/robot-h: false-positive onsets "
+        "per healthy robot-hour (the alarms an operator counts), pooled.",
+        "",
+        tables.groups_table(data.groups),
+        "",
+        "## How early was possible (the earliness limit)",
+        "",
+        "An ideal detector that fires at the first computation where the true "
+        "coefficient is ≤ δ and stays on, counted like Ψ_T over the same rows: "
+        "'Ψ_T possible at δ_TP' is its median Ψ_T at the group's median δ_TP, the gap "
+        "is that minus the detector's median Ψ_T (frontier.png draws each group's "
+        "curve with its detector as a point).",
+        "",
+        *(f"- {line}" for line in frontier.frontier_lines(data)),
+        "",
+        frontier.frontier_table(data),
+        "",
+    ]
+    diag = tables.diagnosis_table(data.groups)
+    if diag:
         lines += [
-            "**Metrics need ground truth** (d_l, d_r, d_s in the telemetry, as the "
-            "simulator writes); these detections have none (real bags?), so Ψ_T, Ψ_F, δ "
-            "and diagnosis accuracy are not computed. The detections and per-robot "
-            "timelines follow.",
+            "## Diagnosis (motor sub-class)",
+            "",
+            "True category at each onset from d_l/d_r (both, left, right, "
+            "false-positive); accuracy over diagnosed onsets, with and without the "
+            "onsets whose true category is false-positive.",
+            "",
+            diag,
             "",
         ]
-    else:
-        lines += [
-            "## Medians (layout of the paper's Table 2)",
-            "",
-            "Medians over robots and runs, as the paper's boxplots: Ψ_T over the rows "
-            "(run × robot) where it is defined, i.e. robots that were faulty "
-            f"(d_true ≤ {cfg.d0:g}) at some time; Ψ_F over every row where it is "
-            "defined (robots healthy at some time); δ over detection onsets. The paper's "
-            "Table 2 takes its medians over the degrading robot's per-run values.",
-            "",
-            tables.table2(data),
-            "",
-            "## Every group: medians [IQR], pooled values",
-            "",
-            "Pooled values are time-pooled over all rows of the group (the quality floors "
-            "use these); F_β from pooled TP/FP/FN time; FP/robot-h: false-positive onsets "
-            "per healthy robot-hour (the alarms an operator counts), pooled.",
-            "",
-            tables.groups_table(data.groups),
-            "",
-            "## How early was possible (the earliness limit)",
-            "",
-            "An ideal detector that fires at the first computation where the true "
-            "coefficient is ≤ δ and stays on, counted like Ψ_T over the same rows: "
-            "'Ψ_T possible at δ_TP' is its median Ψ_T at the group's median δ_TP, the gap "
-            "is that minus the detector's median Ψ_T (frontier.png draws each group's "
-            "curve with its detector as a point).",
-            "",
-            *(f"- {line}" for line in frontier.frontier_lines(data)),
-            "",
-            frontier.frontier_table(data),
-            "",
-        ]
-        diag = tables.diagnosis_table(data.groups)
-        if diag:
-            lines += [
-                "## Diagnosis (motor sub-class)",
-                "",
-                "True category at each onset from d_l/d_r (both, left, right, "
-                "false-positive); accuracy over diagnosed onsets, with and without the "
-                "onsets whose true category is false-positive.",
-                "",
-                diag,
-                "",
-            ]
-    lines += [
+    return lines
+
+
+def _robot_lines(data: ReportData) -> list[str]:
+    """Per robot, severity, the onsets, and the figures' heading."""
+    cfg = data.config
+    return [
         "## Per robot",
         "",
         f"computations: how often the model weighed the robot's window (Eq. (2), one per "
@@ -223,11 +243,6 @@ def render_markdown(data: ReportData, figure_names: Sequence[str], timeline_note
         "## Figures",
         "",
     ]
-    for name in figure_names:
-        lines += figure_lines(name)
-    if timeline_note:
-        lines += [timeline_note, ""]
-    return "\n".join(lines)
 
 
 #: report.md sections report.html leaves out: it shows them its own way (the verdict,

@@ -452,6 +452,16 @@ def draw_timeline(
         ax.grid(axis="x", alpha=0.3)
         ax.set_xlim(0, t_max)
     axes[-1].set_xlabel("time (s since recording start)", fontsize=8)
+    _timeline_titles(fig, axes, inp, run, d0, gt, len(robots), len(all_robots))
+    fig.tight_layout(rect=(0, 0, 1, 0.97))
+    return _save(fig, path), len(robots), len(all_robots)
+
+
+def _timeline_titles(
+    fig: Any, axes: Any, inp: DetectionsInput, run: str, d0: float, gt: bool, shown: int,
+    total: int,
+) -> None:  # fmt: skip
+    """`draw_timeline`'s title, its note on what is drawn, and the legend."""
     title = f"{inp.name} · run {run} · {order_name(inp.order)}"
     if inp.title:
         title += f" · {inp.title}"
@@ -461,8 +471,8 @@ def draw_timeline(
         if gt
         else "no ground truth in this file: detection intervals only (bars, ▼ onsets)"
     )
-    if len(all_robots) > len(robots):
-        note += f"; showing {len(robots)} of {len(all_robots)} robots (detected/faulty first)"
+    if total > shown:
+        note += f"; showing {shown} of {total} robots (detected/faulty first)"
     fig.suptitle(f"{title}\n{note}", fontsize=8)
     if gt:
         handles: dict[str, Any] = {}
@@ -478,5 +488,3 @@ def draw_timeline(
                 ncols=3,
                 frameon=False,
             )
-    fig.tight_layout(rect=(0, 0, 1, 0.97))
-    return _save(fig, path), len(robots), len(all_robots)

@@ -131,6 +131,24 @@ def check_tune(
     return check_out_dir(out, make=make), train, held
 
 
+def _header(summary: dict[str, Any], best: int, trials: int, origin: str) -> str:
+    """tuned.toml's header: the winner, the objective and its constraints, the seeds, the
+    command, and the start point's own header (a chain of tunes keeps its provenance)."""
+    objective, channels = summary["objective"], summary["channels"]
+    train, held, sudden = summary["train"], summary["held_out"], summary["sudden"]
+    return "\n".join([
+        f"aapd tune: trial {best} of {trials}, objective {objective}"
+        + (f" (median Ψ_T ≥ {summary['min_psi_t']:g})" if objective == "delta" else "")
+        + ("" if len(channels) > 1 else f", {channels[0]} knobs only (the rest held)")
+        + (f", sudden-drop Ψ_F ≤ {SUDDEN_BUDGET:g} at K = {sudden}" if sudden else ""),
+        f"training seed {train['seed']} (replicates 0-{train['replicates'] - 1} per channel), "
+        f"held-out seed {held['seed']} (0-{held['replicates'] - 1})",
+        f"command: {summary['command']}",
+        *([f"from {origin.splitlines()[0]}"] + [f"  {h}" for h in origin.splitlines()[1:]]
+          if origin else []),
+    ])  # fmt: skip
+
+
 def tune(
     out: Path,
     *,
@@ -219,17 +237,7 @@ def tune(
         "config": config_from(params, fixed).to_dict(),
         "warnings": log.lines,
     }  # fmt: skip
-    header = "\n".join([
-        f"aapd tune: trial {best.number} of {len(study.trials)}, objective {objective}"
-        + (f" (median Ψ_T ≥ {min_psi_t:g})" if objective == "delta" else "")
-        + ("" if len(channels) > 1 else f", {channels[0]} knobs only (the rest held)")
-        + (f", sudden-drop Ψ_F ≤ {SUDDEN_BUDGET:g} at K = {sudden}" if sudden else ""),
-        f"training seed {train.seed} (replicates 0-{train.replicates - 1} per channel), "
-        f"held-out seed {held.seed} (0-{held.replicates - 1})",
-        f"command: {command}",
-        *([f"from {origin.splitlines()[0]}"] + [f"  {h}" for h in origin.splitlines()[1:]]
-          if origin else []),
-    ])  # fmt: skip
+    header = _header(summary, best.number, len(study.trials), origin)
     with atomic_file(out / "tuned.toml", force=True) as tmp:
         Path(tmp).write_text(config_toml(params, header, fixed), encoding="utf-8")
     _report(out, study, summary)
