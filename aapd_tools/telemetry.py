@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import base64
 import json
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -36,16 +36,20 @@ __all__ = [
     "COLUMNS",
     "EVENT_COLUMNS",
     "EVENT_KINDS",
+    "EXTRA_PREFIXES",
     "META_KEYS",
     "SAMPLE_PERIOD_NS",
     "SAMPLE_RATE_HZ",
     "SCHEMA_VERSION",
     "Column",
+    "columns_of",
     "empty_events",
     "empty_table",
     "events_schema",
+    "extra_column",
     "grid_index",
     "grid_ns",
+    "is_extra",
     "pieces_writer",
     "read_events",
     "read_table",
@@ -130,6 +134,28 @@ COLUMNS: tuple[Column, ...] = (
     Column("state", "category", True, "", "controller state (explore, approach, collect, ...)"),
 )
 
+#: Prefixes of the columns a channel file adds (`aapd_tools.channels`): a channel's field
+#: ``ch.<channel>.<field>`` and its ground truth ``gt.<channel>`` (float64, nullable,
+#: after `COLUMNS`, in the channel file's order; docs/design.md §3).
+EXTRA_PREFIXES = ("ch.", "gt.")
+
+
+def is_extra(name: object) -> bool:
+    """Whether a column name is a channel file's column (`EXTRA_PREFIXES`)."""
+    return isinstance(name, str) and name.startswith(EXTRA_PREFIXES) and len(name) > 3
+
+
+def extra_column(name: str) -> Column:
+    """The contract of one channel file column."""
+    doc = "ground truth (health in [0, 1])" if name.startswith("gt.") else "channel field"
+    return Column(name, "float64", True, "", doc)
+
+
+def columns_of(df: pd.DataFrame) -> tuple[Column, ...]:
+    """`COLUMNS` plus the table's channel file columns, in its order."""
+    return COLUMNS + tuple(extra_column(c) for c in df.columns if is_extra(c))
+
+
 #: Event kinds the simulator emits (ingest keeps whatever a bag says).
 EVENT_KINDS = (
     "collected",
@@ -173,9 +199,10 @@ def _empty(columns: tuple[Column, ...]) -> pd.DataFrame:
     return pd.DataFrame(data)
 
 
-def empty_table() -> pd.DataFrame:
-    """A telemetry table with no rows and the contract's columns and dtypes."""
-    return _empty(COLUMNS)
+def empty_table(extra: Sequence[str] = ()) -> pd.DataFrame:
+    """A telemetry table with no rows and the contract's columns and dtypes (plus the
+    channel file columns ``extra``)."""
+    return _empty(COLUMNS + tuple(extra_column(c) for c in extra))
 
 
 def empty_events() -> pd.DataFrame:
@@ -207,6 +234,12 @@ def _check_columns(df: pd.DataFrame, columns: tuple[Column, ...], what: str) -> 
             msg = f"{what}: column {c.name!r} has nulls but is not nullable"
             raise TelemetryError(msg)
     extra = [name for name in df.columns if name not in {c.name for c in columns}]
+    if columns is COLUMNS:  # a telemetry table: channel file columns are float64
+        for name in [n for n in extra if is_extra(n)]:
+            if df[name].dtype != np.float64:
+                msg = f"{what}: column {name!r} must be float64, got {df[name].dtype}"
+                raise TelemetryError(msg)
+        extra = [n for n in extra if not is_extra(n)]
     if extra:
         msg = f"{what}: unexpected column {extra[0]!r}"
         raise TelemetryError(msg)
@@ -216,7 +249,8 @@ def validate(df: pd.DataFrame) -> None:
     """Check a telemetry table against the contract; raise naming the first bad column.
 
     Checks presence, dtype and nullability of every column in `COLUMNS` order, no extra
-    columns, no negative ``t_ns`` (before the recording start), sorting by (robot, t_ns)
+    columns but a channel file's (`EXTRA_PREFIXES`, float64), no negative ``t_ns``
+    (before the recording start), sorting by (robot, t_ns)
     with strictly increasing ``t_ns`` per robot, and
     ``d_*`` within [0, 1] where present.
 
@@ -309,7 +343,7 @@ def write_table(
         force: replace an existing file.
     """
     validate(df)
-    return _write(df, COLUMNS, path, meta, force)
+    return _write(df, columns_of(df), path, meta, force)
 
 
 def write_events(
@@ -406,7 +440,12 @@ def _read(
 
 def read_table(path: Path | str) -> tuple[pd.DataFrame, dict[str, str]]:
     """Read and validate a telemetry Parquet file; return (table, ``aapd.*`` metadata)."""
-    df, meta = _read(path, COLUMNS, "telemetry")
+    try:
+        names = pq.read_schema(path).names
+    except (OSError, pa.ArrowException):
+        names = []  # `_read` words the error
+    extra = tuple(extra_column(n) for n in names if is_extra(n))
+    df, meta = _read(path, COLUMNS + extra, "telemetry")
     validate(df)
     return df, meta
 

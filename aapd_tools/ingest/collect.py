@@ -25,6 +25,8 @@ from pathlib import Path
 import numpy as np
 import pyarrow as pa
 
+from aapd_tools.fieldexpr import Expr
+from aapd_tools.ingest.evaluate import on_layout, on_object
 from aapd_tools.rosio.read import Batch, Channel, types_for
 from aapd_tools.rosio.serde import Encoding, Layout, LayoutError, gather, matches, walk
 
@@ -47,11 +49,14 @@ class Quantity:
         kind: ``"float"``, ``"quat"`` (path to a quaternion: yaw, rad; or a float),
             ``"any"`` (bool "any component non-zero" of the paths), ``"bool"`` or
             ``"str"``.
+        expr: a field expression (`aapd_tools.fieldexpr`) tried before ``paths``
+            (a topic map's or a channel file's field; None: the paths only).
     """
 
     name: str
     paths: tuple[str, ...]
     kind: str = "float"
+    expr: Expr | None = None
 
 
 @dataclass
@@ -67,6 +72,7 @@ class ChannelData:
         reasons: why (first reason per kind).
         missing_paths: quantities none of whose paths exist in the message.
         decoded: messages decoded (the size of ``log_time`` once loaded).
+        resolved: quantity -> the fields its expression resolved to, in words.
     """
 
     channel: Channel
@@ -77,6 +83,7 @@ class ChannelData:
     reasons: list[str] = field(default_factory=list)
     missing_paths: set[str] = field(default_factory=set)
     decoded: int = 0
+    resolved: dict[str, set[str]] = field(default_factory=dict)
 
 
 def _yaw(qx: np.ndarray, qy: np.ndarray, qz: np.ndarray, qw: np.ndarray) -> np.ndarray:
@@ -90,7 +97,16 @@ def _empty(q: Quantity, n: int) -> np.ndarray:
     return np.full(n, np.nan)
 
 
-def _from_layout(q: Quantity, layout: Layout, rows: np.ndarray) -> np.ndarray | None:
+def _from_layout(
+    q: Quantity, layout: Layout, rows: np.ndarray, cd: ChannelData | None = None
+) -> np.ndarray | None:
+    if q.expr is not None:
+        seen: set[str] = set()
+        hit = on_layout(q.expr, layout, rows, seen.add)
+        if hit is not None:
+            if cd is not None:
+                cd.resolved.setdefault(q.name, set()).add("*".join(sorted(seen)))
+            return hit
     leaves = layout.leaves
     if q.kind == "any":
         got = [gather(leaves[p], rows).astype(np.float64) for p in q.paths if p in leaves]
@@ -121,8 +137,15 @@ def _attr(obj: object, path: str) -> object:
     return obj
 
 
-def _from_object(q: Quantity, obj: object) -> object:
+def _from_object(q: Quantity, obj: object, cd: ChannelData | None = None) -> object:
     """One value from a deserialised message (the slow path); None when absent."""
+    if q.expr is not None:
+        seen: set[str] = set()
+        got = on_object(q.expr, obj, seen.add)
+        if got is not None:
+            if cd is not None:
+                cd.resolved.setdefault(q.name, set()).add("*".join(sorted(seen)))
+            return got
     if q.kind == "any":
         vals = []
         for p in q.paths:
@@ -311,7 +334,7 @@ class Collector:
                         continue
                     ok[i] = True
                     for q in qs:
-                        value = _from_object(q, obj)
+                        value = _from_object(q, obj, cd)
                         if value is None:
                             cd.missing_paths.add(q.name)
                         else:
@@ -363,7 +386,7 @@ class Collector:
         sel = todo[ok]
         part = sub[ok]
         for q in qs:
-            vals = _from_layout(q, layout, part)
+            vals = _from_layout(q, layout, part, cd)
             if vals is None:
                 cd.missing_paths.add(q.name)
             else:

@@ -8,14 +8,15 @@ reported as warnings.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
+from aapd_tools.channels import ChannelSpec
 from aapd_tools.ingest.collect import ChannelData
-from aapd_tools.ingest.plan import Key
+from aapd_tools.ingest.plan import CH_ROLE, GT_ROLE, Key
 from aapd_tools.ingest.resample import (
     Series,
     absent_runs,
@@ -55,6 +56,12 @@ MOVING_EPS = 1e-3  # m/s and rad/s: "moving" from odometry when no command is re
 _COLUMN_WORDS = {"gamma": "the handshake distance γ", "battery": "the battery percentage"}
 
 
+def _resolved(cd: ChannelData, name: str) -> str | None:
+    """The field(s) a quantity's expression resolved to, in words (None: never)."""
+    seen = cd.resolved.get(name)
+    return " | ".join(sorted(seen)) if seen else None
+
+
 def _series(cd: ChannelData, names: tuple[str, ...], start: int) -> Series:
     t = cd.log_time - start
     return order_samples(t, {n: cd.values[n] for n in names if n in cd.values})
@@ -63,8 +70,12 @@ def _series(cd: ChannelData, names: tuple[str, ...], start: int) -> Series:
 class RobotBuilder:
     """Build robots' rows from decoded channels; collects warnings in ``warnings``."""
 
-    def __init__(self, data: Mapping[Key, ChannelData], start: int, tmap: TopicMap) -> None:
+    def __init__(
+        self, data: Mapping[Key, ChannelData], start: int, tmap: TopicMap,
+        channels: Sequence[ChannelSpec] = (),
+    ) -> None:  # fmt: skip
         self.data = data
+        self.channels = tuple(channels)
         self.start = start
         self.tmap = tmap
         self.warnings: list[str] = []
@@ -161,12 +172,40 @@ class RobotBuilder:
                 vals[bad] = np.nan
             cols[d] = vals
         cols["state"] = self._state(roles.get("controller_state"), grid, info)
+        cols.update(self._channels(robot, roles, grid, info))
         first, last = grid[0] / NS_PER_S, grid[-1] / NS_PER_S
         info.update(rows=m, first_s=float(first), last_s=float(last))
         if first > LATE_S:
             self.warn(f"robot {robot}: joins late, first sample at t = {first:.2f} s")
         cols["robot"] = robot
         return pd.DataFrame(cols), info
+
+    def _channels(self, robot: str, roles: dict[str, Key], grid, info) -> dict[str, np.ndarray]:
+        """A channel file's columns (`aapd_tools.channels`): each field held up to the slow
+        gap limit, the ground truth until the next message; ``info["channels"]`` says
+        which topic and field each resolved to (``aapd ingest --explain``)."""
+        out: dict[str, np.ndarray] = {}
+        explain = info.setdefault("channels", {})
+        for spec in self.channels:
+            key = roles.get(CH_ROLE + spec.name)
+            got: dict[str, str | None] = {}
+            for col, fld in zip(spec.columns, spec.fields, strict=True):
+                out[col] = self._held(key, col, grid, self.gap["slow"], info)
+                got[fld] = _resolved(self.data[key], col) if key is not None else None
+                if key is not None and got[fld] is None:
+                    self.warn(f"robot {robot}: channel {spec.name}: {fld} is not a field of "
+                              f"{key[0]} ({key[1]}), that dimension is null")  # fmt: skip
+            if key is None:
+                self.warn(f"robot {robot}: channel {spec.name}: no topic {spec.topic} for it")
+            doc: dict[str, object] = {"topic": key[0] if key else None,
+                                      "type": key[1] if key else None, "fields": got}
+            if spec.truth is not None:
+                gkey = roles.get(GT_ROLE + spec.name)
+                out[spec.truth_column] = self._held(gkey, spec.truth_column, grid, None, info)
+                doc["truth"] = None if gkey is None else (
+                    f"{gkey[0]}: {_resolved(self.data[gkey], spec.truth_column)}")
+            explain[spec.name] = doc
+        return out
 
     def _sampled(self, key: Key, names: tuple[str, ...], grid: np.ndarray, gap: int | None):
         s = _series(self.data[key], names, self.start)
@@ -229,8 +268,11 @@ class RobotBuilder:
             info["power"] = "unavailable: no BatteryState message"
             return nan, nan.copy()
         info["sources"]["battery"] = key[0]
+        kind = key[1].rsplit("/", 1)[-1] or "battery topic"  # its own type, in words
         pct = s.values["battery"].astype(np.float64)
         finite = pct[np.isfinite(pct)]
+        if not np.isfinite(pct).any() and not np.isinf(pct).any():
+            self.warn(f"robot {robot}: {key[0]} ({key[1]}) has no percentage, battery is null")
         if finite.size and finite.max() > 1.0:
             self.warn(f"{key[0]}: percentage read as 0..100 (max {finite.max():g}), divided by 100")
             pct = pct / 100.0
@@ -241,8 +283,12 @@ class RobotBuilder:
         volt = np.where(volt > 0, volt, np.nan)
         real = np.isfinite(cur) & (cur != 0)
         if not real.any() or not np.isfinite(volt).any():
-            why = "current is 0/NaN" if not real.any() else "no positive voltage"
-            info["power"] = f"unavailable: BatteryState {why}"
+            has_cur = np.isfinite(cur).any()
+            why = (
+                ("current is 0/NaN" if has_cur else "no current")
+                if not real.any() else "no positive voltage"
+            )
+            info["power"] = f"unavailable: {kind} {why}"
             self.warn(f"robot {robot}: power unavailable ({key[0]}: {why}), power is null")
             return battery, nan.copy()
         v_nom = float(np.median(volt[np.isfinite(volt)]))

@@ -54,7 +54,9 @@ import numpy as np
 import pandas as pd
 
 from aapd_tools import telemetry as tm
+from aapd_tools.channels import ChannelSpec, table_columns
 from aapd_tools.errors import IngestError
+from aapd_tools.fieldexpr import parse, plain_path
 from aapd_tools.ingest.collect import ChannelData, Collector
 from aapd_tools.ingest.columns import RobotBuilder
 from aapd_tools.ingest.plan import AUTO_ROLES, Key, Plan, assign
@@ -141,6 +143,22 @@ class IngestResult:
     events: pd.DataFrame
     meta: dict[str, str]
     report: IngestReport
+
+
+#: Quantities whose absence `RobotBuilder` words itself (a battery without percentage,
+#: current or capacity: its own warning, naming the topic's real type).
+_QUIET_MISSING = frozenset({"battery", "voltage", "current", "design_capacity", "capacity"})
+
+
+def _mapped_found(
+    collector: Collector, key: Key, cd: ChannelData, name: str, path: str
+) -> bool:
+    """Whether a topic map's ``[fields]`` entry resolved in some message of ``key``."""
+    if name in cd.resolved:
+        return True
+    if plain_path(parse(path)) is None:
+        return False
+    return collector.has_path(key, path) is not False
 
 
 def _stem(path: Path) -> str:
@@ -329,9 +347,9 @@ def _start(first_ns: int, meta: dict[str, str]) -> int:
     return epoch if epoch <= first_ns else first_ns
 
 
-def _table(frames: list[pd.DataFrame]) -> pd.DataFrame:
+def _table(frames: list[pd.DataFrame], extra: Sequence[str] = ()) -> pd.DataFrame:
     if not frames:
-        return tm.empty_table()
+        return tm.empty_table(extra)
     df = pd.concat(frames, ignore_index=True)
     robots = pd.Index(sorted(df["robot"].unique()), dtype=object)
     df["robot"] = pd.Categorical(df["robot"].to_numpy(dtype=object), categories=robots)
@@ -340,7 +358,10 @@ def _table(frames: list[pd.DataFrame]) -> pd.DataFrame:
     df["state"] = pd.Categorical(states, categories=cats)
     df["moving"] = df["moving"].astype(bool)
     df["t_ns"] = df["t_ns"].astype(np.int64)
-    df = df[[c.name for c in tm.COLUMNS]]
+    for col in extra:
+        if col not in df.columns:
+            df[col] = np.nan
+    df = df[[c.name for c in tm.COLUMNS] + list(extra)]
     return df.sort_values(["robot", "t_ns"], kind="stable").reset_index(drop=True)
 
 
@@ -386,10 +407,10 @@ def _no_robot(label: str, data: dict[Key, ChannelData], tmap: TopicMap, warns: l
     )
 
 
-def table_of(frames: list[pd.DataFrame]) -> pd.DataFrame:
+def table_of(frames: list[pd.DataFrame], extra: Sequence[str] = ()) -> pd.DataFrame:
     """The telemetry table of robots' frames (`IngestRun.frames`, in their order): one
     robot's piece of a streamed file, or the whole table."""
-    return _table(frames)
+    return _table(frames, extra)
 
 
 class IngestRun:
@@ -414,6 +435,7 @@ class IngestRun:
         *,
         spill: bool = False,
         flush_bytes: int | None = None,
+        channels: Sequence[ChannelSpec] = (),
     ) -> None:
         if isinstance(paths, str | Path):
             paths = [paths]
@@ -422,7 +444,10 @@ class IngestRun:
             msg = "no input given"
             raise IngestError(msg)
         self.tmap = topic_map or TopicMap()
-        self.plan = Plan(self.tmap, _stem(self.files[0]))
+        self.channels = tuple(channels)
+        #: the telemetry columns the channel file adds (`aapd_tools.channels`)
+        self.extra = table_columns(self.channels)
+        self.plan = Plan(self.tmap, _stem(self.files[0]), self.channels)
         self.label = ", ".join(str(p) for p in self.files)
         self._dir = Path(tempfile.mkdtemp(prefix="aapd-ingest-")) if spill else None
         self.collector = Collector(self.plan.quantities, spill=self._dir, flush_bytes=flush_bytes)
@@ -464,18 +489,24 @@ class IngestRun:
         collector.store.release()
         self._warnings = warnings
         self._start = _start(collector.start_ns, meta)
-        builder = self._builder = RobotBuilder(collector.store, self._start, tmap)
+        builder = self._builder = RobotBuilder(collector.store, self._start, tmap,
+                                                    self.channels)
         for key, cd in data.items():
             names = {q.name for q in collector.quantities.get(key, ())}
             for name, path in tmap.fields.items():
-                if name in names and collector.has_path(key, path) is False:
+                if name in names and not _mapped_found(collector, key, cd, name, path):
+                    fallback = (
+                        f"no value for {name}" if name in cd.missing_paths
+                        else "the default field was used"
+                    )
                     builder.warn(
                         f"topic map: fields.{name} = {path!r} is not a field of {key[0]}"
-                        f" ({key[1]}); the default field was used"
+                        f" ({key[1]}); {fallback}"
                     )
-            if cd.missing_paths:
-                missing = ", ".join(sorted(cd.missing_paths))
-                builder.warn(f"{key[0]}: no field for {missing} in {key[1] or 'its type'}")
+            missing = cd.missing_paths - _QUIET_MISSING - set(tmap.fields)
+            if missing:
+                text = ", ".join(sorted(missing))
+                builder.warn(f"{key[0]}: no field for {text} in {key[1] or 'its type'}")
             if cd.undecoded:
                 builder.warn(
                     f"{cd.channel.topic}: {cd.undecoded} messages not decoded ({cd.reasons[0]})"
@@ -541,13 +572,18 @@ class IngestRun:
         return events, report
 
 
-def ingest(paths: Sequence[Path | str], *, topic_map: TopicMap | None = None) -> IngestResult:
+def ingest(
+    paths: Sequence[Path | str], *, topic_map: TopicMap | None = None,
+    channels: Sequence[ChannelSpec] = (),
+) -> IngestResult:  # fmt: skip
     """Read one recording (one or more bag paths) into a telemetry table, in memory.
 
     Args:
         paths: MCAP files, rosbag2 folders, bare ``.db3`` files or ROS 1 ``.bag`` files;
             several paths are parts of one recording, merged in time order.
         topic_map: overrides of topics, fields and robot ids (`TopicMap`).
+        channels: a channel file's channels (`aapd_tools.channels`): their fields
+            become ``ch.<channel>.<field>`` columns (their truth ``gt.<channel>``).
 
     Returns:
         An `IngestResult` (table, events, metadata, report). `IngestRun` gives the same
@@ -556,10 +592,10 @@ def ingest(paths: Sequence[Path | str], *, topic_map: TopicMap | None = None) ->
     Raises:
         IngestError: no input, an unreadable input (named), or no odometry/pose topic.
     """
-    with IngestRun(paths, topic_map) as run:
+    with IngestRun(paths, topic_map, channels=channels) as run:
         run.read()
         frames = list(run.frames())
         events, report = run.finish()
-    table = _table(frames)
+    table = _table(frames, run.extra)
     tm.validate(table)
     return IngestResult(table, events, run.meta, report)

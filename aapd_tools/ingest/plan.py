@@ -11,8 +11,10 @@ with the well-known suffix (``/<robot>/odom``...), else the one with more messag
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
+from aapd_tools.channels import ChannelSpec, topic_robot
+from aapd_tools.fieldexpr import parse, plain_path
 from aapd_tools.ingest.collect import ChannelData, Quantity
 from aapd_tools.ingest.topic_map import TopicMap, robot_of
 from aapd_tools.rosio.read import Channel
@@ -28,7 +30,16 @@ from aapd_tools.rosio.well_known import (
     TYPE_TWIST_STAMPED,
 )
 
-__all__ = ["AUTO_ROLES", "DEFAULT_QUANTITIES", "ROLE_QUANTITIES", "Key", "Plan", "assign"]
+__all__ = [
+    "AUTO_ROLES",
+    "CH_ROLE",
+    "DEFAULT_QUANTITIES",
+    "GT_ROLE",
+    "ROLE_QUANTITIES",
+    "Key",
+    "Plan",
+    "assign",
+]
 
 Key = tuple[str, str]  # (topic, type)
 
@@ -106,12 +117,19 @@ ROLE_QUANTITIES: dict[str, tuple[str, ...]] = {
 }
 
 
-class Plan:
-    """Which channels are wanted and for which roles (from the map and by type)."""
+#: Role prefixes of a channel file's topics: its fields (``ch:<name>``) and its ground
+#: truth (``gt:<name>``).
+CH_ROLE, GT_ROLE = "ch:", "gt:"
 
-    def __init__(self, tmap: TopicMap, bare: str) -> None:
+
+class Plan:
+    """Which channels are wanted and for which roles (from the map, by type, and the
+    channel file's topics: `aapd_tools.channels`)."""
+
+    def __init__(self, tmap: TopicMap, bare: str, channels: Sequence[ChannelSpec] = ()) -> None:
         self.tmap = tmap
         self.bare = bare
+        self.channels = tuple(channels)
         self.claimed = tmap.claimed()
         self.mapped_roles: dict[str, set[str]] = {}
         for roles in tmap.robots.values():
@@ -135,20 +153,49 @@ class Plan:
         auto = self.auto_role(channel)
         if auto:
             roles.add(auto)
+        roles.update(role for role, _rid in self.channel_roles(channel.topic))
         return roles
+
+    def channel_roles(self, topic: str) -> list[tuple[str, str]]:
+        """(role, robot id) of every channel-file field set / truth this topic carries."""
+        out = []
+        for spec in self.channels:
+            for role, pattern in ((CH_ROLE, spec.topic), (GT_ROLE, spec.truth_topic or spec.topic)):
+                if role == GT_ROLE and spec.truth is None:
+                    continue
+                rid = topic_robot(pattern, topic)
+                if rid is not None:
+                    name = rid or robot_of(topic, self.bare)
+                    out.append((role + spec.name, self.tmap.robot_ids.get(name, name)))
+        return out
+
+    def _channel_quantities(self, role: str) -> list[Quantity]:
+        spec = next(s for s in self.channels if s.name == role[len(CH_ROLE) :])
+        if role.startswith(GT_ROLE):
+            return [Quantity(spec.truth_column, (), "float", parse(spec.truth))]
+        return [Quantity(c, (), "float", parse(f)) for c, f in zip(spec.columns, spec.fields,
+                                                                   strict=True)]  # fmt: skip
 
     def quantities(self, channel: Channel) -> tuple[Quantity, ...]:
         names: list[str] = []
+        extra: list[Quantity] = []
         for role in sorted(self.roles(channel)):
+            if role.startswith((CH_ROLE, GT_ROLE)):
+                extra.extend(q for q in self._channel_quantities(role) if q not in extra)
+                continue
             names.extend(n for n in ROLE_QUANTITIES[role] if n not in names)
         out = []
         for n in names:
             q = DEFAULT_QUANTITIES[n]
             override = self.tmap.fields.get(n)
             if override:
-                q = Quantity(q.name, (override, *q.paths), q.kind)
+                expr = parse(override, f"topic map: fields.{n}")
+                if plain_path(expr) is not None:  # a dotted path: first candidate
+                    q = Quantity(q.name, (override, *q.paths), q.kind)
+                else:  # an expression, tried before the type's own fields
+                    q = Quantity(q.name, q.paths, q.kind, expr)
             out.append(q)
-        return tuple(out)
+        return (*out, *extra)
 
 
 def _choose(
@@ -189,6 +236,9 @@ def assign(
         name = robot_of(key[0], plan.bare)
         rid = plan.tmap.robot_ids.get(name, name)
         cands.setdefault(rid, {}).setdefault(auto, []).append(key)
+    for key in data:
+        for role, rid in plan.channel_roles(key[0]):
+            cands.setdefault(rid, {}).setdefault(role, []).append(key)
     out: dict[str, dict[str, Key]] = {}
     for rid, found in cands.items():
         out[rid] = {r: _choose(rid, r, keys, data, warn) for r, keys in found.items()}

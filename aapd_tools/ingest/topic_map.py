@@ -19,10 +19,12 @@ namespace (`robot_of`). A map overrides that for bags following other convention
     [robot_ids]                       # rename auto-detected robots
     husky_velocity_controller = "husky"
 
-    [fields]                          # field path inside the column's source message
+    [fields]                          # field expression in the column's source message
     v = "twist.twist.linear.x"        # keys: x y theta v omega battery voltage current
     theta = "pose.pose.orientation"   #   design_capacity gamma d_l d_r d_s state moving
-                                      # (theta: a quaternion message or a float in rad)
+    voltage = "data"                  # (theta: a quaternion message or a float in rad)
+    v = "abs(velocity[name=left])"    # the grammar of `aapd_tools.fieldexpr`: a.b.c,
+                                      #   a[i] (or a.i), a[name=N], abs(e), e*e
     [resample]
     gap_s = 0.5                       # hold limit of pose/twist/cmd_vel (s)
     slow_gap_s = 2.0                  # hold limit of battery/handshake (s)
@@ -42,6 +44,7 @@ from pathlib import Path
 from typing import Any
 
 from aapd_tools.errors import ConfigError
+from aapd_tools.fieldexpr import parse
 from aapd_tools.tomlfile import load_toml
 
 __all__ = ["FIELD_KEYS", "MAX_GAP_S", "ROLES", "TopicMap", "load_topic_map", "robot_of"]
@@ -122,8 +125,9 @@ class TopicMap:
                 msg = f"topic map: fields.{key}: unknown column (one of {', '.join(FIELD_KEYS)})"
                 raise ConfigError(msg)
             if not isinstance(path, str) or not path:
-                msg = f"topic map: fields.{key}: must be a dotted field path"
+                msg = f"topic map: fields.{key}: must be a field expression (a string)"
                 raise ConfigError(msg)
+            parse(path, f"topic map: fields.{key}")
         for key, new in self.robot_ids.items():
             if not isinstance(new, str) or not new or "/" in new:
                 msg = f"topic map: robot_ids.{key}: must be a robot id"

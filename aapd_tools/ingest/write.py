@@ -20,7 +20,7 @@ from typing import Any
 
 import pandas as pd
 
-from aapd_tools.telemetry import COLUMNS, pieces_writer, validate
+from aapd_tools.telemetry import COLUMNS, extra_column, pieces_writer, validate
 
 __all__ = ["telemetry_writer"]
 
@@ -32,14 +32,17 @@ def telemetry_writer(
     meta: dict[str, Any] | None = None,
     force: bool = False,
     late_meta: Callable[[], Mapping[str, Any]] | None = None,
+    extra: tuple[str, ...] = (),
 ) -> Iterator[Callable[[pd.DataFrame], None]]:
     """Write a telemetry table piece by piece; the file appears atomically when the
     block ends without error (module docstring).
 
     Yields a function taking one piece (a telemetry table of whole robots, in robot
     order after the previous piece's). ``late_meta`` is called when the block ends; its
-    keys join ``meta`` in the footer.
+    keys join ``meta`` in the footer. ``extra``: a channel file's columns
+    (`aapd_tools.channels.table_columns`), in every piece.
     """
-    with pieces_writer(path, COLUMNS, validate, meta=meta, force=force,
+    columns = COLUMNS + tuple(extra_column(c) for c in extra)
+    with pieces_writer(path, columns, validate, meta=meta, force=force,
                        late_meta=late_meta) as put:  # fmt: skip
         yield put

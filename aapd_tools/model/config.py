@@ -47,6 +47,7 @@ from typing import Any
 
 import numpy as np
 
+from aapd_tools.channels import ChannelSpec, spec_from_dict
 from aapd_tools.errors import AapdWarning, ConfigError
 from aapd_tools.tomlfile import load_toml
 from aapd_tools.vocab import Channel, Matching, Reduce, Residual, Scope, choices, parse
@@ -295,8 +296,17 @@ class ModelConfig:
     normal_repertoire: str = ""
     normal_f: float | None = None
     normal_max: int = 256
+    channels: tuple[ChannelSpec, ...] = ()
 
     def __post_init__(self) -> None:
+        if not isinstance(self.channels, list | tuple) or not all(
+            isinstance(c, ChannelSpec) for c in self.channels
+        ):
+            _fail("channels must be channel specs (aapd_tools.channels)")
+        object.__setattr__(self, "channels", tuple(self.channels))
+        names = [c.name for c in self.channels]
+        if len(set(names)) != len(names):
+            _fail(f"channels: {names[0]!r} is defined twice")
         _check_pos("u", self.u)
         _check_pos("F", self.F, strict=False)
         _check_int("l", self.l, 1)
@@ -355,8 +365,19 @@ class ModelConfig:
         """ω_max = 2·v_max/a (rad/s)."""
         return 2.0 * self.v_max / self.axle_m
 
+    def custom(self, name: str) -> ChannelSpec | None:
+        """The channel file's channel ``name`` (`aapd_tools.channels`), None if none."""
+        return next((c for c in self.channels if c.name == name), None)
+
     def channel(self, name: str) -> ChannelConfig:
-        """The Eq. (2) parameters of channel ``name`` ("motor" or "sensor")."""
+        """The Eq. (2) parameters of channel ``name`` ("motor", "sensor", or a channel
+        file's: the motor channel's Table 1 values with the file's ``tolerance`` as the
+        window's s)."""
+        spec = self.custom(name)
+        if spec is not None and name not in choices(Channel):
+            return dataclasses.replace(
+                self.motor, window=dataclasses.replace(self.motor.window, s=spec.window_s)
+            )
         if name not in choices(Channel):
             _fail(f"unknown channel {name!r} (motor or sensor)")
         return self.motor if name == Channel.motor else self.sensor
@@ -368,6 +389,10 @@ class ModelConfig:
         gives the same dict, JSON and hashes as before the variants existed.
         """
         out = dataclasses.asdict(self)
+        if self.channels:
+            out["channels"] = [c.to_dict() for c in self.channels]
+        else:
+            del out["channels"]
         for key, off in _VARIANT_OFF.items():
             if out.get(key) == off:
                 del out[key]
@@ -396,6 +421,10 @@ class ModelConfig:
                 kwargs[key] = _channel_from(key, value, base)
             elif key == "similarity":
                 kwargs[key] = _match_from(key, value, MatchParams())
+            elif key == "channels":
+                if not isinstance(value, list | tuple):
+                    _fail("channels must be a list of channel tables")
+                kwargs[key] = tuple(spec_from_dict(v) for v in value)
             else:
                 kwargs[key] = value
         try:

@@ -25,17 +25,23 @@ from pandas.api.types import union_categoricals
 
 from aapd_tools.errors import ModelError
 from aapd_tools.model.config import ModelConfig, ModelWarning
+from aapd_tools.model.custom import (
+    channel_columns,
+    known,
+    learn_scales,
+    optional_columns,
+    trailing_mean,
+)
 from aapd_tools.model.monitor import Computation, Monitor
 from aapd_tools.model.paratopes import (
     CHANNEL_COLUMNS,
     INPUT_WORDS,
-    OPTIONAL_COLUMNS,
     fill_hold,
 )
 from aapd_tools.model.repertoire import Candidate, Repertoire
 from aapd_tools.model.severity import severity_of
 from aapd_tools.model.timeline import DETECTION_COLUMNS, empty_timeline
-from aapd_tools.telemetry import grid_index, grid_ns, validate
+from aapd_tools.telemetry import SAMPLE_RATE_HZ, grid_index, grid_ns, validate
 from aapd_tools.vocab import Channel, Diagnosis, Engine, Scope
 
 __all__ = [
@@ -76,7 +82,9 @@ def _words(columns: Sequence[str]) -> str:
     return " and ".join(INPUT_WORDS.get(c, c) for c in columns)
 
 
-def plan_channels(table: pd.DataFrame, channels: Sequence[str]) -> ChannelPlan:
+def plan_channels(
+    table: pd.DataFrame, channels: Sequence[str], config: ModelConfig | None = None
+) -> ChannelPlan:
     """Decide the channels and dimensions that can run on ``table`` (module docstring).
 
     Raises:
@@ -85,38 +93,45 @@ def plan_channels(table: pd.DataFrame, channels: Sequence[str]) -> ChannelPlan:
     robots = table["robot"].to_numpy(dtype=object)
     names = sorted({str(r) for r in robots})
     has: dict[str, np.ndarray] = {}
-    for cols in CHANNEL_COLUMNS.values():
+    config = config or ModelConfig()
+    every = [*CHANNEL_COLUMNS.values(), *(c.columns for c in config.channels)]
+    for cols in every:
         for col in cols:
             if col in table.columns:
                 ok = pd.Series(np.isfinite(_col(table, col))).groupby(robots).any()
                 has[col] = ok.reindex(names, fill_value=False).to_numpy(dtype=bool)
-    return plan_from_data(names, has, channels)
+    return plan_from_data(names, has, channels, config)
 
 
 def plan_from_data(
-    robots: Sequence[str], has_data: Mapping[str, np.ndarray], channels: Sequence[str]
-) -> ChannelPlan:
+    robots: Sequence[str], has_data: Mapping[str, np.ndarray], channels: Sequence[str],
+    config: ModelConfig | None = None,
+) -> ChannelPlan:  # fmt: skip
     """`plan_channels` from per-robot facts: ``has_data[column][robot]`` (any finite value;
     a missing column has none). The streaming pass gathers them in its first read.
 
     Raises:
         ModelError: no requested channel can run, or an unknown channel.
     """
+    config = config or ModelConfig()
     for c in channels:
-        if c not in CHANNEL_COLUMNS:
-            msg = f"unknown channel {c!r} (motor or sensor)"
+        if not known(config, c):
+            have = ", ".join([*CHANNEL_COLUMNS, *(s.name for s in config.channels)])
+            msg = f"unknown channel {c!r} (one of {have})"
             raise ModelError(msg)
     channels = [str(c) for c in channels]  # plain words (a Channel member is one)
     names = np.asarray(robots, dtype=object)
     run, dims, excluded, notes, why = [], {}, {}, [], []
     for ch in channels:
         use, missing = [], []
-        for col in CHANNEL_COLUMNS[ch]:
+        for col in channel_columns(config, ch):
             if col in has_data and np.asarray(has_data[col]).any():
                 use.append(col)
             else:
                 missing.append(col)
-        required = [c for c in missing if c not in OPTIONAL_COLUMNS[ch]]
+        required = [c for c in missing if c not in optional_columns(config, ch)]
+        if not use and not required:  # a channel file's channel with no field at all
+            required = missing
         if required:
             why.append(f"{ch} channel cannot run: the input has no {_words(required[:1])}")
             continue
@@ -195,6 +210,7 @@ def _samples(
     k_range: tuple[int, int] | None = None,
     carry: dict[str, np.ndarray] | None = None,
     scope: str = Scope.all,
+    config: ModelConfig | None = None,
 ):
     """The monitor's input for the table's grid: times, samples [T, robot], present.
 
@@ -208,16 +224,23 @@ def _samples(
     times, present, rowidx = _dense(table, robots, k_range)
     safe = np.where(present, rowidx, 0)
     samples = {}
-    for col in ("v", "omega", "power", "gamma"):
+    moving = table["moving"].to_numpy(dtype=bool)
+    extra = {c: s for s in (config.channels if config else ()) for c in s.columns}
+    for col in ("v", "omega", "power", "gamma", *extra):
+        if col not in table:
+            continue
         vals = _col(table, col)[safe] if len(table) else np.zeros(safe.shape)  # [T, robot]
         vals[~present] = np.nan
+        if col in extra and extra[col].when == "moving":  # only moving samples count
+            vals[~(moving[safe] & present)] = np.nan
+        if col in extra and extra[col].window > 0:
+            vals = trailing_mean(vals, round(extra[col].window * SAMPLE_RATE_HZ))
         if carry is None:
             samples[col] = fill_hold(vals)
         else:
             filled = fill_hold(np.concatenate([carry[col][None, :], vals]))
             carry[col] = filled[-1].copy()
             samples[col] = filled[1:]
-    moving = table["moving"].to_numpy(dtype=bool)
     samples["moving"] = (moving[safe] if len(table) else safe > 0) & present
     if scope != Scope.all:  # a local scope needs the positions (the monitor holds them)
         for col in ("x", "y"):
@@ -262,10 +285,15 @@ def run_detection(
     if len(table) == 0:
         msg = "telemetry table is empty"
         raise ModelError(msg)
-    plan = plan_channels(table, channels)
+    plan = plan_channels(table, channels, config)
     for note in plan.notes:
         warnings.warn(note, ModelWarning, stacklevel=2)
     robots = sorted(str(r) for r in table["robot"].cat.remove_unused_categories().cat.categories)
+    times, samples, present = _samples(table, robots, scope=config.suppression_scope,
+                                       config=config)  # fmt: skip
+    config, learnt = learn_scales(config, samples, present)
+    for note in learnt:
+        warnings.warn(note, ModelWarning, stacklevel=2)
     monitor = Monitor(
         robots, config=config, repertoire=repertoire, channels=plan.channels,
         dims=plan.dims, engine=engine,
@@ -273,7 +301,6 @@ def run_detection(
     for ch, out in plan.excluded.items():
         for r in out:
             monitor.exclude(r, ch)
-    times, samples, present = _samples(table, robots, scope=config.suppression_scope)
     comps = monitor.feed(times, samples, present)
     d_est = severity_of(comps, monitor.robots, times, samples, present, config)
     timeline = _timeline(table, comps, plan.channels, run, d_est)
@@ -420,6 +447,9 @@ def timeline_parts(
             sev = np.fmin(dl, dr) if ch == Channel.motor else ds
             if ch == Channel.motor:
                 sev = np.where(np.isnan(dl) | np.isnan(dr), np.nan, sev)
+            if ch not in (Channel.motor, Channel.sensor):  # a channel file's: its truth
+                gt = f"gt.{ch}"
+                sev = _col(table, gt)[lo:hi] if gt in table else np.full(n, np.nan)
             parts["d_true"].append(sev)
             parts["d_l"].append(dl)
             parts["d_r"].append(dr)

@@ -505,7 +505,8 @@ def summarise(
     out: dict[str, dict[str, Any]] = {}
     ch_rows = rows["channel"].astype(object).to_numpy()
     ch_ons = onsets["channel"].astype(object).to_numpy()
-    for ch in CHANNELS:
+    others = sorted({str(c) for c in ch_rows} - set(CHANNELS))  # a channel file's
+    for ch in (*CHANNELS, *others):
         r = rows[ch_rows == ch]
         if len(r) == 0:
             continue

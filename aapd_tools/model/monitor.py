@@ -57,9 +57,10 @@ from aapd_tools.errors import ModelError
 from aapd_tools.model import kernels
 from aapd_tools.model._channel import Above, Computation, _Channel
 from aapd_tools.model.config import ModelConfig
+from aapd_tools.model.custom import channel_columns, known
 from aapd_tools.model.neighbours import suppressors
 from aapd_tools.model.normal import open_normal
-from aapd_tools.model.paratopes import CHANNEL_COLUMNS, normalise
+from aapd_tools.model.paratopes import normalise
 from aapd_tools.model.repertoire import Repertoire
 from aapd_tools.model.suppression import window_set
 from aapd_tools.vocab import Channel, Engine, Reduce, Scope, choices, parse
@@ -143,11 +144,11 @@ class Monitor:
         self.engine = parse(Engine, engine, "engine").value
         channels = [str(c) for c in channels]  # plain words (a Channel member is one)
         dims = dict(dims or {})
-        self.dims = {c: tuple(dims.get(c, CHANNEL_COLUMNS.get(c, ()))) for c in channels}
         for c in channels:
-            if c not in CHANNEL_COLUMNS:
-                msg = f"unknown channel {c!r} (motor or sensor)"
+            if not known(self.config, c):
+                msg = f"unknown channel {c!r} (motor, sensor or a channel file's)"
                 raise ModelError(msg)
+        self.dims = {c: tuple(dims.get(c, channel_columns(self.config, c))) for c in channels}
         if repertoire is not None:
             repertoire.check(self.config, channels, self.dims)
         self.repertoire = repertoire

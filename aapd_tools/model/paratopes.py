@@ -69,10 +69,24 @@ def normalise(column: str, values: np.ndarray, config: ModelConfig) -> np.ndarra
         out = x / config.dp_max
     elif column == "gamma":
         out = x / config.r_max
+    elif (scale := _custom_scale(column, config)) is not None:
+        lo, hi = scale
+        out = (x - lo) / (hi - lo)
     else:
         msg = f"no normalisation for column {column!r}"
         raise ValueError(msg)
     return np.clip(out, 0.0, 1.0) if config.clip else out
+
+
+def _custom_scale(column: str, config: ModelConfig) -> tuple[float, float] | None:
+    """A channel file column's (lo, hi) (`aapd_tools.model.custom.learn_scales`)."""
+    for spec in config.channels:
+        if column in spec.columns:
+            if not spec.scale:
+                msg = f"channel {spec.name} has no scale (learn_scales first)"
+                raise ValueError(msg)
+            return spec.scale[spec.columns.index(column)]
+    return None
 
 
 def fill_hold(values: np.ndarray) -> np.ndarray:

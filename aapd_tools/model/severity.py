@@ -104,6 +104,8 @@ def severity_of(
         t = int(np.searchsorted(times, c.t_ns))
         lo = max(0, t + 1 - big)
         r = index[c.robot]
+        if c.channel not in (Channel.motor, Channel.sensor):
+            continue  # a channel file's channel: no severity model (d_est null)
         if c.channel == Channel.sensor:
             est = sensor_d_est(samples["gamma"][lo : t + 1, r], config)
         else:

@@ -21,6 +21,7 @@ Parquet metadata: ``aapd.config`` (model config JSON), ``aapd.order``,
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path
@@ -78,6 +79,10 @@ DETECTION_COLUMNS: tuple[Column, ...] = (
 OPTIONAL_COLUMNS: tuple[str, ...] = ("d_est",)
 
 
+#: A channel file's channel name (`aapd_tools.channels`).
+_CHANNEL_NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
+
+
 def empty_timeline() -> pd.DataFrame:
     """A detections table with no rows."""
     return _empty(DETECTION_COLUMNS)
@@ -87,7 +92,7 @@ def validate_timeline(df: pd.DataFrame) -> None:
     """Check a detections table against `DETECTION_COLUMNS`; raise naming the first bad column."""
     _check_columns(df, DETECTION_COLUMNS, "detections")
     used = df["channel"].cat.remove_unused_categories().cat.categories
-    bad = set(used) - set(CHANNELS)
+    bad = {c for c in used if c not in CHANNELS and not _CHANNEL_NAME.match(str(c))}
     if bad:
         msg = f"detections: column 'channel' has unknown value {sorted(bad)[0]!r}"
         raise TelemetryError(msg)
