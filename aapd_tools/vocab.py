@@ -15,6 +15,8 @@ from aapd_tools.errors import ConfigError
 __all__ = [
     "Algorithm",
     "Channel",
+    "ChannelChoice",
+    "ChannelNames",
     "ChannelSelection",
     "CountFrom",
     "DetectorName",
@@ -30,6 +32,7 @@ __all__ = [
     "Reduce",
     "Residual",
     "Scope",
+    "channel_choice",
     "choices",
     "parse",
 ]
@@ -55,6 +58,33 @@ class ChannelSelection(StrEnum):
         if self is ChannelSelection.both:
             return (Channel.motor, Channel.sensor)
         return (Channel(self.value),)
+
+
+class ChannelNames(tuple[str, ...]):
+    """``--channel NAME[,NAME...]``: channels chosen by name (a channel file's too);
+    reads like a `ChannelSelection` (``channels``, ``value``)."""
+
+    @property
+    def channels(self) -> tuple[str, ...]:
+        """The names, in the order given."""
+        return tuple(self)
+
+    @property
+    def value(self) -> str:
+        """The names joined by commas."""
+        return ",".join(self)
+
+
+#: What ``--channel`` gives: motor|sensor|both, or names.
+ChannelChoice = ChannelSelection | ChannelNames
+
+
+def channel_choice(text: str) -> ChannelChoice:
+    """``--channel``'s value: motor, sensor or both, else comma-separated names."""
+    if text in {c.value for c in ChannelSelection}:
+        return ChannelSelection(text)
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    return ChannelNames(dict.fromkeys(names))
 
 
 class Label(StrEnum):

@@ -11,7 +11,6 @@ from aapd_tools.cli import options as opt
 from aapd_tools.cli.common import fail, handle_errors
 from aapd_tools.cli.manpage import AapdCommand
 from aapd_tools.cli.options import (
-    Channels,
     Config,
     Force,
     Json,
@@ -19,7 +18,7 @@ from aapd_tools.cli.options import (
     Recordings,
     TopicMapOption,
 )
-from aapd_tools.vocab import ChannelSelection, DetectorName, Profile
+from aapd_tools.vocab import DetectorName, Profile, channel_choice
 
 __all__ = ["detect", "register"]
 
@@ -47,7 +46,8 @@ def detect(
             help="Learned repertoire Y_n (from train-repertoire); the model runs at order n.",
         ),
     ] = None,
-    channel: Channels = ChannelSelection.both,
+    channel: opt.NamedChannels = "both",
+    channels: opt.ChannelFile = None,
     config: Config = None,
     profile: opt.ProfileOpt = Profile.paper,
     topic_map: TopicMapOption = None,
@@ -93,10 +93,15 @@ def detect(
     config = batch.profile_config_path(config, profile)
     par = batch.Parallel(workers, executor, scheduler)
     gold = batch.GoldenOptions(golden, write_golden, golden_tolerance)
-    opts = {"repertoire": repertoire, "order": order, "channel": channel, "config": config,
+    opts = {"repertoire": repertoire, "order": order, "channel": channel_choice(channel),
+            "config": config,
             "topic_map": topic_map, "detector": detector.value, "train": tuple(train or ()),
             "model": model_file, "params": parse_settings(settings or ())}  # fmt: skip
+    if channels is not None:
+        opts["channels"] = channels
     if batch.wants_dataset(out):
+        if channels is not None:
+            raise fail("--channels needs --out FILE.parquet (the inputs run here, in turn)")
         if annotate is not None:
             raise fail("--annotate needs --out FILE.parquet (one input)")
         batch.detect_many_command(inputs, out, par, gold, json_out=json_out, force=force, **opts)

@@ -99,6 +99,28 @@ Channels = Annotated[
     ),
 ]
 
+#: ``--channel`` where a channel file's channels can be chosen by name.
+NamedChannels = Annotated[
+    str,
+    typer.Option(
+        "--channel",
+        metavar="motor|sensor|both|NAME[,NAME...]",
+        help="Channels to run: the motors (X_M), the sensor (X_S), both (with --channels: "
+        "every channel of the file too), or channels by name.",
+    ),
+]
+
+#: ``--channels``: a channel file (AAPD channels from any topic and field).
+ChannelFile = Annotated[
+    Path | None,
+    typer.Option(
+        "--channels",
+        metavar="FILE.toml",
+        help="Channel file: channels from any topic and field, beside motor and sensor "
+        "(README: Your own robot).",
+    ),
+]
+
 #: ``--topic-map``: how a bag's topics and fields map to the telemetry columns.
 TopicMapOption = Annotated[
     Path | None,

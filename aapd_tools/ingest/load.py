@@ -9,10 +9,12 @@ file as stored by ``aapd ingest``.
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from pathlib import Path
 
 import pandas as pd
 
+from aapd_tools.channels import ChannelSpec
 from aapd_tools.errors import IngestError
 from aapd_tools.ingest.core import ingest
 from aapd_tools.ingest.topic_map import TopicMap
@@ -44,8 +46,9 @@ def is_telemetry_file(path: Path | str) -> bool:
 
 
 def load_input(
-    path: Path | str, *, topic_map: TopicMap | None = None
-) -> tuple[pd.DataFrame, dict[str, str]]:
+    path: Path | str, *, topic_map: TopicMap | None = None,
+    channels: Sequence[ChannelSpec] = (),
+) -> tuple[pd.DataFrame, dict[str, str]]:  # fmt: skip
     """Read a telemetry table from a Parquet file or a bag.
 
     A file starting with the Parquet magic (or named ``*.parquet``) is read with
@@ -62,7 +65,7 @@ def load_input(
     path = Path(path)
     if is_telemetry_file(path):
         return read_table(path)
-    result = ingest([path], topic_map=topic_map)
+    result = ingest([path], topic_map=topic_map, channels=channels)
     meta = {k: v for k, v in result.meta.items() if k not in (META_KEY, *LEGACY_KEYS)}
     meta[META_KEY] = json.dumps(result.report.warnings)
     return result.telemetry, meta

@@ -2,13 +2,21 @@
 
 A channel file's channel runs through the monitor exactly as the paper's motor channel
 (paratopes of its fields, X, Eq. (2) with the motor channel's Table 1 parameters, the
-file's ``tolerance`` as s of m(p, W)). What the paper fixes by hand for its channels,
-the map of each column onto the [0, 1] axis (v/v_max, ΔP/ΔP_max...), a robot nobody
-tuned for does not have, so it is learnt from the recording's own swarm
-(`learn_scales`): per field, each robot's 5th and 95th percentile over its counted
-samples, and the median over the robots of each (lo, hi) -> [0, 1]. The median over
-robots keeps a minority of faulty robots from moving the axis
-(docs/decisions.md, "Channel scale from the swarm").
+file's ``tolerance`` as s of m(p, W)). Two things the paper fixes by hand for its own
+channels a robot nobody tuned for does not have, so they are the channel's defaults:
+
+- each field is read through the trailing mean of its counted samples over the
+  channel's ``window`` (60 s; `trailing_mean`): a wheel's effort follows every
+  acceleration, and Eq. (1) compares a 5 s paratope with every offset of a 50 s W, so
+  raw motion-driven signals match nothing, not even the robot's own W; averaged, the
+  motion's share evens out across a swarm doing one task and a lasting change stays;
+- the map onto the [0, 1] axis (v/v_max, ΔP/ΔP_max... for the paper's) is learnt from
+  the recording's own swarm (`learn_scales`): per field, the robust spread of the robots
+  about their median at each sample, its median over time, and an axis `SPREAD_K`
+  spreads wide centred on the swarm. A robot a few spreads off the swarm on every field
+  is then still matched by the others (the residual threshold s = 4 over l = 30 samples
+  is 0.13 of the axis per sample = 4 spreads); one whose field leaves the swarm by many
+  is not (docs/decisions.md, "Channel defaults from the swarm").
 """
 
 from __future__ import annotations
@@ -22,8 +30,8 @@ from aapd_tools.model.config import ModelConfig
 from aapd_tools.model.paratopes import CHANNEL_COLUMNS, OPTIONAL_COLUMNS
 
 __all__ = [
-    "MARGIN",
-    "QUANTILES",
+    "MIN_ROBOTS",
+    "SPREAD_K",
     "channel_columns",
     "known",
     "learn_scales",
@@ -31,10 +39,10 @@ __all__ = [
     "trailing_mean",
 ]
 
-#: The per-robot percentiles whose medians over robots are a field's (lo, hi).
-QUANTILES = (5.0, 95.0)
-#: How much wider than (lo, hi) the [0, 1] axis is (1: lo..hi is 0..1).
-MARGIN = 1.0
+#: The [0, 1] axis spans this many of the swarm's robust between-robot spreads.
+SPREAD_K = 30.0
+#: Robots present at a sample for it to count in the spread.
+MIN_ROBOTS = 3
 
 
 def known(config: ModelConfig, name: str) -> bool:
@@ -56,7 +64,7 @@ def optional_columns(config: ModelConfig, name: str) -> tuple[str, ...]:
 
 def trailing_mean(values: np.ndarray, w: int) -> np.ndarray:
     """Per column, the mean of the finite values among the last ``w`` rows (causal);
-    NaN where none is finite. ``values`` [T, robot]."""
+    NaN until half of them are. ``values`` [T, robot]."""
     x = np.asarray(values, dtype=np.float64)
     if w <= 1 or x.shape[0] == 0:
         return x.copy()
@@ -68,7 +76,8 @@ def trailing_mean(values: np.ndarray, w: int) -> np.ndarray:
     num = c[1:] - c[lo]
     den = n[1:] - n[lo]
     with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(den > 0, num / np.where(den > 0, den, 1.0), np.nan)
+        full = den >= max(w // 2, 1)  # at least half the window counted
+    return np.where(full, num / np.where(full, den, 1.0), np.nan)
 
 
 def learn_scales(
@@ -78,9 +87,10 @@ def learn_scales(
     samples (module docstring; ``samples[col]`` [T, robot] as the monitor reads them),
     and one line per channel saying what was learnt.
 
-    Per field: each robot's `QUANTILES` over its present samples, their medians over
-    the robots (lo, hi), widened by `MARGIN` about their middle. A field with no
-    spread gets lo ± 1 (any change is then visible).
+    Per field: at each sample with at least `MIN_ROBOTS` robots present, the median and
+    the robust spread (1.4826 × MAD) across them; the axis is centred on the median of
+    the medians and `SPREAD_K` spreads (their median over time) wide. A field with no
+    spread gets a unit-wide axis (any change is then visible).
     """
     if not any(not c.scale for c in config.channels) or present.size == 0:
         return config, []
@@ -89,25 +99,27 @@ def learn_scales(
         if spec.scale:
             specs.append(spec)
             continue
-        pairs = []
-        for col in spec.columns:
-            x = samples.get(col)
-            if x is None:
-                pairs.append((0.0, 1.0))
-                continue
-            qs = []
-            for r in range(x.shape[1]):
-                v = x[present[:, r] & np.isfinite(x[:, r]), r]
-                if v.size:
-                    qs.append(np.percentile(v, QUANTILES))
-            if not qs:
-                pairs.append((0.0, 1.0))
-                continue
-            lo, hi = (float(q) for q in np.median(np.array(qs), axis=0))
-            mid, half = (lo + hi) / 2, MARGIN * (hi - lo) / 2
-            pairs.append((mid - half, mid + half) if half > 0 else (lo - 1.0, lo + 1.0))
+        pairs = [_scale_of(samples.get(col), present) for col in spec.columns]
         specs.append(dataclasses.replace(spec, scale=tuple(pairs)))
         text = ", ".join(f"{f} {lo:.4g}..{hi:.4g}" for f, (lo, hi) in zip(spec.fields, pairs,
                                                                           strict=True))
         notes.append(f"channel {spec.name}: scale learnt from the swarm ({text})")
     return dataclasses.replace(config, channels=tuple(specs)), notes
+
+
+def _scale_of(x: np.ndarray | None, present: np.ndarray) -> tuple[float, float]:
+    """(lo, hi) of one field (`learn_scales`)."""
+    if x is None:
+        return (0.0, 1.0)
+    v = np.where(present & np.isfinite(x), x, np.nan)  # [T, robot]
+    ok = np.sum(np.isfinite(v), axis=1) >= MIN_ROBOTS
+    if not ok.any():
+        return (0.0, 1.0)
+    v = v[ok]
+    med = np.nanmedian(v, axis=1)  # [T']
+    spread = 1.4826 * np.nanmedian(np.abs(v - med[:, None]), axis=1)
+    centre, unit = float(np.median(med)), float(np.median(spread))
+    if not unit > 0:
+        return (centre - 0.5, centre + 0.5)
+    half = SPREAD_K * unit / 2
+    return (centre - half, centre + half)

@@ -79,19 +79,24 @@ def _header(t: Any, t_ns: int, frame: str) -> Any:
 
 
 def _commands(rng: np.random.Generator, n: int, dt: float, v_max: float, w_max: float):
-    """Piecewise-constant commands (segments 4-15 s, a fifth of them a stop) [n] v, ω."""
+    """A patrol's commands [n] v, ω: cruise at 0.8·v_max (±5 % per robot), a turn of
+    2-4 s (|ω| up to w_max) every 8-20 s, a stop of 3-6 s now and then (one in ten)."""
     v = np.zeros(n)
     w = np.zeros(n)
+    cruise = 0.8 * v_max * rng.uniform(0.95, 1.05)
     k = 0
     while k < n:
-        m = int(rng.uniform(4.0, 15.0) / dt)
-        if rng.random() < 0.2:
+        m = int(rng.uniform(8.0, 20.0) / dt)
+        v[k : k + m] = cruise
+        k += m
+        m = int(rng.uniform(2.0, 4.0) / dt)
+        if rng.random() < 0.1:
             v[k : k + m], w[k : k + m] = 0.0, 0.0
         else:
-            v[k : k + m] = rng.uniform(0.2, 1.0) * v_max
-            w[k : k + m] = rng.uniform(-1.0, 1.0) * w_max
+            v[k : k + m] = 0.5 * cruise
+            w[k : k + m] = rng.choice([-1.0, 1.0]) * rng.uniform(0.5, 1.0) * w_max
         k += m
-    return v, w
+    return v[:n], w[:n]
 
 
 def _lag(cmd: np.ndarray, alpha: float) -> np.ndarray:

@@ -33,6 +33,7 @@ import numpy as np
 import pandas as pd
 
 from aapd_tools.atomic import check_outputs
+from aapd_tools.channels import load_channels
 from aapd_tools.errors import ModelError, OutputError
 from aapd_tools.ingest import load_topic_map
 from aapd_tools.model.config import ModelConfig, ModelWarning
@@ -49,7 +50,7 @@ from aapd_tools.model.repertoire import Repertoire
 from aapd_tools.model.severity import spearman_at_onsets
 from aapd_tools.model.timeline import write_timeline
 from aapd_tools.units import NS_PER_S, SAMPLE_PERIOD_S, samples_to_s
-from aapd_tools.vocab import ChannelSelection, DetectorName
+from aapd_tools.vocab import ChannelChoice, ChannelSelection, DetectorName
 from aapd_tools.warnlog import LEGACY_KEYS, META_KEY, WarningLog
 from aapd_tools.workflows.detectors import detector_meta, resolve_detector
 from aapd_tools.workflows.inputs import InputRun, Progress, iter_runs
@@ -128,9 +129,15 @@ def open_repertoire(path: Path | None, order: int | None) -> tuple[Repertoire | 
     return rep, want
 
 
-def _channels(rep: Repertoire | None, selection: ChannelSelection) -> tuple[str, ...]:
-    """The selected channels the repertoire can serve (a warning names those it cannot)."""
-    channels = tuple(c.value for c in selection.channels)
+def _channels(
+    rep: Repertoire | None, selection: ChannelChoice, extra: Sequence[str] = ()
+) -> tuple[str, ...]:
+    """The selected channels the repertoire can serve (a warning names those it cannot);
+    ``extra``: a channel file's channels, run beside motor and sensor when no name is
+    chosen (``--channel both``, the default)."""
+    channels = tuple(str(c) for c in selection.channels)
+    if selection is ChannelSelection.both:
+        channels = tuple(dict.fromkeys([*channels, *extra]))
     if rep is None:
         return channels
     chans = tuple(c for c in channels if c in rep.channels)
@@ -149,7 +156,7 @@ def _channels(rep: Repertoire | None, selection: ChannelSelection) -> tuple[str,
 
 
 def detect_input(
-    item: InputRun, rep: Repertoire | None, channel: ChannelSelection, log: WarningLog, *,
+    item: InputRun, rep: Repertoire | None, channel: ChannelChoice, log: WarningLog, *,
     prefix: str = "", detector: Any = None,
 ) -> pd.DataFrame:  # fmt: skip
     """One input through the model (or ``detector``, `pick_detector`'s): its detections
@@ -162,7 +169,7 @@ def detect_input(
     """
     log.extend(item.warnings, prefix=prefix)
     with log.capture(prefix=prefix):
-        chans = _channels(rep, channel)
+        chans = _channels(rep, channel, [c.name for c in item.config.channels])
         try:
             if detector is None:
                 tl = run_detection(item.table, item.config, rep, chans, item.run,
@@ -221,9 +228,10 @@ def detect_files(
     *,
     repertoire: Path | None = None,
     order: int | None = None,
-    channel: ChannelSelection = ChannelSelection.both,
+    channel: ChannelChoice = ChannelSelection.both,
     config: Path | None = None,
     topic_map: Path | None = None,
+    channels: Path | None = None,
     annotate: Path | None = None,
     force: bool = False,
     log: WarningLog | None = None,
@@ -244,6 +252,8 @@ def detect_files(
         channel: which channels to run.
         config: model parameters (TOML).
         topic_map: the topic map (TOML) for bags with other topic names.
+        channels: a channel file (`aapd_tools.channels`): its channels run beside (or
+            instead of) motor and sensor; the inputs are then read whole (not streamed).
         annotate: also write this MCAP (the input's messages plus detection topics).
         force: replace existing outputs.
         log: collects every warning (reading, model, judgement, annotate); a new one
@@ -260,12 +270,14 @@ def detect_files(
         AapdError: an output is refused, an input, the repertoire or the detector
             options cannot be used.
     """
-    given = [*inputs, repertoire, config, topic_map, model, *train]
+    given = [*inputs, repertoire, config, topic_map, channels, model, *train]
     check_outputs({"--out": out, "--annotate": annotate}, inputs=given, force=force)
     if annotate is not None and len(inputs) != 1:
         msg = f"--annotate takes exactly one input recording, got {len(inputs)}"
         raise OutputError(msg)
     tmap = load_topic_map(topic_map) if topic_map is not None else None
+    specs = load_channels(channels) if channels is not None else ()
+    stream = stream and not specs
     rep, want = open_repertoire(repertoire, order if model is None and not train else None)
     log = log if log is not None else WarningLog()
     det, rep, want = pick_detector(detector, train=train, model=model, rep=rep, want=want,
@@ -290,7 +302,7 @@ def detect_files(
     metas: list[dict[str, str]] = []
     spans: dict[str, float] = {}
     many = len(inputs) > 1
-    for item in iter_runs(inputs, config, topic_map=tmap, progress=progress):
+    for item in iter_runs(inputs, config, topic_map=tmap, progress=progress, channels=specs):
         pre = item.run if many else ""
         timelines.append(detect_input(item, rep, channel, log, prefix=pre, detector=det))
         configs.append(item.config)

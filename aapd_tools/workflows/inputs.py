@@ -11,6 +11,7 @@ LPF moving-robots rule unless the config file sets ``lpf`` itself.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import tomllib
 from collections.abc import Callable, Iterable, Iterator, Sequence
@@ -19,6 +20,7 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 
 import pandas as pd
 
+from aapd_tools.channels import ChannelSpec
 from aapd_tools.errors import ModelError
 from aapd_tools.ingest.load import load_input
 from aapd_tools.model.config import ModelConfig
@@ -54,7 +56,7 @@ class InputRun(NamedTuple):
 
 
 def read_input(
-    path: Path, topic_map: TopicMap | None = None
+    path: Path, topic_map: TopicMap | None = None, channels: Sequence[ChannelSpec] = ()
 ) -> tuple[pd.DataFrame, dict[str, str]]:
     """A telemetry table from a bag (through ingest, with ``topic_map``) or a telemetry
     Parquet file.
@@ -66,7 +68,7 @@ def read_input(
     if not path.exists():
         msg = f"{path}: no such file or folder"
         raise ModelError(msg)
-    return load_input(path, topic_map=topic_map)
+    return load_input(path, topic_map=topic_map, channels=channels)
 
 
 def load_config(path: Path | None, meta: dict[str, str] | None = None) -> ModelConfig:
@@ -110,6 +112,7 @@ def iter_runs(
     *,
     topic_map: TopicMap | None = None,
     progress: Progress | None = None,
+    channels: Sequence[ChannelSpec] = (),
 ) -> Iterator[InputRun]:
     """Read the inputs one at a time, each just before the caller runs it.
 
@@ -119,12 +122,17 @@ def iter_runs(
     if progress is not None:
         pairs = progress(pairs, len(inputs))
     for path, run in pairs:
-        yield read_run(path, run, config_path, topic_map)
+        yield read_run(path, run, config_path, topic_map, channels)
 
 
 def read_run(
-    path: Path, run: str, config_path: Path | None, topic_map: TopicMap | None = None
-) -> InputRun:
-    """One input read as the run ``run`` (`iter_runs`' step; a many-input worker's read)."""
-    table, meta = read_input(path, topic_map)
-    return InputRun(run, table, load_config(config_path, meta), meta, from_meta(meta))
+    path: Path, run: str, config_path: Path | None, topic_map: TopicMap | None = None,
+    channels: Sequence[ChannelSpec] = (),
+) -> InputRun:  # fmt: skip
+    """One input read as the run ``run`` (`iter_runs`' step; a many-input worker's read);
+    a channel file's ``channels`` join the table and the config."""
+    table, meta = read_input(path, topic_map, channels)
+    config = load_config(config_path, meta)
+    if channels:
+        config = dataclasses.replace(config, channels=tuple(channels))
+    return InputRun(run, table, config, meta, from_meta(meta))
