@@ -75,7 +75,7 @@ class Product:
 Expr = Path | Abs | Neg | Const | Product
 
 _TOKEN = re.compile(
-    r"\s*(?:(?P<num>\d+\.\d*(?:[eE][-+]?\d+)?|\d*\.\d+(?:[eE][-+]?\d+)?|\d+(?:[eE][-+]?\d+)?)"
+    r"\s*(?:(?P<num>\d+(?:\.\d+)?(?:[eE][-+]?\d+)?)"
     r"|(?P<name>[A-Za-z_][A-Za-z0-9_]*)|(?P<sel>\[name=(?P<val>[^\]]+)\])|(?P<op>[.\[\]()*-]))"
 )
 
@@ -166,8 +166,8 @@ class _Parser:
                 kind, text = self.take()
                 if kind == "name":
                     steps.append(Step(name=text))
-                elif kind == "num" and text.isdigit():
-                    steps.append(Step(index=int(text)))
+                elif kind == "num" and all(p.isdigit() for p in text.split(".")):
+                    steps.extend(Step(index=int(p)) for p in text.split("."))  # a.0.1
                 else:
                     self.fail(f"expected a field name after '.', got {text!r}")
             elif tok == ("op", "["):

@@ -97,13 +97,11 @@ def detect(
             "config": config,
             "topic_map": topic_map, "detector": detector.value, "train": tuple(train or ()),
             "model": model_file, "params": parse_settings(settings or ())}  # fmt: skip
-    if channels is not None:
+    if channels is not None:  # a channel file: the inputs run here, in turn
         opts["channels"] = channels
     if batch.wants_dataset(out):
-        if channels is not None:
-            raise fail("--channels needs --out FILE.parquet (the inputs run here, in turn)")
-        if annotate is not None:
-            raise fail("--annotate needs --out FILE.parquet (one input)")
+        if annotate is not None or channels is not None:
+            raise fail("--annotate and --channels need --out FILE.parquet")
         batch.detect_many_command(inputs, out, par, gold, json_out=json_out, force=force, **opts)
         return
     par.refuse("--out DIR (many runs); --out FILE.parquet runs its inputs here, in turn")

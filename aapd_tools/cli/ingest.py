@@ -11,10 +11,13 @@ its own ``DIR/<name>.parquet``, in parallel, a bad bag skipped (exit status 1;
 
 from __future__ import annotations
 
+from typing import Annotated, Any
+
 import typer
 
 from aapd_tools.cli import options as opt
 from aapd_tools.cli.common import (
+    fail,
     handle_errors,
     new_log,
     out_console,
@@ -32,6 +35,12 @@ def ingest_command(
     bags: Bags,
     out: OutFileOrDir,
     topic_map: TopicMapOption = None,
+    channels: opt.ChannelFile = None,
+    explain: Annotated[
+        bool,
+        typer.Option("--explain", help="With --channels: print, per robot, the topic and "
+                     "field each channel field resolved to."),
+    ] = False,
     force: Force = False,
     json_out: Json = False,
     workers: opt.Workers = None,
@@ -50,13 +59,21 @@ def ingest_command(
     from aapd_tools.workflows.ingest import ingest_files
 
     par = batch.Parallel(workers, executor, scheduler)
+    if explain and channels is None:
+        raise fail("--explain needs --channels FILE.toml")
     if batch.wants_dataset(out):
+        if channels is not None:
+            raise fail("--channels needs --out FILE.parquet (one recording)")
         batch.ingest_many_command(bags, out, par, topic_map, force=force, json_out=json_out)
         return
     par.refuse("--out DIR (one table per bag); --out FILE.parquet merges its bags")
     log = new_log()
-    result, meta = ingest_files(bags, out, topic_map=topic_map, force=force, log=log)
+    result, meta = ingest_files(bags, out, topic_map=topic_map, force=force, log=log,
+                                channels=channels)  # fmt: skip
     report = result.report
+    if explain and not json_out:
+        for line in explain_lines(report.robots):
+            out_console.print(line, markup=False, highlight=False)
     print_warnings(log)
     if json_out:
         print_json({"out": str(out), "rows": result.rows, "events": len(result.events),
@@ -69,6 +86,20 @@ def ingest_command(
         markup=False,
         highlight=False,
     )
+
+
+def explain_lines(robots: dict[str, dict[str, Any]]) -> list[str]:
+    """``--explain``: one line per robot, channel and field: its topic and resolved field."""
+    out = []
+    for robot, info in sorted(robots.items()):
+        for name, doc in info.get("channels", {}).items():
+            topic = doc.get("topic") or "(no topic)"
+            for fld, got in doc.get("fields", {}).items():
+                where = f"{topic} {got}" if got else f"{topic}: not found"
+                out.append(f"{robot}  {name}  {fld} <- {where}")
+            if "truth" in doc:
+                out.append(f"{robot}  {name}  truth <- {doc['truth'] or '(no topic)'}")
+    return out
 
 
 def register(app: typer.Typer) -> None:

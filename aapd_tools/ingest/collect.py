@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import pyarrow as pa
 
-from aapd_tools.fieldexpr import Expr
+from aapd_tools.fieldexpr import Expr, parse, plain_path
 from aapd_tools.ingest.evaluate import on_layout, on_object
 from aapd_tools.rosio.read import Batch, Channel, types_for
 from aapd_tools.rosio.serde import Encoding, Layout, LayoutError, gather, matches, walk
@@ -402,6 +402,15 @@ class Collector:
         if not layouts:
             return None
         return any(path in lay.leaves or f"{path}.w" in lay.leaves for lay in layouts)
+
+    def mapped_found(self, key: tuple[str, str], name: str, path: str) -> bool:
+        """Whether a topic map's ``[fields]`` entry for quantity ``name`` (``path``)
+        resolved in some message of ``key``."""
+        if name in self.data[key].resolved:
+            return True
+        if plain_path(parse(path)) is None:
+            return False
+        return self.has_path(key, path) is not False
 
     def finish(self) -> dict[tuple[str, str], ChannelData]:
         """Decode what is pending and put each channel's columns in file order.

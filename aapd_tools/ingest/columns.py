@@ -31,7 +31,7 @@ from aapd_tools.rosio.well_known import (
     BATTERY_VOLTAGE_V,
     SECONDS_PER_HOUR,
 )
-from aapd_tools.telemetry import grid_index, grid_ns
+from aapd_tools.telemetry import grid_index, grid_ns, is_extra
 from aapd_tools.units import NS_PER_S, SAMPLE_RATE_HZ
 
 __all__ = [
@@ -226,6 +226,8 @@ class RobotBuilder:
         out[valid] = vals[idx[valid]]
         info["sources"][name] = key[0]
         nonfinite = int(np.count_nonzero(~np.isfinite(vals)))
+        if nonfinite == vals.size and is_extra(name):
+            return out  # a channel file's field not in the message (worded by the caller)
         if nonfinite and name != "battery":
             what = _COLUMN_WORDS.get(name, name)
             self.warn(f"{key[0]}: {nonfinite} NaN/inf values of {what} (null where held)")

@@ -56,7 +56,6 @@ import pandas as pd
 from aapd_tools import telemetry as tm
 from aapd_tools.channels import ChannelSpec, table_columns
 from aapd_tools.errors import IngestError
-from aapd_tools.fieldexpr import parse, plain_path
 from aapd_tools.ingest.collect import ChannelData, Collector
 from aapd_tools.ingest.columns import RobotBuilder
 from aapd_tools.ingest.plan import AUTO_ROLES, Key, Plan, assign
@@ -148,17 +147,6 @@ class IngestResult:
 #: Quantities whose absence `RobotBuilder` words itself (a battery without percentage,
 #: current or capacity: its own warning, naming the topic's real type).
 _QUIET_MISSING = frozenset({"battery", "voltage", "current", "design_capacity", "capacity"})
-
-
-def _mapped_found(
-    collector: Collector, key: Key, cd: ChannelData, name: str, path: str
-) -> bool:
-    """Whether a topic map's ``[fields]`` entry resolved in some message of ``key``."""
-    if name in cd.resolved:
-        return True
-    if plain_path(parse(path)) is None:
-        return False
-    return collector.has_path(key, path) is not False
 
 
 def _stem(path: Path) -> str:
@@ -494,7 +482,7 @@ class IngestRun:
         for key, cd in data.items():
             names = {q.name for q in collector.quantities.get(key, ())}
             for name, path in tmap.fields.items():
-                if name in names and not _mapped_found(collector, key, cd, name, path):
+                if name in names and not collector.mapped_found(key, name, path):
                     fallback = (
                         f"no value for {name}" if name in cd.missing_paths
                         else "the default field was used"
@@ -503,7 +491,8 @@ class IngestRun:
                         f"topic map: fields.{name} = {path!r} is not a field of {key[0]}"
                         f" ({key[1]}); {fallback}"
                     )
-            missing = cd.missing_paths - _QUIET_MISSING - set(tmap.fields)
+            missing = {m for m in cd.missing_paths - _QUIET_MISSING - set(tmap.fields)
+                       if not tm.is_extra(m)}  # a channel file's: RobotBuilder words it
             if missing:
                 text = ", ".join(sorted(missing))
                 builder.warn(f"{key[0]}: no field for {text} in {key[1] or 'its type'}")

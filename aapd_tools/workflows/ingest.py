@@ -20,6 +20,7 @@ from typing import NamedTuple
 import pandas as pd
 
 from aapd_tools.atomic import check_outputs
+from aapd_tools.channels import load_channels
 from aapd_tools.ingest import IngestReport, load_topic_map
 from aapd_tools.ingest.core import IngestRun, moving_meta, table_of
 from aapd_tools.ingest.write import telemetry_writer
@@ -46,10 +47,14 @@ def ingest_files(
     force: bool = False,
     log: WarningLog | None = None,
     flush_bytes: int | None = None,
+    channels: Path | None = None,
 ) -> tuple[Ingested, dict[str, str]]:
     """Read ``bags`` (parts of one recording) and write the telemetry table to ``out``.
 
     ``flush_bytes``: raw bytes decoded per block (tests force many block boundaries).
+    ``channels``: a channel file (`aapd_tools.channels`): its fields become
+    ``ch.<channel>.<field>`` columns, and each robot's report says which topic and
+    field they resolved to (``robots[r]["channels"]``, ``aapd ingest --explain``).
 
     Returns:
         What was written and the metadata written (with the warnings).
@@ -58,10 +63,11 @@ def ingest_files(
         AapdError: the output is refused, the topic map or a bag cannot be read, the
             bags' clocks do not overlap.
     """
-    check_outputs({"--out": out}, inputs=[*bags, topic_map], force=force)
+    check_outputs({"--out": out}, inputs=[*bags, topic_map, channels], force=force)
     tmap = load_topic_map(topic_map) if topic_map is not None else None
+    specs = load_channels(channels) if channels is not None else ()
     log = log if log is not None else WarningLog()
-    with IngestRun(bags, tmap, spill=True, flush_bytes=flush_bytes) as run:
+    with IngestRun(bags, tmap, spill=True, flush_bytes=flush_bytes, channels=specs) as run:
         meta = dict(run.read())
         meta.setdefault("aapd.source", ", ".join(str(b) for b in bags))
         got: list[IngestReport] = []
@@ -71,9 +77,10 @@ def ingest_files(
             return _late(got[0], log)
 
         rows = 0
-        with telemetry_writer(out, meta=meta, force=force, late_meta=late) as put:
+        with telemetry_writer(out, meta=meta, force=force, late_meta=late,
+                              extra=run.extra) as put:  # fmt: skip
             for frame in run.frames():
-                put(table_of([frame]))
+                put(table_of([frame], run.extra))
                 rows += len(frame)
             events, report = run.finish()
             got.append(report)

@@ -1,0 +1,156 @@
+"""Channel files and field expressions: any robot, any signal (issue 26)."""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from aapd_tools.channels import ChannelSpec, channels_from_dict, load_channels
+from aapd_tools.errors import ConfigError, TelemetryError
+from aapd_tools.fieldexpr import Abs, Product, parse
+from aapd_tools.fieldexpr import Path as FPath
+from aapd_tools.ingest import ingest
+from aapd_tools.ingest.topic_map import topic_map_from_dict
+from aapd_tools.model.config import ModelConfig
+from aapd_tools.model.detect import run_detection
+from aapd_tools.sim.foreign import write_skid_steer
+from aapd_tools.telemetry import read_table, validate, write_table
+
+MINIMAL = """
+[channels.wheel_effort]
+topic = "/{robot}/joint_states"
+fields = ["effort[0]", "effort[1]", "effort[2]", "effort[3]"]
+"""
+
+
+@pytest.fixture(scope="module")
+def skid(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Six rovers, rover_3's rear-left bearing wearing from 240 s (of 600 s)."""
+    path = tmp_path_factory.mktemp("skid") / "skid.mcap"
+    return write_skid_steer(path, n_robots=6, duration_s=600.0, worn=2, wheel=1,
+                            fault_s=240.0, seed=5)  # fmt: skip
+
+
+def _file(tmp_path: Path, text: str) -> Path:
+    p = tmp_path / "ch.toml"
+    p.write_text(text, encoding="utf-8")
+    return p
+
+
+def test_grammar_forms() -> None:
+    e = parse("effort[name=front_left]")
+    assert isinstance(e, FPath) and e.steps[-1].select == "front_left"
+    assert parse("position.0") == parse("position[0]")
+    p = parse("abs(voltage*current)")
+    assert isinstance(p, Abs) and isinstance(p.arg, Product) and len(p.arg.factors) == 2
+    assert [s.name or s.index for s in parse("status[1].voltage").steps] == ["status", 1, "voltage"]
+
+
+@pytest.mark.parametrize("bad", ["", "effort[", "a..b", "abs(x", "x*", "effort[name=]x", "3x y"])
+def test_bad_expression_is_one_line_naming_it(bad: str) -> None:
+    with pytest.raises(ConfigError) as err:
+        channels_from_dict({"channels": {"c": {"topic": "/{robot}/j", "fields": [bad]}}})
+    text = str(err.value)
+    assert "\n" not in text and "channels.c.fields" in text
+    with pytest.raises(ConfigError, match=r"topic map: fields\.v"):
+        topic_map_from_dict({"fields": {"v": bad or " "}})
+
+
+def test_channel_file_keys(tmp_path: Path) -> None:
+    (spec,) = load_channels(_file(tmp_path, MINIMAL))
+    assert spec.columns[1] == "ch.wheel_effort.effort[1]"
+    assert spec.when == "always" and not spec.scale
+    with pytest.raises(ConfigError, match=r"channels\.x\.colour: unknown key"):
+        channels_from_dict({"channels": {"x": {"topic": "/a", "fields": ["data"], "colour": 1}}})
+    with pytest.raises(ConfigError, match=r"channels\.x: fields is missing"):
+        channels_from_dict({"channels": {"x": {"topic": "/a"}}})
+    with pytest.raises(ConfigError, match="scale"):
+        ChannelSpec("x", "/a", ("data",), scale=((1.0, 0.0),))
+
+
+def test_paper_config_unchanged_by_channels() -> None:
+    spec = ChannelSpec("w", "/{robot}/j", ("effort[0]",))
+    base = ModelConfig()
+    assert "channels" not in base.to_dict()
+    with_ch = ModelConfig(channels=(spec,))
+    assert with_ch.config_hash() != base.config_hash()
+    back = ModelConfig.from_dict(with_ch.to_dict())
+    assert back == with_ch and back.config_hash() == with_ch.config_hash()
+
+
+def test_ingest_resolves_index_name_and_product(skid: Path, tmp_path: Path) -> None:
+    text = """
+[channels.w]
+topic = "/{robot}/joint_states"
+fields = ["effort[name=rear_left]", "effort[1]", "abs(velocity[0])*2", "effort[name=nope]"]
+truth = "data"
+truth_topic = "/{robot}/wheel_health"
+[channels.volts]
+topic = "/{robot}/battery_volts"
+fields = ["data"]
+"""
+    specs = load_channels(_file(tmp_path, text))
+    res = ingest([skid], channels=specs)
+    t = res.telemetry
+    validate(t)
+    a, b = t["ch.w.effort[name=rear_left]"].to_numpy(), t["ch.w.effort[1]"].to_numpy()
+    np.testing.assert_array_equal(a, b)  # rear_left is the second joint
+    assert np.all(t["ch.w.abs(velocity[0])*2"].to_numpy() >= 0)
+    assert t["ch.w.effort[name=nope]"].isna().all()
+    v = t["ch.volts.data"].to_numpy()
+    assert np.isfinite(v).mean() > 0.99 and 23.0 < np.nanmedian(v) < 25.3  # Float32 volts
+    gt = t.loc[t["robot"] == "rover_3", "gt.w"].to_numpy()
+    assert gt[0] == 1.0 and gt[-1] < 0.5  # the worn robot's health falls
+    doc = res.report.robots["rover_1"]["channels"]["w"]
+    assert doc["topic"] == "/rover_1/joint_states"
+    assert doc["fields"]["effort[name=rear_left]"] == "effort[1]"
+    assert doc["fields"]["effort[name=nope]"] is None
+    assert any("effort[name=nope] is not a field of /rover_1/joint_states" in w
+               for w in res.report.warnings)  # fmt: skip
+    out = write_table(t, tmp_path / "t.parquet")
+    back, _ = read_table(out)
+    pd.testing.assert_frame_equal(back, t)
+
+
+def test_extra_columns_must_be_float(skid: Path) -> None:
+    t = ingest([skid]).telemetry
+    t["ch.x.data"] = np.ones(len(t))
+    validate(t)
+    t["ch.x.data"] = t["ch.x.data"].astype(np.float32)
+    with pytest.raises(TelemetryError, match=r"ch\.x\.data"):
+        validate(t)
+    t = t.drop(columns="ch.x.data")
+    t["other"] = 1.0
+    with pytest.raises(TelemetryError, match="unexpected column 'other'"):
+        validate(t)
+
+
+def test_float32_battery_by_topic_map(skid: Path) -> None:
+    tmap = topic_map_from_dict({"robots": {"rover_1": {"odom": "/rover_1/odom",
+                                                       "battery": "/rover_1/battery_volts"}},
+                                "fields": {"voltage": "data"}})  # fmt: skip
+    res = ingest([skid], topic_map=tmap)
+    text = "\n".join(res.report.warnings)
+    assert "BatteryState" not in text
+    assert "no field for" not in text
+    assert "power unavailable (/rover_1/battery_volts: no current)" in text
+    assert res.report.robots["rover_1"]["power"] == "unavailable: Float32 no current"
+
+
+def test_minimal_channel_finds_worn_robot(skid: Path, tmp_path: Path) -> None:
+    specs = load_channels(_file(tmp_path, MINIMAL))
+    table = ingest([skid], channels=specs).telemetry
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        tl = run_detection(table, ModelConfig(channels=specs), None,
+                           ["motor", "wheel_effort"], candidates=False).timeline  # fmt: skip
+    ch = tl[tl["channel"] == "wheel_effort"]
+    worn = ch[ch["robot"] == "rover_3"]
+    assert worn.loc[worn["t_ns"] > 240e9, "detected"].any()
+    assert not worn.loc[worn["t_ns"] < 240e9, "detected"].any()
+    healthy = ch[ch["robot"] != "rover_3"].groupby("robot", observed=True)["detected"].mean()
+    assert (healthy <= 0.02).all(), healthy.to_dict()
