@@ -16,7 +16,8 @@ import pandas as pd
 
 from aapd_tools.channels import ChannelSpec
 from aapd_tools.ingest.collect import ChannelData
-from aapd_tools.ingest.plan import CH_ROLE, GT_ROLE, Key
+from aapd_tools.ingest.derive import twist_from_pose
+from aapd_tools.ingest.plan import CH_ROLE, GT_ROLE, POSE_AUTO, Key
 from aapd_tools.ingest.resample import (
     Series,
     absent_runs,
@@ -104,23 +105,30 @@ class RobotBuilder:
 
     def robot(self, robot: str, roles: dict[str, Key]) -> tuple[pd.DataFrame | None, dict]:
         info: dict[str, Any] = {"sources": {}, "rows": 0}
-        pose_key = roles.get("pose") or roles.get("odom")
+        pose_key = roles.get("pose") or roles.get("odom") or roles.get(POSE_AUTO)
         twist_key = roles.get("twist") or roles.get("odom")
         if pose_key is None:
             self.warn(f"robot {robot}: no odometry or pose topic, its topics are ignored")
             return None, info
+        derived = twist_key is None  # a pose-only robot: v, ω by differencing
         if twist_key is None:
-            self.warn(f"robot {robot}: no twist (v, omega) source, robot left out")
-            return None, info
+            twist_key = pose_key
+            info["twist"] = f"derived from {pose_key[0]} (centred difference over 1 s)"
+            self.warn(f"robot {robot}: no twist topic, v and omega derived from the pose "
+                      f"{pose_key[0]} (3-D speed)")  # fmt: skip
         pose = self._finite(
             pose_key,
-            _series(self.data[pose_key], ("x", "y", "theta"), self.start),
+            _series(self.data[pose_key], ("x", "y", "z", "theta"), self.start),
             ("x", "y", "theta"),
         )
         self._stamps(pose_key, _series(self.data[pose_key], (), self.start))
-        twist = self._finite(
-            twist_key, _series(self.data[twist_key], ("v", "omega"), self.start), ("v", "omega")
-        )
+        if derived:
+            twist = pose
+        else:
+            twist = self._finite(
+                twist_key, _series(self.data[twist_key], ("v", "omega"), self.start),
+                ("v", "omega"),
+            )  # fmt: skip
         if twist_key != pose_key:
             self._stamps(twist_key, _series(self.data[twist_key], (), self.start))
         if pose.t_ns.size == 0 or twist.t_ns.size == 0:
@@ -153,9 +161,16 @@ class RobotBuilder:
             "x": pose.values["x"][pi].astype(np.float64),
             "y": pose.values["y"][pi].astype(np.float64),
             "theta": pose.values["theta"][pi].astype(np.float64),
-            "v": twist.values["v"][ti].astype(np.float64),
-            "omega": twist.values["omega"][ti].astype(np.float64),
         }
+        if derived:
+            z = pose.values.get("z")
+            cols["v"], cols["omega"] = twist_from_pose(
+                pose.t_ns, pose.values["x"], pose.values["y"],
+                None if z is None or not np.isfinite(z).all() else z, pose.values["theta"], grid,
+            )  # fmt: skip
+        else:
+            cols["v"] = twist.values["v"][ti].astype(np.float64)
+            cols["omega"] = twist.values["omega"][ti].astype(np.float64)
         src = info["sources"]
         for c in ("x", "y", "theta"):
             src[c] = pose_key[0]

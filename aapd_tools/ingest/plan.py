@@ -30,11 +30,18 @@ from aapd_tools.rosio.well_known import (
     TYPE_TWIST_STAMPED,
 )
 
+#: The role of a pose topic found by type (a PoseStamped robot without odometry: its
+#: v and ω are derived from the pose, `aapd_tools.ingest.derive`).
+POSE_AUTO = "pose_auto"
+TYPE_POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
+TYPE_POSE_COV_STAMPED = "geometry_msgs/msg/PoseWithCovarianceStamped"
+
 __all__ = [
     "AUTO_ROLES",
     "CH_ROLE",
     "DEFAULT_QUANTITIES",
     "GT_ROLE",
+    "POSE_AUTO",
     "ROLE_QUANTITIES",
     "Key",
     "Plan",
@@ -53,6 +60,8 @@ AUTO_ROLES: dict[str, str] = {
     TYPE_DEGRADATION: "ground_truth",
     TYPE_CONTROLLER_STATE: "controller_state",
     TYPE_SWARM_EVENT: "events",
+    TYPE_POSE_STAMPED: POSE_AUTO,
+    TYPE_POSE_COV_STAMPED: POSE_AUTO,
 }
 
 #: Well-known topic suffix of each role (preferred when a robot has two candidates).
@@ -78,6 +87,7 @@ def _p(prefixes: tuple[str, ...], leaf: str) -> tuple[str, ...]:
 DEFAULT_QUANTITIES: dict[str, Quantity] = {
     "x": Quantity("x", _p(_POS, "x")),
     "y": Quantity("y", _p(_POS, "y")),
+    "z": Quantity("z", _p(_POS, "z")),
     "theta": Quantity("theta", _ORI, "quat"),
     "v": Quantity("v", _p(_TW, "linear.x")),
     "omega": Quantity("omega", _p(_TW, "angular.z")),
@@ -106,6 +116,7 @@ DEFAULT_QUANTITIES: dict[str, Quantity] = {
 ROLE_QUANTITIES: dict[str, tuple[str, ...]] = {
     "odom": ("x", "y", "theta", "v", "omega"),
     "pose": ("x", "y", "theta"),
+    POSE_AUTO: ("x", "y", "z", "theta"),
     "twist": ("v", "omega"),
     "cmd_vel": ("cmd",),
     "battery": ("battery", "voltage", "current", "design_capacity", "capacity"),
@@ -215,6 +226,20 @@ def _choose(
     return pick
 
 
+def _root_poses(data: dict[Key, ChannelData], plan: Plan, warn: Callable[[str], None]) -> set[Key]:
+    """Root-level odometry/pose topics (``/gazebo_odom``) in a recording whose other
+    odometry/pose topics have a namespace: never a robot of their own (a simulator's
+    or a second source of the robot), named in a warning and left out."""
+    poses = [k for k, cd in data.items() if plan.auto_role(cd.channel) in ("odom", POSE_AUTO)]
+    root = [k for k in poses if len([p for p in k[0].split("/") if p]) <= 1]
+    if len(root) == len(poses):
+        return set()
+    for k in root:
+        warn(f"{k[0]}: a root-level {k[1]} topic beside namespaced robots is not a robot "
+             "of its own (a simulator's or a second odometry source); left out")  # fmt: skip
+    return set(root)
+
+
 def assign(
     data: dict[Key, ChannelData], plan: Plan, warn: Callable[[str], None]
 ) -> dict[str, dict[str, Key]]:
@@ -229,9 +254,10 @@ def assign(
                 warn(f"topic map: robots.{robot}.{role}: topic {topic} is not in the input")
                 continue
             cands.setdefault(robot, {}).setdefault(role, []).extend(keys)
+    roots = _root_poses(data, plan, warn)
     for key, cd in data.items():
         auto = plan.auto_role(cd.channel)
-        if auto is None or auto == "events":
+        if auto is None or auto == "events" or key in roots:
             continue
         name = robot_of(key[0], plan.bare)
         rid = plan.tmap.robot_ids.get(name, name)

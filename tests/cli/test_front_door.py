@@ -270,12 +270,13 @@ def _pose_twist_bag(path: Path, seconds: float = 60.0) -> Path:
 
 
 def test_detect_takes_the_topic_map(capsys, tmp_path):
-    """A bag without Odometry: refused in one line that says what it saw and about
-    --topic-map; ``aapd detect BAG --topic-map MAP`` reads it."""
+    """A bag without Odometry: its PoseStamped robots are found by type, v and ω
+    derived from the pose (issue 26); ``aapd detect BAG --topic-map MAP`` reads the
+    mapped twist instead."""
     bag = _pose_twist_bag(tmp_path / "poses.mcap")
-    code, _, err = aapd(capsys, "detect", bag, "--out", tmp_path / "d.parquet")
-    assert code == 2 and "no odometry topic" in err and "--topic-map" in err
-    assert "/r1/location [geometry_msgs/msg/PoseStamped]" in err  # what it saw
+    code, out, err = aapd(capsys, "detect", bag, "--out", tmp_path / "p.parquet", "--json")
+    assert code == 0 and "v and omega derived from the pose /r1/location" in err
+    assert {r["robot"] for r in _json(out)["robots"]} == {"r1", "r2"}
     tmap = tmp_path / "map.toml"
     tmap.write_text(
         '[robots.one]\npose = "/r1/location"\ntwist = "/r1/velocity"\n'
@@ -290,14 +291,12 @@ def test_detect_takes_the_topic_map(capsys, tmp_path):
                         tmp_path / "y.parquet", "--json")  # fmt: skip
     assert code == 0 and _json(out)["runs"] == 1
     # the detectors' training inputs are read with it too (aapd fit, detect --train)
-    code, _, err = aapd(capsys, "fit", bag, "--out", tmp_path / "m.model")
-    assert code == 2 and "no odometry topic" in err and not (tmp_path / "m.model").exists()
     code, out, _ = aapd(capsys, "fit", bag, "--topic-map", tmap, "--out", tmp_path / "m.model",
                         "--json")  # fmt: skip
     assert code == 0 and _json(out)["runs"] == 1 and isinstance(_json(out)["warnings"], list)
     code, _, err = aapd(capsys, "detect", bag, "--train", bag, "--out",
-                        tmp_path / "t.parquet")  # fmt: skip
-    assert code == 2 and "no odometry topic" in err and not (tmp_path / "t.parquet").exists()
+                        tmp_path / "t0.parquet")  # fmt: skip
+    assert code == 0 and "derived from the pose" in err and (tmp_path / "t0.parquet").exists()
     code, out, _ = aapd(capsys, "detect", bag, "--train", bag, "--topic-map", tmap, "--out",
                         tmp_path / "t.parquet", "--json")  # fmt: skip
     assert code == 0 and _json(out)["detector"] == "aapd" and _json(out)["order"] == 1
@@ -427,8 +426,8 @@ def test_many_inputs_check_every_output_first(capsys, bags, tmp_path):
 def test_many_inputs_take_the_topic_map(capsys, tmp_path):
     src = _folder(tmp_path, _pose_twist_bag(tmp_path / "poses.mcap"))
     code, out, err = aapd(capsys, "detect", src, "--out", tmp_path / "d0", "--workers", "1",
-                          codes=(1,))  # fmt: skip
-    assert "skipped" in err and "no odometry topic" in err and "--topic-map" in err
+                          codes=(0,))  # fmt: skip
+    assert "skipped" not in err and "v and omega derived from the pose /r1/location" in err
     tmap = tmp_path / "map.toml"
     tmap.write_text(
         '[robots.one]\npose = "/r1/location"\ntwist = "/r1/velocity"\n'

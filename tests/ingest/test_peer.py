@@ -93,9 +93,12 @@ def test_husky_and_jackal_odometry_tables(peer):
 
 
 def test_turtlebot3_demo_needs_a_topic_map(peer):
+    """Without a map its PoseStamped /location is a pose-only robot (v, ω derived, issue
+    26); the map names the recorded twist instead."""
     bag = peer / "ros_amr_interop/massrobotics_amr_sender/sample/rosbag/rosbag_demo.bag"
-    with pytest.raises(Exception, match="no odometry"):
-        ingest([bag])
+    bare = ingest([bag])
+    assert bare.telemetry["robot"].unique().tolist() == ["rosbag_demo"]
+    assert any("derived from the pose /location" in w for w in bare.report.warnings)
     tmap = TopicMap(
         robots={
             "tb3": {

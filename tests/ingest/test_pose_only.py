@@ -1,0 +1,81 @@
+"""Pose-only robots (v, ω from the pose) and root-level topics beside robots (issue 26)."""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+from ingest_helpers import STORE, grid_t, odom, write_mcap
+
+from aapd_tools.ingest import ingest
+from aapd_tools.ingest.derive import twist_from_pose
+from aapd_tools.model.detect import run_detection
+from aapd_tools.sim.foreign import write_drones
+
+
+def _pose(x: float, y: float, z: float, yaw: float) -> object:
+    t = STORE.types
+    hdr = t["std_msgs/msg/Header"](t["builtin_interfaces/msg/Time"](0, 0), "map")
+    q = t["geometry_msgs/msg/Quaternion"](0.0, 0.0, np.sin(yaw / 2), np.cos(yaw / 2))
+    pose = t["geometry_msgs/msg/Pose"](t["geometry_msgs/msg/Point"](x, y, z), q)
+    return t["geometry_msgs/msg/PoseStamped"](hdr, pose)
+
+
+def test_centred_difference_on_noisy_pose() -> None:
+    rng = np.random.default_rng(0)
+    t = np.arange(0, 60 * 20) * (10**9 // 20)  # 20 Hz
+    x = 0.3 * t / 1e9 + rng.normal(0, 0.005, t.size)
+    grid = np.arange(6, 60 * 6 - 6) * 10**9 // 6
+    v, w = twist_from_pose(t, x, np.zeros(t.size), None, np.zeros(t.size), grid)
+    assert abs(np.median(v) - 0.3) < 0.003 and np.std(v) < 0.015  # noise ≈ √2·σ / 1 s
+    assert np.all(np.abs(w) < 1e-12)
+    back = twist_from_pose(t, -x, np.zeros(t.size), None, np.zeros(t.size), grid)[0]
+    assert np.median(back) < -0.29  # moving backwards: negative v
+
+
+def test_climbing_drone_has_3d_speed(tmp_path: Path) -> None:
+    msgs = []
+    for r in ("d1", "d2"):
+        for k, tn in enumerate(grid_t(600)):
+            z = 1.0 + 0.1 * k / 6 if r == "d1" else 1.0
+            x = 0.0 if r == "d1" else 0.2 * k / 6
+            msgs.append((f"/{r}/pose", "geometry_msgs/msg/PoseStamped", tn, _pose(x, 0.0, z, 0.0)))
+    res = ingest([write_mcap(tmp_path / "d.mcap", msgs)])
+    t = res.telemetry
+    v1 = t.loc[t["robot"] == "d1", "v"].to_numpy()
+    v2 = t.loc[t["robot"] == "d2", "v"].to_numpy()
+    assert abs(np.median(v1) - 0.1) < 1e-6 and abs(np.median(v2) - 0.2) < 1e-6
+    assert any("v and omega derived from the pose /d1/pose" in w for w in res.report.warnings)
+
+
+def test_pose_only_swarm_slow_drone_found(tmp_path: Path) -> None:
+    bag = write_drones(tmp_path / "drones.mcap", n_robots=6, duration_s=600.0, slow=3,
+                       fault_s=240.0, seed=11)  # fmt: skip
+    table = ingest([bag]).telemetry
+    assert sorted(set(table["robot"].astype(str))) == [f"drone_{i}" for i in range(1, 7)]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        tl = run_detection(table, None, None, ["motor"], candidates=False).timeline
+    slow = tl[tl["robot"] == "drone_4"]
+    assert slow.loc[slow["t_ns"] > 240e9, "detected"].any()
+    assert not slow.loc[slow["t_ns"] < 240e9, "detected"].any()
+    healthy = tl[tl["robot"] != "drone_4"].groupby("robot", observed=True)["detected"].mean()
+    assert (healthy <= 0.02).all(), healthy.to_dict()
+
+
+@pytest.mark.parametrize("root", ["/gazebo_odom", "/odom"])
+def test_root_level_odometry_is_not_a_robot(tmp_path: Path, root: str) -> None:
+    msgs = []
+    for k, tn in enumerate(grid_t(120)):
+        o = odom(0.01 * k, 0.0, 0.0, 0.1, 0.0)
+        msgs.append(("/elektron/mobile_base_controller/odom", "nav_msgs/msg/Odometry", tn, o))
+        msgs.append((root, "nav_msgs/msg/Odometry", tn, o))
+    res = ingest([write_mcap(tmp_path / "one.mcap", msgs)])
+    assert set(res.telemetry["robot"].astype(str)) == {"elektron"}
+    assert any(w.startswith(f"{root}: a root-level") and "left out" in w
+               for w in res.report.warnings)  # fmt: skip
+    alone = [m for m in msgs if m[0] == root]
+    res = ingest([write_mcap(tmp_path / "bare.mcap", alone)])  # alone: the file's robot
+    assert set(res.telemetry["robot"].astype(str)) == {"bare"}
