@@ -53,15 +53,8 @@ def detect(
     topic_map: TopicMapOption = None,
     force: Force = False,
     json_out: Json = False,
-    annotate: Annotated[
-        Path | None,
-        typer.Option(
-            "--annotate",
-            metavar="OUT.mcap",
-            help="Also write an MCAP for Foxglove: the input's messages plus a "
-            "/<robot>/aapd/detection topic per robot (one input only).",
-        ),
-    ] = None,
+    annotate: opt.AnnotateOut = None,
+    as_swarm: opt.AsSwarm = False,
     workers: opt.Workers = None,
     executor: opt.ExecutorOpt = None,
     scheduler: opt.Scheduler = None,
@@ -97,11 +90,11 @@ def detect(
             "config": config,
             "topic_map": topic_map, "detector": detector.value, "train": tuple(train or ()),
             "model": model_file, "params": parse_settings(settings or ())}  # fmt: skip
-    if channels is not None:  # a channel file: the inputs run here, in turn
-        opts["channels"] = channels
+    if channels is not None or as_swarm:  # the inputs run here, read whole
+        opts |= {"channels": channels, "as_swarm": as_swarm}
     if batch.wants_dataset(out):
-        if annotate is not None or channels is not None:
-            raise fail("--annotate and --channels need --out FILE.parquet")
+        if annotate is not None or channels is not None or as_swarm:
+            raise fail("--annotate, --channels and --as-swarm need --out FILE.parquet")
         batch.detect_many_command(inputs, out, par, gold, json_out=json_out, force=force, **opts)
         return
     par.refuse("--out DIR (many runs); --out FILE.parquet runs its inputs here, in turn")

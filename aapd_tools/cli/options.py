@@ -110,6 +110,27 @@ NamedChannels = Annotated[
     ),
 ]
 
+#: ``detect --annotate``: an MCAP copy of the input with the detections.
+AnnotateOut = Annotated[
+    Path | None,
+    typer.Option(
+        "--annotate",
+        metavar="OUT.mcap",
+        help="Also write an MCAP for Foxglove: the input's messages plus a "
+        "/<robot>/aapd/detection topic per robot (one input only).",
+    ),
+]
+
+#: ``detect --as-swarm``: single-robot runs judged as one swarm.
+AsSwarm = Annotated[
+    bool,
+    typer.Option(
+        "--as-swarm",
+        help="The recordings are runs of one robot: judge them as one swarm, aligned by "
+        "time since each start, each member named after its file stem.",
+    ),
+]
+
 #: ``--channels``: a channel file (AAPD channels from any topic and field).
 ChannelFile = Annotated[
     Path | None,

@@ -119,6 +119,7 @@ def write_skid_steer(
     wear_max: float = 1.5,
     seed: int = 7,
     prefix: str = "rover",
+    start_ns: int = _EPOCH,
 ) -> Path:
     """A skid-steer swarm with one worn wheel bearing (module docstring).
 
@@ -132,6 +133,7 @@ def write_skid_steer(
         wear_max: extra friction at the end (1.5: 2.5× the healthy friction).
         seed: the Generator's seed.
         prefix: robot name prefix.
+        start_ns: the clock at the recording's start (ns since the Unix epoch).
     """
     rng = np.random.default_rng(seed)
     dt = 0.1
@@ -160,7 +162,7 @@ def write_skid_steer(
         right = (v + w * track / 2) / radius
         volts = 25.2 - 0.004 * time + rng.normal(0.0, 0.02, n)
         for k in range(n):
-            tn = _EPOCH + round(time[k] * 1e9)
+            tn = start_ns + round(time[k] * 1e9)
             q = _quat(t, theta[k])
             pose = t["geometry_msgs/msg/Pose"](t["geometry_msgs/msg/Point"](x[k], y[k], 0.0), q)
             vec = t["geometry_msgs/msg/Vector3"]

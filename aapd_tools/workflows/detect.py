@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import json
 import warnings
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NamedTuple
 
@@ -55,6 +55,7 @@ from aapd_tools.warnlog import LEGACY_KEYS, META_KEY, WarningLog
 from aapd_tools.workflows.detectors import detector_meta, resolve_detector
 from aapd_tools.workflows.inputs import InputRun, Progress, iter_runs
 from aapd_tools.workflows.stream_detect import Hooks, stream_files
+from aapd_tools.workflows.swarm import check_swarm_inputs, join_runs
 
 if TYPE_CHECKING:
     from aapd_tools.annotate import AnnotateResult
@@ -241,6 +242,7 @@ def detect_files(
     model: Path | None = None,
     params: dict[str, Any] | None = None,
     stream: bool = True,
+    as_swarm: bool = False,
 ) -> DetectResult:
     """Run the model over recordings and write the detections timeline (module docstring).
 
@@ -265,6 +267,8 @@ def detect_files(
         params: the detector's parameters (``--set``; not with ``model``).
         stream: stream the inputs through the paper's model (module docstring; False:
             read each whole; the same file either way).
+        as_swarm: the inputs are runs of one robot, judged as one swarm aligned by time
+            since each start (`aapd_tools.workflows.swarm`).
 
     Raises:
         AapdError: an output is refused, an input, the repertoire or the detector
@@ -277,7 +281,9 @@ def detect_files(
         raise OutputError(msg)
     tmap = load_topic_map(topic_map) if topic_map is not None else None
     specs = load_channels(channels) if channels is not None else ()
-    stream = stream and not specs
+    if as_swarm:
+        check_swarm_inputs(inputs)
+    stream = stream and not specs and not as_swarm
     rep, want = open_repertoire(repertoire, order if model is None and not train else None)
     log = log if log is not None else WarningLog()
     det, rep, want = pick_detector(detector, train=train, model=model, rep=rep, want=want,
@@ -301,8 +307,12 @@ def detect_files(
     configs: list[ModelConfig] = []
     metas: list[dict[str, str]] = []
     spans: dict[str, float] = {}
-    many = len(inputs) > 1
-    for item in iter_runs(inputs, config, topic_map=tmap, progress=progress, channels=specs):
+    runs: Iterable[InputRun] = iter_runs(inputs, config, topic_map=tmap, progress=progress,
+                                         channels=specs)  # fmt: skip
+    if as_swarm:
+        runs = [join_runs(list(runs))]
+    many = len(inputs) > 1 and not as_swarm
+    for item in runs:
         pre = item.run if many else ""
         timelines.append(detect_input(item, rep, channel, log, prefix=pre, detector=det))
         configs.append(item.config)

@@ -154,3 +154,32 @@ def test_minimal_channel_finds_worn_robot(skid: Path, tmp_path: Path) -> None:
     assert not worn.loc[worn["t_ns"] < 240e9, "detected"].any()
     healthy = ch[ch["robot"] != "rover_3"].groupby("robot", observed=True)["detected"].mean()
     assert (healthy <= 0.02).all(), healthy.to_dict()
+
+
+def test_as_swarm_finds_the_worn_run(tmp_path: Path) -> None:
+    from aapd_tools.errors import ModelError
+    from aapd_tools.workflows.detect import detect_files
+
+    runs = []
+    day = 86400 * 10**9
+    for k in range(6):  # one rover, six runs on six days; run 4 wears from 240 s
+        runs.append(write_skid_steer(tmp_path / f"day{k + 1}.mcap", n_robots=1,
+                                     worn=0 if k == 3 else None, wheel=1, fault_s=240.0,
+                                     seed=40 + k, start_ns=1_700_000_000 * 10**9 + k * day))
+    chfile = _file(tmp_path, MINIMAL)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = detect_files(runs, tmp_path / "d.parquet", channels=chfile, as_swarm=True)
+    rows = {(r["robot"], r["channel"]): r for r in res.robots}
+    assert {r for r, _ in rows} == {f"day{k}" for k in range(1, 7)}
+    assert {r["run"] for r in res.robots} == {"swarm"}
+    assert rows[("day4", "wheel_effort")]["first_onset_s"] > 240.0
+    for k in (1, 2, 3, 5, 6):
+        assert rows[(f"day{k}", "wheel_effort")]["time_detected_s"] <= 0.02 * 600
+    with pytest.raises(ModelError, match="at least 2 recordings"):
+        detect_files(runs[:1], tmp_path / "e.parquet", as_swarm=True)
+    (tmp_path / "b").mkdir()
+    twin = (tmp_path / "b" / "day1.mcap")
+    twin.write_bytes(runs[0].read_bytes())
+    with pytest.raises(ModelError, match="same stem 'day1'"):
+        detect_files([runs[0], twin], tmp_path / "e.parquet", as_swarm=True)
