@@ -183,3 +183,16 @@ def test_as_swarm_finds_the_worn_run(tmp_path: Path) -> None:
     twin.write_bytes(runs[0].read_bytes())
     with pytest.raises(ModelError, match="same stem 'day1'"):
         detect_files([runs[0], twin], tmp_path / "e.parquet", as_swarm=True)
+
+
+def test_cli_refuses_a_bad_expression_in_one_line(tmp_path: Path, capsys) -> None:
+    from aapd_tools.cli.main import main
+
+    bad = _file(tmp_path, '[channels.w]\ntopic = "/{robot}/j"\nfields = ["effort["]\n')
+    for cmd in ("detect", "ingest"):
+        argv = [cmd, str(bad), "--channels", str(bad), "--out", str(tmp_path / f"{cmd}.parquet")]
+        with pytest.raises(SystemExit) as exc:
+            main(argv)
+        assert exc.value.code == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("error: ") and "'effort['" in err[0], err
