@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 from pathlib import Path
 
@@ -196,3 +197,49 @@ def test_cli_refuses_a_bad_expression_in_one_line(tmp_path: Path, capsys) -> Non
         assert exc.value.code == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and err[0].startswith("error: ") and "'effort['" in err[0], err
+
+
+def _run(table: pd.DataFrame, specs: tuple[ChannelSpec, ...], chans: list[str]) -> pd.DataFrame:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return run_detection(table, ModelConfig(channels=specs), None, chans,
+                             candidates=False).timeline  # fmt: skip
+
+
+def test_truth_gives_metrics_and_options_act(skid: Path, tmp_path: Path) -> None:
+    from aapd_tools.workflows.detect import metrics_summary, summary_rows
+
+    text = MINIMAL + 'truth = "data"\ntruth_topic = "/{robot}/wheel_health"\n'
+    specs = load_channels(_file(tmp_path, text))
+    table = ingest([skid], channels=specs).telemetry
+    tl = _run(table, specs, ["wheel_effort"])
+    assert set(tl["channel"].astype(str)) == {"wheel_effort"}
+    worn = tl[tl["robot"] == "rover_3"]
+    np.testing.assert_allclose(worn["d_true"].iloc[-1], 1 / 2.5, atol=0.01)
+    m = metrics_summary(tl)
+    assert m is not None and m["wheel_effort"]["psi_f"] == 0.0
+    assert m["wheel_effort"]["tp_onsets"] >= 1 and m["wheel_effort"]["fp_onsets"] == 0
+    assert {r["channel"] for r in summary_rows(tl)} == {"wheel_effort"}
+    # a scale given is used as given (a huge axis: nothing stands out)
+    wide = (dataclasses.replace(specs[0], scale=((-1e4, 1e4),) * 4),)
+    assert not _run(table, wide, ["wheel_effort"])["detected"].any()
+    # a loose tolerance: every paratope matches every window, the worn one is suppressed
+    loose = (dataclasses.replace(specs[0], tolerance=40.0),)
+    assert not _run(table, loose, ["wheel_effort"])["detected"].any()
+    # "moving": only moving samples count
+    moving = (dataclasses.replace(specs[0], when="moving"),)
+    tl_m = _run(table, moving, ["wheel_effort"])
+    assert tl_m.loc[tl_m["robot"] == "rover_3", "detected"].any()
+
+
+def test_a_file_motor_replaces_the_builtin(skid: Path, tmp_path: Path) -> None:
+    text = '[channels.motor]\ntopic = "/{robot}/joint_states"\nfields = ["effort[1]"]\n'
+    specs = load_channels(_file(tmp_path, text))
+    table = ingest([skid], channels=specs).telemetry
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = run_detection(table, ModelConfig(channels=specs), None, ["motor"],
+                            candidates=False)  # fmt: skip
+    assert res.plan.dims["motor"] == ("ch.motor.effort[1]",)
+    worn = res.timeline[res.timeline["robot"] == "rover_3"]
+    assert worn["detected"].any()
