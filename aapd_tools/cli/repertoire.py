@@ -7,6 +7,7 @@ from typing import Annotated
 
 import typer
 
+from aapd_tools.cli import options as opt
 from aapd_tools.cli.common import (
     bar,
     handle_errors,
@@ -17,7 +18,6 @@ from aapd_tools.cli.common import (
 )
 from aapd_tools.cli.manpage import AapdCommand
 from aapd_tools.cli.options import (
-    Channels,
     Config,
     Force,
     Json,
@@ -25,7 +25,7 @@ from aapd_tools.cli.options import (
     Recordings,
     TopicMapOption,
 )
-from aapd_tools.vocab import ChannelSelection
+from aapd_tools.vocab import channel_choice
 
 __all__ = ["register", "train_repertoire"]
 
@@ -42,7 +42,8 @@ def train_repertoire(
             help="Y_n to run the inputs at order n. [default: none, order 0]",
         ),
     ] = None,
-    channel: Channels = ChannelSelection.both,
+    channel: opt.NamedChannels = "both",
+    channels: opt.ChannelFile = None,
     config: Config = None,
     topic_map: TopicMapOption = None,
     d0: Annotated[
@@ -76,7 +77,8 @@ def train_repertoire(
 
     log = new_log()
     res = train_files(
-        inputs, out, start=from_, channel=channel, config=config, d0=d0,
+        inputs, out, start=from_, channel=channel_choice(channel), config=config, d0=d0,
+        channels=channels,
         maintenance_log=maintenance_log, topic_map=topic_map, force=force, log=log,
         progress=bar("detect"), normal=normal,
     )  # fmt: skip

@@ -376,7 +376,8 @@ def _admits(p, cp, members, cmembers, n, config, channel, dims, use_max) -> bool
     (`aapd_tools.model.signed`). Neither set: the paper's test, `kernels.admit`.
     """
     sim = config.similarity
-    w = config.channel(channel).dim_weights(tuple(dims), CHANNEL_COLUMNS[channel])
+    full = CHANNEL_COLUMNS.get(channel, tuple(dims))  # a channel file's: its own columns
+    w = config.channel(channel).dim_weights(tuple(dims), full)
     if config.y_residual == Residual.signed:
         pw, mw = (p, members[:n]) if w is None else (p * w[:, None], members[:n] * w[:, None])
         return signed_admits(pw, mw, s=sim.s, g=sim.g, k=sim.k, u=config.u, joint=config.joint,

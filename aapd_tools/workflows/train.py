@@ -15,13 +15,14 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 from aapd_tools.atomic import check_outputs
+from aapd_tools.channels import load_channels
 from aapd_tools.errors import ModelError
 from aapd_tools.ingest import load_topic_map
 from aapd_tools.model.diagnosis import log_labeller, read_maintenance_log
 from aapd_tools.model.normal import build_normal
 from aapd_tools.model.repertoire import Repertoire
 from aapd_tools.model.training import gather_candidates, normal_candidates
-from aapd_tools.vocab import ChannelSelection
+from aapd_tools.vocab import ChannelChoice, ChannelSelection
 from aapd_tools.warnlog import WarningLog
 from aapd_tools.workflows.inputs import InputRun, Progress, iter_runs
 
@@ -59,7 +60,7 @@ def train_files(
     out: Path,
     *,
     start: Path | None = None,
-    channel: ChannelSelection = ChannelSelection.both,
+    channel: ChannelChoice = ChannelSelection.both,
     config: Path | None = None,
     d0: float = 0.75,
     maintenance_log: Path | None = None,
@@ -68,6 +69,7 @@ def train_files(
     log: WarningLog | None = None,
     progress: Progress | None = None,
     normal: bool = False,
+    channels: Path | None = None,
 ) -> TrainResult:
     """Build Y_(n+1) from recordings and write it (module docstring).
 
@@ -85,11 +87,15 @@ def train_files(
         progress: wraps the iteration over the inputs.
         normal: learn a normal-behaviour repertoire Y_N (order 0 runs; no ``start`` or
             ``maintenance_log``: healthy robots are known from the ground truth).
+        channels: a channel file (`aapd_tools.channels`): Y is built for its channels too
+            (``channel`` both) or for those named. Their ŷ carry no motor/sensor label;
+            give the file's ``scale`` so every run's paratopes share one axis (a learnt
+            scale is each run's own).
 
     Raises:
         AapdError: the output exists, an input, ``start`` or the log cannot be used.
     """
-    given = [*inputs, start, maintenance_log, config, topic_map]
+    given = [*inputs, start, maintenance_log, config, topic_map, channels]
     check_outputs({"--out": out}, inputs=given, force=force)
     if normal and (start is not None or maintenance_log is not None):
         msg = "--normal learns at order 0 from the ground truth: no --from or --maintenance-log"
@@ -97,9 +103,12 @@ def train_files(
     tmap = load_topic_map(topic_map) if topic_map is not None else None
     prev = Repertoire.load(start) if start is not None else None
     repairs = read_maintenance_log(maintenance_log) if maintenance_log is not None else None
-    channels = tuple(c.value for c in channel.channels)
+    specs = load_channels(channels) if channels is not None else ()
+    names = tuple(str(c) for c in channel.channels)
+    if channel is ChannelSelection.both:
+        names = tuple(dict.fromkeys([*names, *(s.name for s in specs)]))
     if prev is not None:
-        missing = [c for c in channels if c not in prev.channels]
+        missing = [c for c in names if c not in prev.channels]
         if missing:
             msg = f"--from repertoire holds no {missing[0]} channel; use --channel"
             raise ModelError(msg)
@@ -112,14 +121,14 @@ def train_files(
             yield r.run, r.table, r.config
 
     with log.capture():
-        items = iter_runs(inputs, config, topic_map=tmap, progress=progress)
+        items = iter_runs(inputs, config, topic_map=tmap, progress=progress, channels=specs)
         if normal:
-            cands, dims, cfg, _ = normal_candidates(runs(items), channels=channels, d0=d0)
-            built = tuple(c for c in channels if c in dims)
+            cands, dims, cfg, _ = normal_candidates(runs(items), channels=names, d0=d0)
+            built = tuple(c for c in names if c in dims)
             rep = build_normal(cands, config=cfg, channels=built, dims=dims, d0=d0)
             order, n_cands = 0, len(cands)
         else:
-            found = gather_candidates(runs(items), repertoire=prev, channels=channels)
+            found = gather_candidates(runs(items), repertoire=prev, channels=names)
             labeller = log_labeller(repairs) if repairs is not None else None
             rep, built = found.build(d0=d0, labeller=labeller), found.channels
             order, n_cands = found.order, len(found.candidates)

@@ -243,3 +243,15 @@ def test_a_file_motor_replaces_the_builtin(skid: Path, tmp_path: Path) -> None:
     assert res.plan.dims["motor"] == ("ch.motor.effort[1]",)
     worn = res.timeline[res.timeline["robot"] == "rover_3"]
     assert worn["detected"].any()
+
+
+def test_train_repertoire_learns_a_channel_file_channel(skid: Path, tmp_path: Path) -> None:
+    from aapd_tools.workflows.train import train_files
+
+    chfile = _file(tmp_path, MINIMAL + "scale = [2.5, 9.0]\n")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = train_files([skid], tmp_path / "y.parquet", channels=chfile)
+    assert "wheel_effort" in res.channels and res.sizes["wheel_effort"] > 0
+    assert set(res.labels["wheel_effort"]) == {"unlabelled"}  # no motor/sensor label
+    assert res.repertoire.paratopes["wheel_effort"].shape[1] == 4  # its four fields
