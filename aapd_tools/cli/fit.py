@@ -7,6 +7,7 @@ from typing import Annotated
 
 import typer
 
+from aapd_tools.cli import options as opt
 from aapd_tools.cli.common import (
     bar,
     handle_errors,
@@ -44,6 +45,7 @@ def fit(
     config: Config = None,
     settings: Settings = None,
     topic_map: TopicMapOption = None,
+    channels: opt.ChannelFile = None,
     force: Force = False,
     json_out: Json = False,
 ) -> None:
@@ -59,7 +61,8 @@ def fit(
     log = new_log()
     res = fit_files(
         inputs, out, detector=detector.value, config=config, topic_map=topic_map,
-        force=force, params=parse_settings(settings or ()), log=log, progress=bar("fit"),
+        channels=channels, force=force, params=parse_settings(settings or ()), log=log,
+        progress=bar("fit"),
     )  # fmt: skip
     desc = res.describe
     print_warnings(log)

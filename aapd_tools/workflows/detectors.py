@@ -15,12 +15,14 @@ KEY=VALUE`` items into the params mapping `make_detector` validates.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NamedTuple
 
 from aapd_tools.atomic import check_outputs
+from aapd_tools.channels import ChannelSpec, load_channels
 from aapd_tools.errors import ConfigError, ModelError
 from aapd_tools.ingest import load_topic_map
 from aapd_tools.model.config import ModelConfig
@@ -60,11 +62,14 @@ def expand_inputs(paths: Sequence[Path]) -> list[Path]:
 def training_runs(
     paths: Sequence[Path], config: Path | None, *, topic_map: TopicMap | None = None,
     log: WarningLog | None = None, progress: Progress | None = None,
+    channels: Sequence[ChannelSpec] = (),
 ) -> list[TrainingRun]:  # fmt: skip
     """Read training recordings (names must differ, as for any command's inputs); their
-    reading warnings, each naming its run, go into ``log``."""
+    reading warnings, each naming its run, go into ``log``; ``channels`` (a channel
+    file's) add their columns to the tables."""
     out = []
-    for r in iter_runs(paths, config, topic_map=topic_map, progress=progress):
+    for r in iter_runs(paths, config, topic_map=topic_map, progress=progress,
+                       channels=channels):  # fmt: skip
         if log is not None:
             log.extend(r.warnings, prefix=r.run)
         out.append(TrainingRun(r.run, r.table))
@@ -118,11 +123,13 @@ def resolve_detector(
     topic_map: TopicMap | None = None,
     log: WarningLog | None = None,
     progress: Progress | None = None,
+    channels: Sequence[ChannelSpec] = (),
 ) -> tuple[Any, list[str]]:
     """The detector the options ask for, fitted when they say so (module docstring).
 
     ``topic_map`` reads the training bags; ``log`` collects the training's warnings
-    (reading and fitting).
+    (reading and fitting); ``channels`` (a channel file's) join AAPD's config, so its Y
+    is built for them too (the peers read motor and sensor only).
 
     Returns:
         The detector and the training inputs it was fitted on (paths as strings).
@@ -144,6 +151,8 @@ def resolve_detector(
             raise ModelError(msg)
         return det, list(det.training_.get("inputs", []))
     det = make_detector(detector, params, _config_of(config))
+    if channels and isinstance(det, AapdDetector):
+        det.config = dataclasses.replace(det.config, channels=tuple(channels))
     if repertoire is not None:
         if not isinstance(det, AapdDetector):
             msg = "--repertoire is AAPD's learned Y; it goes with --detector aapd"
@@ -161,7 +170,8 @@ def resolve_detector(
     paths = expand_inputs(train)
     log = log if log is not None else WarningLog()
     with log.capture():
-        det.fit(training_runs(paths, config, topic_map=topic_map, log=log, progress=progress))
+        det.fit(training_runs(paths, config, topic_map=topic_map, log=log, progress=progress,
+                              channels=channels))  # fmt: skip
     inputs = [str(p) for p in paths]
     det.training_ = {**det.training_, "inputs": inputs}
     return det, inputs
@@ -198,6 +208,7 @@ def fit_files(
     force: bool = False,
     log: WarningLog | None = None,
     progress: Progress | None = None,
+    channels: Path | None = None,
 ) -> FitResult:
     """``aapd fit``: fit a detector on recordings and write its model file.
 
@@ -208,10 +219,12 @@ def fit_files(
     Raises:
         AapdError: the output is refused, an input cannot be read, the fit fails.
     """
-    check_outputs({"--out": out}, inputs=[*inputs, config, topic_map], force=force)
+    check_outputs({"--out": out}, inputs=[*inputs, config, topic_map, channels], force=force)
     tmap = load_topic_map(topic_map) if topic_map is not None else None
+    specs = load_channels(channels) if channels is not None else ()
     log = log if log is not None else WarningLog()
     det, paths = resolve_detector(detector, train=list(inputs), config=config, params=params,
-                                  topic_map=tmap, log=log, progress=progress)  # fmt: skip
+                                  topic_map=tmap, log=log, progress=progress,
+                                  channels=specs)  # fmt: skip
     save_detector(det, out, inputs=paths, force=force)
     return FitResult(out, det, det.describe(), len(paths), log.lines)

@@ -255,3 +255,14 @@ def test_train_repertoire_learns_a_channel_file_channel(skid: Path, tmp_path: Pa
     assert "wheel_effort" in res.channels and res.sizes["wheel_effort"] > 0
     assert set(res.labels["wheel_effort"]) == {"unlabelled"}  # no motor/sensor label
     assert res.repertoire.paratopes["wheel_effort"].shape[1] == 4  # its four fields
+
+
+def test_fit_builds_aapd_y_for_a_channel_file(skid: Path, tmp_path: Path) -> None:
+    from aapd_tools.workflows.detectors import fit_files
+
+    chfile = _file(tmp_path, MINIMAL + "scale = [2.5, 9.0]\n")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = fit_files([skid], tmp_path / "m.model", detector="aapd", channels=chfile)
+    assert "wheel_effort" in res.describe["repertoire"]["channels"]
+    assert res.detector.config.channels[0].name == "wheel_effort"

@@ -100,8 +100,9 @@ class AapdDetector:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", ModelWarning)
             found = gather_candidates(
-                ((r.run, r.table, self.config) for r in runs), channels=DEFAULT_CHANNELS
-            )
+                ((r.run, r.table, self.config) for r in runs),
+                channels=(*DEFAULT_CHANNELS, *(c.name for c in self.config.channels)),
+            )  # a channel file's channels (the config's) too
         self.repertoire_ = found.build(d0=self.params.d0)
         self.training_ = {
             "runs": [r.run for r in runs],
