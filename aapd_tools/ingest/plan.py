@@ -35,6 +35,7 @@ from aapd_tools.rosio.well_known import (
 POSE_AUTO = "pose_auto"
 TYPE_POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
 TYPE_POSE_COV_STAMPED = "geometry_msgs/msg/PoseWithCovarianceStamped"
+TYPE_TRANSFORM_STAMPED = "geometry_msgs/msg/TransformStamped"
 
 __all__ = [
     "AUTO_ROLES",
@@ -62,6 +63,7 @@ AUTO_ROLES: dict[str, str] = {
     TYPE_SWARM_EVENT: "events",
     TYPE_POSE_STAMPED: POSE_AUTO,
     TYPE_POSE_COV_STAMPED: POSE_AUTO,
+    TYPE_TRANSFORM_STAMPED: POSE_AUTO,
 }
 
 #: Well-known topic suffix of each role (preferred when a robot has two candidates).
@@ -74,8 +76,8 @@ _SUFFIX = {
     "controller_state": "controller_state",
 }
 
-_POS = ("pose.pose.position", "pose.position", "position")
-_ORI = ("pose.pose.orientation", "pose.orientation", "orientation")
+_POS = ("pose.pose.position", "pose.position", "position", "transform.translation")
+_ORI = ("pose.pose.orientation", "pose.orientation", "orientation", "transform.rotation")
 _TW = ("twist.twist", "twist", "")
 
 

@@ -79,3 +79,52 @@ def test_root_level_odometry_is_not_a_robot(tmp_path: Path, root: str) -> None:
     alone = [m for m in msgs if m[0] == root]
     res = ingest([write_mcap(tmp_path / "bare.mcap", alone)])  # alone: the file's robot
     assert set(res.telemetry["robot"].astype(str)) == {"bare"}
+
+
+def test_transform_stamped_robots(tmp_path: Path) -> None:
+    t = STORE.types
+    msgs = []
+    for r, speed in (("m1", 0.1), ("m2", 0.2)):
+        for k, tn in enumerate(grid_t(360)):
+            hdr = t["std_msgs/msg/Header"](t["builtin_interfaces/msg/Time"](0, 0), "world")
+            tf = t["geometry_msgs/msg/Transform"](
+                t["geometry_msgs/msg/Vector3"](speed * k / 6, 0.0, 0.5),
+                t["geometry_msgs/msg/Quaternion"](0.0, 0.0, 0.0, 1.0),
+            )
+            msg = t["geometry_msgs/msg/TransformStamped"](hdr, "base", tf)
+            msgs.append((f"/{r}/mocap", "geometry_msgs/msg/TransformStamped", tn, msg))
+    table = ingest([write_mcap(tmp_path / "tf.mcap", msgs)]).telemetry
+    v = table.groupby("robot", observed=True)["v"].median()
+    np.testing.assert_allclose(v.to_numpy(), [0.1, 0.2], atol=1e-6)
+
+
+def test_mapped_field_absent_says_so(tmp_path: Path) -> None:
+    from aapd_tools.ingest.topic_map import topic_map_from_dict
+
+    msgs = []
+    for r in ("a", "b"):
+        for tn in grid_t(60):
+            msgs.append((f"/{r}/odom", "nav_msgs/msg/Odometry", tn, odom(0.0, 0.0, 0.0, 0.1, 0.0)))
+            msgs.append(
+                (
+                    f"/{r}/volts",
+                    "std_msgs/msg/Float32",
+                    tn,
+                    STORE.types["std_msgs/msg/Float32"](24.0),
+                )
+            )
+    bag = write_mcap(tmp_path / "v.mcap", msgs)
+    tmap = topic_map_from_dict(
+        {
+            "robots": {"a": {"odom": "/a/odom", "battery": "/a/volts"}},
+            "fields": {"v": "twist.twist.nope.x", "current": "amps"},
+        }
+    )
+    text = "\n".join(ingest([bag], topic_map=tmap).report.warnings)
+    assert "fields.v = 'twist.twist.nope.x' is not a field of /a/odom" in text
+    assert "the default field was used" in text  # Odometry has a default v
+    assert (
+        "fields.current = 'amps' is not a field of /a/volts (std_msgs/msg/Float32); "
+        "no value for current" in text
+    )
+    assert "BatteryState" not in text
