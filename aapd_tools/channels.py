@@ -13,7 +13,7 @@ Optional keys (every one has a default that needs no tuning):
 
     when = "moving"            # which samples count: "always" (default) or "moving"
                                #   (the robot's moving flag; others hold the last value)
-    window = 60.0              # s: each field is read through the trailing mean of its
+    window = 120.0             # s: each field is read through the trailing mean of its
                                #   counted samples over this long (0: raw samples);
                                #   motion averages out, a lasting change stays
     scale = [[0.0, 6.0], ...]  # per field [lo, hi] mapped onto the model's [0, 1] axis
@@ -66,7 +66,7 @@ _NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
 _KEYS = ("topic", "fields", "when", "window", "scale", "tolerance", "truth", "truth_topic",
          "label")  # fmt: skip
 #: The default ``window`` (s): the trailing mean each field is read through.
-DEFAULT_WINDOW_S = 60.0
+DEFAULT_WINDOW_S = 120.0
 
 
 def _fail(msg: str) -> None:

@@ -120,6 +120,9 @@ def write_skid_steer(
     seed: int = 7,
     prefix: str = "rover",
     start_ns: int = _EPOCH,
+    step: bool = False,
+    rate_hz: float = 10.0,
+    effort_noise: float = 0.3,
 ) -> Path:
     """A skid-steer swarm with one worn wheel bearing (module docstring).
 
@@ -134,9 +137,12 @@ def write_skid_steer(
         seed: the Generator's seed.
         prefix: robot name prefix.
         start_ns: the clock at the recording's start (ns since the Unix epoch).
+        step: the wear jumps to ``wear_max`` at ``fault_s`` (default: grows linearly).
+        rate_hz: Odometry and JointState rate (the Float32 topics at a tenth of it).
+        effort_noise: the efforts' Gaussian noise (N·m).
     """
     rng = np.random.default_rng(seed)
-    dt = 0.1
+    dt = 1.0 / rate_hz
     n = int(duration_s / dt)
     bag = _Bag(Path(path))
     t = bag.store.types
@@ -157,7 +163,8 @@ def write_skid_steer(
         wear = np.zeros(n)
         if worn == r:
             on = time >= fault_s
-            wear[on] = wear_max * (time[on] - fault_s) / max(duration_s - fault_s, dt)
+            grow = (time[on] - fault_s) / max(duration_s - fault_s, dt)
+            wear[on] = wear_max if step else wear_max * grow
         left = (v - w * track / 2) / radius
         right = (v + w * track / 2) / radius
         volts = 25.2 - 0.004 * time + rng.normal(0.0, 0.02, n)
@@ -179,11 +186,11 @@ def write_skid_steer(
             moving = np.abs(speeds) > 0.05
             effort = (f * np.tanh(speeds / 0.05) * moving + vs * speeds
                       + mass * acc[k] * radius / 4 + 3.0 * abs(w[k]) * np.sign(speeds)
-                      + rng.normal(0.0, 0.3, 4))  # fmt: skip
+                      + rng.normal(0.0, effort_noise, 4))  # fmt: skip
             bag.add(f"/{name}/joint_states", "sensor_msgs/msg/JointState", tn,
                     t["sensor_msgs/msg/JointState"](_header(t, tn, ""), list(WHEELS),
                                                     np.cumsum(speeds) * 0.0, speeds, effort))
-            if k % 10 == 0:
+            if k % 10 == 0:  # a tenth of the rate
                 bag.add(f"/{name}/battery_volts", "std_msgs/msg/Float32", tn,
                         t["std_msgs/msg/Float32"](float(volts[k])))
                 bag.add(f"/{name}/wheel_health", "std_msgs/msg/Float32", tn,
