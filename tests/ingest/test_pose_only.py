@@ -128,3 +128,27 @@ def test_mapped_field_absent_says_so(tmp_path: Path) -> None:
         "no value for current" in text
     )
     assert "BatteryState" not in text
+
+
+def test_multiarray_element_and_float64_as_channel_fields(tmp_path: Path) -> None:
+    from aapd_tools.channels import channels_from_dict
+
+    t = STORE.types
+    msgs = []
+    for r in ("a", "b"):
+        for k, tn in enumerate(grid_t(60)):
+            msgs.append((f"/{r}/odom", "nav_msgs/msg/Odometry", tn, odom(0.0, 0.0, 0.0, 0.1, 0.0)))
+            dim = t["std_msgs/msg/MultiArrayDimension"]("temps", 3, 3)
+            lay = t["std_msgs/msg/MultiArrayLayout"]([dim], 0)
+            arr = t["std_msgs/msg/Float64MultiArray"](lay, np.array([1.0, 2.0 + k, 3.0]))
+            msgs.append((f"/{r}/temps", "std_msgs/msg/Float64MultiArray", tn, arr))
+            msgs.append((f"/{r}/amps", "std_msgs/msg/Float64", tn, t["std_msgs/msg/Float64"](-0.5)))
+    specs = channels_from_dict({"channels": {
+        "heat": {"topic": "/{robot}/temps", "fields": ["data[1]", "layout.dim[0].size"]},
+        "amps": {"topic": "/{robot}/amps", "fields": ["abs(data)"]},
+    }})  # fmt: skip
+    table = ingest([write_mcap(tmp_path / "m.mcap", msgs)], channels=specs).telemetry
+    a = table[table["robot"] == "a"]
+    np.testing.assert_allclose(a["ch.heat.data[1]"].to_numpy()[:5], [2.0, 3.0, 4.0, 5.0, 6.0])
+    assert (a["ch.heat.layout.dim[0].size"] == 3.0).all()
+    assert (a["ch.amps.abs(data)"] == 0.5).all()
