@@ -11,8 +11,9 @@ detections. The minimal form needs two keys::
 
 Optional keys (every one has a default that needs no tuning):
 
-    when = "moving"            # which samples count: "always" (default) or "moving"
-                               #   (the robot's moving flag; others hold the last value)
+    when = "always"            # which samples count: "moving" (default: the robot's
+                               #   moving flag; the others hold the last counted value;
+                               #   a robot that never moves counts all) or "always"
     window = 120.0             # s: each field is read through the trailing mean of its
                                #   counted samples over this long (0: raw samples);
                                #   motion averages out, a lasting change stays
@@ -81,7 +82,7 @@ class ChannelSpec:
         name: the channel's name (``--channel``, outputs).
         topic: the topic, ``{robot}`` standing for the robot id.
         fields: field expressions, one paratope dimension each.
-        when: "always" or "moving".
+        when: "moving" (default) or "always".
         scale: per field (lo, hi) on the [0, 1] axis; empty: learnt from the swarm.
         tolerance: s of m(p, W); None: `DEFAULT_TOLERANCE`.
         truth: ground-truth field expression (health in [0, 1]); None: none.
@@ -92,7 +93,7 @@ class ChannelSpec:
     name: str
     topic: str
     fields: tuple[str, ...]
-    when: str = "always"
+    when: str = "moving"
     window: float = DEFAULT_WINDOW_S
     scale: tuple[tuple[float, float], ...] = ()
     tolerance: float | None = None
@@ -155,7 +156,7 @@ class ChannelSpec:
     def to_dict(self) -> dict[str, Any]:
         """Plain dict (the config's JSON): keys at their default left out."""
         out: dict[str, Any] = {"name": self.name, "topic": self.topic, "fields": list(self.fields)}
-        if self.when != "always":
+        if self.when != "moving":
             out["when"] = self.when
         if self.window != DEFAULT_WINDOW_S:
             out["window"] = self.window

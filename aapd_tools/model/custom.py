@@ -42,7 +42,7 @@ __all__ = [
 #: The [0, 1] axis spans this many of the swarm's robust between-robot spreads.
 SPREAD_K = 40.0
 #: Robots present at a sample for it to count in the spread.
-MIN_ROBOTS = 3
+MIN_ROBOTS = 2
 
 
 def known(config: ModelConfig, name: str) -> bool:

@@ -232,7 +232,9 @@ def _samples(
         vals = _col(table, col)[safe] if len(table) else np.zeros(safe.shape)  # [T, robot]
         vals[~present] = np.nan
         if col in extra and extra[col].when == "moving":  # only moving samples count
-            vals[~(moving[safe] & present)] = np.nan
+            counted = moving[safe] & present
+            counted[:, ~counted.any(axis=0)] = present[:, ~counted.any(axis=0)]  # never moves
+            vals[~counted] = np.nan
         if col in extra and extra[col].window > 0:
             vals = trailing_mean(vals, round(extra[col].window * SAMPLE_RATE_HZ))
         if carry is None:

@@ -5,8 +5,9 @@ straight to ROS 2 MCAP with mcap's writer and rosbags' serialiser, each with a k
 fault, for the channel files (`aapd_tools.channels`) and the pose-only ingest:
 
 - `write_skid_steer`: N four-wheel skid-steer rovers, ``/<robot>/odom`` (Odometry,
-  10 Hz), ``/<robot>/joint_states`` (JointState, 4 wheels ``front_left``, ``rear_left``,
-  ``front_right``, ``rear_right``, velocity + effort, 10 Hz), ``/<robot>/battery_volts``
+  10 Hz), ``/<robot>/cmd_vel`` (Twist, 10 Hz), ``/<robot>/joint_states`` (JointState,
+  4 wheels ``front_left``, ``rear_left``, ``front_right``, ``rear_right``, velocity +
+  effort, 10 Hz), ``/<robot>/battery_volts``
   (std_msgs/Float32, 1 Hz), ``/<robot>/wheel_health`` (Float32 ground truth: 1 healthy,
   falling as the worn wheel's friction grows). From ``fault_s`` on, robot ``worn``'s
   ``wheel`` bearing wears: its effort rises for the same speed (friction × (1 + wear),
@@ -123,6 +124,7 @@ def write_skid_steer(
     step: bool = False,
     rate_hz: float = 10.0,
     effort_noise: float = 0.3,
+    parked: tuple[int, float, float] | None = None,
 ) -> Path:
     """A skid-steer swarm with one worn wheel bearing (module docstring).
 
@@ -140,6 +142,8 @@ def write_skid_steer(
         step: the wear jumps to ``wear_max`` at ``fault_s`` (default: grows linearly).
         rate_hz: Odometry and JointState rate (the Float32 topics at a tenth of it).
         effort_noise: the efforts' Gaussian noise (N·m).
+        parked: (rover index, from s, to s): that rover stands still meanwhile (a
+            charging stop; healthy).
     """
     rng = np.random.default_rng(seed)
     dt = 1.0 / rate_hz
@@ -153,6 +157,9 @@ def write_skid_steer(
         fric = 2.0 * rng.uniform(0.95, 1.05)  # N·m per wheel (Coulomb)
         visc = 0.8 * rng.uniform(0.95, 1.05)  # N·m per rad/s
         vc, wc = _commands(rng, n, dt, 1.0, 0.6)
+        if parked is not None and parked[0] == r:
+            still = (np.arange(n) * dt >= parked[1]) & (np.arange(n) * dt < parked[2])
+            vc[still], wc[still] = 0.0, 0.0
         v = _lag(vc, 0.25) + rng.normal(0.0, 0.01, n)
         w = _lag(wc, 0.25) + rng.normal(0.0, 0.01, n)
         acc = np.gradient(v, dt)
@@ -187,6 +194,8 @@ def write_skid_steer(
             effort = (f * np.tanh(speeds / 0.05) * moving + vs * speeds
                       + mass * acc[k] * radius / 4 + 3.0 * abs(w[k]) * np.sign(speeds)
                       + rng.normal(0.0, effort_noise, 4))  # fmt: skip
+            bag.add(f"/{name}/cmd_vel", "geometry_msgs/msg/Twist", tn,
+                    t["geometry_msgs/msg/Twist"](vec(vc[k], 0.0, 0.0), vec(0.0, 0.0, wc[k])))
             bag.add(f"/{name}/joint_states", "sensor_msgs/msg/JointState", tn,
                     t["sensor_msgs/msg/JointState"](_header(t, tn, ""), list(WHEELS),
                                                     np.cumsum(speeds) * 0.0, speeds, effort))

@@ -64,7 +64,7 @@ def test_bad_expression_is_one_line_naming_it(bad: str) -> None:
 def test_channel_file_keys(tmp_path: Path) -> None:
     (spec,) = load_channels(_file(tmp_path, MINIMAL))
     assert spec.columns[1] == "ch.wheel_effort.effort[1]"
-    assert spec.when == "always" and not spec.scale
+    assert spec.when == "moving" and not spec.scale
     with pytest.raises(ConfigError, match=r"channels\.x\.colour: unknown key"):
         channels_from_dict({"channels": {"x": {"topic": "/a", "fields": ["data"], "colour": 1}}})
     with pytest.raises(ConfigError, match=r"channels\.x: fields is missing"):
@@ -226,9 +226,9 @@ def test_truth_gives_metrics_and_options_act(skid: Path, tmp_path: Path) -> None
     # a loose tolerance: every paratope matches every window, the worn one is suppressed
     loose = (dataclasses.replace(specs[0], tolerance=40.0),)
     assert not _run(table, loose, ["wheel_effort"])["detected"].any()
-    # "moving": only moving samples count
-    moving = (dataclasses.replace(specs[0], when="moving"),)
-    tl_m = _run(table, moving, ["wheel_effort"])
+    # "always": every sample counts (the default, "moving", counts the moving ones)
+    always = (dataclasses.replace(specs[0], when="always"),)
+    tl_m = _run(table, always, ["wheel_effort"])
     assert tl_m.loc[tl_m["robot"] == "rover_3", "detected"].any()
 
 
