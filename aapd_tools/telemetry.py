@@ -36,6 +36,7 @@ __all__ = [
     "COLUMNS",
     "EVENT_COLUMNS",
     "EVENT_KINDS",
+    "EXTRA_NAMES",
     "EXTRA_PREFIXES",
     "META_KEYS",
     "SAMPLE_PERIOD_NS",
@@ -140,13 +141,22 @@ COLUMNS: tuple[Column, ...] = (
 EXTRA_PREFIXES = ("ch.", "gt.")
 
 
+#: Optional columns outside a channel file: ``z`` (m), the height of a robot whose pose
+#: is 3-D (a PoseStamped drone; present only when some robot has one).
+EXTRA_NAMES = ("z",)
+
+
 def is_extra(name: object) -> bool:
-    """Whether a column name is a channel file's column (`EXTRA_PREFIXES`)."""
+    """Whether a column name is an optional column (`EXTRA_PREFIXES`, `EXTRA_NAMES`)."""
+    if name in EXTRA_NAMES:
+        return True
     return isinstance(name, str) and name.startswith(EXTRA_PREFIXES) and len(name) > 3
 
 
 def extra_column(name: str) -> Column:
-    """The contract of one channel file column."""
+    """The contract of one optional column."""
+    if name == "z":
+        return Column("z", "float64", True, "m", "pose z (3-D pose sources only)")
     doc = "ground truth (health in [0, 1])" if name.startswith("gt.") else "channel field"
     return Column(name, "float64", True, "", doc)
 

@@ -164,6 +164,8 @@ class RobotBuilder:
         }
         if derived:
             z = pose.values.get("z")
+            if z is not None and pose_key == roles.get(POSE_AUTO):
+                cols["z"] = z[pi].astype(np.float64)  # the pose's height, held
             cols["v"], cols["omega"] = twist_from_pose(
                 pose.t_ns, pose.values["x"], pose.values["y"],
                 None if z is None or not np.isfinite(z).all() else z, pose.values["theta"], grid,

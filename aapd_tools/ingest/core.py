@@ -58,7 +58,7 @@ from aapd_tools.channels import ChannelSpec, table_columns
 from aapd_tools.errors import IngestError
 from aapd_tools.ingest.collect import ChannelData, Collector
 from aapd_tools.ingest.columns import RobotBuilder
-from aapd_tools.ingest.plan import AUTO_ROLES, Key, Plan, assign
+from aapd_tools.ingest.plan import AUTO_ROLES, POSE_AUTO, Key, Plan, assign
 from aapd_tools.ingest.topic_map import TopicMap
 from aapd_tools.rosio.read import open_input
 from aapd_tools.units import NS_PER_S, SAMPLE_RATE_HZ
@@ -501,6 +501,9 @@ class IngestRun:
                     f"{cd.channel.topic}: {cd.undecoded} messages not decoded ({cd.reasons[0]})"
                 )
         self._assignment = assign(data, plan, builder.warn)
+        if any(POSE_AUTO in roles and not {"odom", "pose"} & set(roles)
+               for roles in self._assignment.values()):  # a 3-D pose: z kept
+            self.extra = ("z", *self.extra)  # fmt: skip
         self.meta = meta or {"aapd.source": self.label}
 
     def frames(self) -> Iterator[pd.DataFrame]:

@@ -13,6 +13,7 @@ from aapd_tools.ingest import ingest
 from aapd_tools.ingest.derive import twist_from_pose
 from aapd_tools.model.detect import run_detection
 from aapd_tools.sim.foreign import write_drones
+from aapd_tools.telemetry import read_table, write_table
 
 
 def _pose(x: float, y: float, z: float, yaw: float) -> object:
@@ -48,6 +49,11 @@ def test_climbing_drone_has_3d_speed(tmp_path: Path) -> None:
     v2 = t.loc[t["robot"] == "d2", "v"].to_numpy()
     assert abs(np.median(v1) - 0.1) < 1e-6 and abs(np.median(v2) - 0.2) < 1e-6
     assert any("v and omega derived from the pose /d1/pose" in w for w in res.report.warnings)
+    z1 = t.loc[t["robot"] == "d1", "z"].to_numpy()
+    np.testing.assert_allclose(z1[:3], [1.0, 1.0 + 0.1 / 6, 1.0 + 0.2 / 6])  # z kept
+    out = tmp_path / "d.parquet"
+    write_table(t, out)
+    assert "z" in read_table(out)[0].columns
 
 
 def test_pose_only_swarm_slow_drone_found(tmp_path: Path) -> None:
@@ -74,6 +80,7 @@ def test_root_level_odometry_is_not_a_robot(tmp_path: Path, root: str) -> None:
         msgs.append((root, "nav_msgs/msg/Odometry", tn, o))
     res = ingest([write_mcap(tmp_path / "one.mcap", msgs)])
     assert set(res.telemetry["robot"].astype(str)) == {"elektron"}
+    assert "z" not in res.telemetry.columns  # Odometry robots: the paper's table
     assert any(w.startswith(f"{root}: a root-level") and "left out" in w
                for w in res.report.warnings)  # fmt: skip
     alone = [m for m in msgs if m[0] == root]
