@@ -79,7 +79,8 @@ def table2(data: ReportData) -> str:
     degrading robots), Ψ_F's over every row where it is defined."""
     params = {i.label: i.params for i in data.inputs}
     out = []
-    for ch in CHANNELS:
+    custom = sorted({str(g.channel) for g in data.groups} - set(CHANNELS))  # a channel file's
+    for ch in (*CHANNELS, *custom):
         cells = [g for g in data.groups if g.channel == ch]
         cells = [
             g
@@ -102,7 +103,8 @@ def table2(data: ReportData) -> str:
                 *(f"{g.summary['tp_onsets']} / {g.summary['fp_onsets']}" for g in cells),
             ],
         ]
-        out.append(f"**{CHANNEL_HEAD[ch]} ({ch})**\n\n" + md_table(header, rows))
+        head = f"{CHANNEL_HEAD[ch]} ({ch})" if ch in CHANNEL_HEAD else ch
+        out.append(f"**{head}**\n\n" + md_table(header, rows))
     return "\n\n".join(out) if out else "_No groups._"
 
 

@@ -266,3 +266,16 @@ def test_fit_builds_aapd_y_for_a_channel_file(skid: Path, tmp_path: Path) -> Non
         res = fit_files([skid], tmp_path / "m.model", detector="aapd", channels=chfile)
     assert "wheel_effort" in res.describe["repertoire"]["channels"]
     assert res.detector.config.channels[0].name == "wheel_effort"
+
+
+def test_report_has_a_channel_file_channel(skid: Path, tmp_path: Path) -> None:
+    from aapd_tools.report.build import write_report
+    from aapd_tools.workflows.detect import detect_files
+
+    chfile = _file(tmp_path, MINIMAL + 'truth = "data"\ntruth_topic = "/{robot}/wheel_health"\n')
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        detect_files([skid], tmp_path / "d.parquet", channels=chfile)
+        write_report([tmp_path / "d.parquet"], tmp_path / "rep", max_timelines=0)
+    text = (tmp_path / "rep" / "report.md").read_text(encoding="utf-8")
+    assert "**wheel_effort**" in text
