@@ -15,7 +15,7 @@ channels a robot nobody tuned for does not have, so they are the channel's defau
   about their median at each sample, its median over time, and an axis `SPREAD_K`
   spreads wide centred on the swarm. A robot a few spreads off the swarm on every field
   is then still matched by the others (the residual threshold s = 4 over l = 30 samples
-  is 0.13 of the axis per sample = 5.3 spreads); one whose field leaves the swarm by many
+  is 0.13 of the axis per sample = 6.7 spreads); one whose field leaves the swarm by many
   is not (docs/decisions.md, "Channel defaults from the swarm").
 """
 
@@ -40,7 +40,7 @@ __all__ = [
 ]
 
 #: The [0, 1] axis spans this many of the swarm's robust between-robot spreads.
-SPREAD_K = 40.0
+SPREAD_K = 50.0
 #: Robots present at a sample for it to count in the spread.
 MIN_ROBOTS = 2
 

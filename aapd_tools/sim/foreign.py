@@ -220,8 +220,14 @@ def write_drones(
     prefix: str = "drone",
     rate_hz: float = 20.0,
     noise_m: float = 0.005,
+    hot: int | None = None,
 ) -> Path:
-    """A pose-only quadrotor swarm, one drone slowed from ``fault_s`` (module docstring)."""
+    """A pose-only quadrotor swarm, one drone slowed from ``fault_s`` (module docstring).
+
+    ``hot``: also publish ``/<robot>/motor_temp`` (std_msgs/Float32, 2 Hz: 35 °C plus
+    10 °C per 0.2 m/s of speed, a per-drone offset and noise), drone ``hot``'s rising
+    by 8 °C from ``fault_s`` to the end.
+    """
     rng = np.random.default_rng(seed)
     dt = 1.0 / rate_hz
     n = int(duration_s / dt)
@@ -239,10 +245,17 @@ def write_drones(
         x = np.cumsum(v * np.cos(theta)) * dt + rng.normal(0.0, noise_m, n)
         y = np.cumsum(v * np.sin(theta)) * dt + rng.normal(0.0, noise_m, n)
         z = 2.0 + 0.3 * np.sin(time / 20.0 + r) + rng.normal(0.0, noise_m, n)
+        temp = 35.0 + 10.0 * v / 0.2 + rng.normal(0.0, 0.5) + rng.normal(0.0, 0.3, n)
+        if hot == r:
+            temp += 8.0 * np.clip((time - fault_s) / max(duration_s - fault_s, dt), 0.0, 1.0)
+        every = max(round(rate_hz / 2), 1)
         for k in range(n):
             tn = _EPOCH + round(time[k] * 1e9)
             q = _quat(t, theta[k])
             pose = t["geometry_msgs/msg/Pose"](t["geometry_msgs/msg/Point"](x[k], y[k], z[k]), q)
+            if hot is not None and k % every == 0:
+                bag.add(f"/{name}/motor_temp", "std_msgs/msg/Float32", tn,
+                        t["std_msgs/msg/Float32"](float(temp[k])))
             bag.add(f"/{name}/pose", "geometry_msgs/msg/PoseStamped", tn,
                     t["geometry_msgs/msg/PoseStamped"](_header(t, tn, "map"), pose))
     bag.close()
