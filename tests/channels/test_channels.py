@@ -279,3 +279,18 @@ def test_report_has_a_channel_file_channel(skid: Path, tmp_path: Path) -> None:
         write_report([tmp_path / "d.parquet"], tmp_path / "rep", max_timelines=0)
     text = (tmp_path / "rep" / "report.md").read_text(encoding="utf-8")
     assert "**wheel_effort**" in text
+
+
+def test_minimal_file_on_drones_motor_temperature(tmp_path: Path) -> None:
+    from aapd_tools.sim.foreign import write_drones
+
+    bag = write_drones(tmp_path / "drones.mcap", n_robots=6, slow=None, hot=2, seed=11)
+    specs = channels_from_dict({"channels": {"temp": {"topic": "/{robot}/motor_temp",
+                                                      "fields": ["data"]}}})  # fmt: skip
+    table = ingest([bag], channels=specs).telemetry
+    ch = _run(table, specs, ["temp"])
+    hot = ch[ch["robot"] == "drone_3"]
+    assert hot.loc[hot["t_ns"] > 240e9, "detected"].any()
+    assert not hot.loc[hot["t_ns"] < 240e9, "detected"].any()
+    healthy = ch[ch["robot"] != "drone_3"].groupby("robot", observed=True)["detected"].mean()
+    assert (healthy <= 0.02).all(), healthy.to_dict()
