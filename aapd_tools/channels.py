@@ -249,9 +249,13 @@ def column_channel(column: str) -> tuple[str, str] | None:
 
 def topic_robot(pattern: str, topic: str) -> str | None:
     """The robot id a topic gives for a channel's ``{robot}`` pattern (None: no match;
-    "" for a pattern without ``{robot}`` that is the topic itself)."""
+    "" for a pattern without ``{robot}`` that is the topic itself, or for the topic the
+    pattern names without its ``/{robot}`` part: ``/joint_states`` of a one-robot bag
+    for ``/{robot}/joint_states``; the caller names the robot by the namespace rule)."""
     if "{robot}" not in pattern:
         return "" if topic == pattern else None
+    if topic == pattern.replace("/{robot}", "", 1):  # a one-robot bag's bare topic
+        return ""
     head, _, tail = pattern.partition("{robot}")
     if not (topic.startswith(head) and topic.endswith(tail)) or len(topic) <= len(head) + len(tail):
         return None

@@ -294,3 +294,14 @@ def test_minimal_file_on_drones_motor_temperature(tmp_path: Path) -> None:
     assert not hot.loc[hot["t_ns"] < 240e9, "detected"].any()
     healthy = ch[ch["robot"] != "drone_3"].groupby("robot", observed=True)["detected"].mean()
     assert (healthy <= 0.02).all(), healthy.to_dict()
+
+
+def test_topic_patterns() -> None:
+    from aapd_tools.channels import topic_robot
+
+    assert topic_robot("/{robot}/joint_states", "/r2/joint_states") == "r2"
+    assert topic_robot("/robots/{robot}/joints", "/robots/a_1/joints") == "a_1"
+    assert topic_robot("/{robot}/joint_states", "/joint_states") == ""  # one-robot bag
+    assert topic_robot("/{robot}/joint_states", "/a/b/joint_states") is None
+    assert topic_robot("/{robot}/joint_states", "/r2/other") is None
+    assert topic_robot("/wheels", "/wheels") == "" and topic_robot("/wheels", "/x") is None
