@@ -11,7 +11,6 @@ from aapd_tools.cli import options as opt
 from aapd_tools.cli.common import fail, handle_errors
 from aapd_tools.cli.manpage import AapdCommand
 from aapd_tools.cli.options import (
-    Channels,
     Config,
     Force,
     Json,
@@ -19,7 +18,7 @@ from aapd_tools.cli.options import (
     Recordings,
     TopicMapOption,
 )
-from aapd_tools.vocab import ChannelSelection, DetectorName, Profile
+from aapd_tools.vocab import DetectorName, Profile, channel_choice
 
 __all__ = ["detect", "register"]
 
@@ -47,21 +46,15 @@ def detect(
             help="Learned repertoire Y_n (from train-repertoire); the model runs at order n.",
         ),
     ] = None,
-    channel: Channels = ChannelSelection.both,
+    channel: opt.NamedChannels = "both",
+    channels: opt.ChannelFile = None,
     config: Config = None,
     profile: opt.ProfileOpt = Profile.paper,
     topic_map: TopicMapOption = None,
     force: Force = False,
     json_out: Json = False,
-    annotate: Annotated[
-        Path | None,
-        typer.Option(
-            "--annotate",
-            metavar="OUT.mcap",
-            help="Also write an MCAP for Foxglove: the input's messages plus a "
-            "/<robot>/aapd/detection topic per robot (one input only).",
-        ),
-    ] = None,
+    annotate: opt.AnnotateOut = None,
+    as_swarm: opt.AsSwarm = False,
     workers: opt.Workers = None,
     executor: opt.ExecutorOpt = None,
     scheduler: opt.Scheduler = None,
@@ -93,12 +86,15 @@ def detect(
     config = batch.profile_config_path(config, profile)
     par = batch.Parallel(workers, executor, scheduler)
     gold = batch.GoldenOptions(golden, write_golden, golden_tolerance)
-    opts = {"repertoire": repertoire, "order": order, "channel": channel, "config": config,
+    opts = {"repertoire": repertoire, "order": order, "channel": channel_choice(channel),
+            "config": config,
             "topic_map": topic_map, "detector": detector.value, "train": tuple(train or ()),
             "model": model_file, "params": parse_settings(settings or ())}  # fmt: skip
+    if channels is not None or as_swarm:  # the inputs run here, read whole
+        opts |= {"channels": channels, "as_swarm": as_swarm}
     if batch.wants_dataset(out):
-        if annotate is not None:
-            raise fail("--annotate needs --out FILE.parquet (one input)")
+        if annotate is not None or channels is not None or as_swarm:
+            raise fail("--annotate, --channels and --as-swarm need --out FILE.parquet")
         batch.detect_many_command(inputs, out, par, gold, json_out=json_out, force=force, **opts)
         return
     par.refuse("--out DIR (many runs); --out FILE.parquet runs its inputs here, in turn")

@@ -99,6 +99,49 @@ Channels = Annotated[
     ),
 ]
 
+#: ``--channel`` where a channel file's channels can be chosen by name.
+NamedChannels = Annotated[
+    str,
+    typer.Option(
+        "--channel",
+        metavar="motor|sensor|both|NAME[,NAME...]",
+        help="Channels to run: the motors (X_M), the sensor (X_S), both (with --channels: "
+        "every channel of the file too), or channels by name.",
+    ),
+]
+
+#: ``detect --annotate``: an MCAP copy of the input with the detections.
+AnnotateOut = Annotated[
+    Path | None,
+    typer.Option(
+        "--annotate",
+        metavar="OUT.mcap",
+        help="Also write an MCAP for Foxglove: the input's messages plus a "
+        "/<robot>/aapd/detection topic per robot (one input only).",
+    ),
+]
+
+#: ``detect --as-swarm``: single-robot runs judged as one swarm.
+AsSwarm = Annotated[
+    bool,
+    typer.Option(
+        "--as-swarm",
+        help="The recordings are runs of one robot: judge them as one swarm, aligned by "
+        "time since each start, each member named after its file stem.",
+    ),
+]
+
+#: ``--channels``: a channel file (AAPD channels from any topic and field).
+ChannelFile = Annotated[
+    Path | None,
+    typer.Option(
+        "--channels",
+        metavar="FILE.toml",
+        help="Channel file: channels from any topic and field, beside motor and sensor "
+        "(README: Your own robot).",
+    ),
+]
+
 #: ``--topic-map``: how a bag's topics and fields map to the telemetry columns.
 TopicMapOption = Annotated[
     Path | None,

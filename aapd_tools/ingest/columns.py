@@ -8,14 +8,16 @@ reported as warnings.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
+from aapd_tools.channels import ChannelSpec
 from aapd_tools.ingest.collect import ChannelData
-from aapd_tools.ingest.plan import Key
+from aapd_tools.ingest.derive import twist_from_pose
+from aapd_tools.ingest.plan import CH_ROLE, GT_ROLE, POSE_AUTO, Key
 from aapd_tools.ingest.resample import (
     Series,
     absent_runs,
@@ -30,7 +32,7 @@ from aapd_tools.rosio.well_known import (
     BATTERY_VOLTAGE_V,
     SECONDS_PER_HOUR,
 )
-from aapd_tools.telemetry import grid_index, grid_ns
+from aapd_tools.telemetry import grid_index, grid_ns, is_extra
 from aapd_tools.units import NS_PER_S, SAMPLE_RATE_HZ
 
 __all__ = [
@@ -55,6 +57,12 @@ MOVING_EPS = 1e-3  # m/s and rad/s: "moving" from odometry when no command is re
 _COLUMN_WORDS = {"gamma": "the handshake distance γ", "battery": "the battery percentage"}
 
 
+def _resolved(cd: ChannelData, name: str) -> str | None:
+    """The field(s) a quantity's expression resolved to, in words (None: never)."""
+    seen = cd.resolved.get(name)
+    return " | ".join(sorted(seen)) if seen else None
+
+
 def _series(cd: ChannelData, names: tuple[str, ...], start: int) -> Series:
     t = cd.log_time - start
     return order_samples(t, {n: cd.values[n] for n in names if n in cd.values})
@@ -63,8 +71,12 @@ def _series(cd: ChannelData, names: tuple[str, ...], start: int) -> Series:
 class RobotBuilder:
     """Build robots' rows from decoded channels; collects warnings in ``warnings``."""
 
-    def __init__(self, data: Mapping[Key, ChannelData], start: int, tmap: TopicMap) -> None:
+    def __init__(
+        self, data: Mapping[Key, ChannelData], start: int, tmap: TopicMap,
+        channels: Sequence[ChannelSpec] = (),
+    ) -> None:  # fmt: skip
         self.data = data
+        self.channels = tuple(channels)
         self.start = start
         self.tmap = tmap
         self.warnings: list[str] = []
@@ -93,23 +105,30 @@ class RobotBuilder:
 
     def robot(self, robot: str, roles: dict[str, Key]) -> tuple[pd.DataFrame | None, dict]:
         info: dict[str, Any] = {"sources": {}, "rows": 0}
-        pose_key = roles.get("pose") or roles.get("odom")
+        pose_key = roles.get("pose") or roles.get("odom") or roles.get(POSE_AUTO)
         twist_key = roles.get("twist") or roles.get("odom")
         if pose_key is None:
             self.warn(f"robot {robot}: no odometry or pose topic, its topics are ignored")
             return None, info
+        derived = twist_key is None  # a pose-only robot: v, ω by differencing
         if twist_key is None:
-            self.warn(f"robot {robot}: no twist (v, omega) source, robot left out")
-            return None, info
+            twist_key = pose_key
+            info["twist"] = f"derived from {pose_key[0]} (centred difference over 1 s)"
+            self.warn(f"robot {robot}: no twist topic, v and omega derived from the pose "
+                      f"{pose_key[0]} (3-D speed)")  # fmt: skip
         pose = self._finite(
             pose_key,
-            _series(self.data[pose_key], ("x", "y", "theta"), self.start),
+            _series(self.data[pose_key], ("x", "y", "z", "theta"), self.start),
             ("x", "y", "theta"),
         )
         self._stamps(pose_key, _series(self.data[pose_key], (), self.start))
-        twist = self._finite(
-            twist_key, _series(self.data[twist_key], ("v", "omega"), self.start), ("v", "omega")
-        )
+        if derived:
+            twist = pose
+        else:
+            twist = self._finite(
+                twist_key, _series(self.data[twist_key], ("v", "omega"), self.start),
+                ("v", "omega"),
+            )  # fmt: skip
         if twist_key != pose_key:
             self._stamps(twist_key, _series(self.data[twist_key], (), self.start))
         if pose.t_ns.size == 0 or twist.t_ns.size == 0:
@@ -142,9 +161,18 @@ class RobotBuilder:
             "x": pose.values["x"][pi].astype(np.float64),
             "y": pose.values["y"][pi].astype(np.float64),
             "theta": pose.values["theta"][pi].astype(np.float64),
-            "v": twist.values["v"][ti].astype(np.float64),
-            "omega": twist.values["omega"][ti].astype(np.float64),
         }
+        if derived:
+            z = pose.values.get("z")
+            if z is not None and pose_key == roles.get(POSE_AUTO):
+                cols["z"] = z[pi].astype(np.float64)  # the pose's height, held
+            cols["v"], cols["omega"] = twist_from_pose(
+                pose.t_ns, pose.values["x"], pose.values["y"],
+                None if z is None or not np.isfinite(z).all() else z, pose.values["theta"], grid,
+            )  # fmt: skip
+        else:
+            cols["v"] = twist.values["v"][ti].astype(np.float64)
+            cols["omega"] = twist.values["omega"][ti].astype(np.float64)
         src = info["sources"]
         for c in ("x", "y", "theta"):
             src[c] = pose_key[0]
@@ -161,12 +189,40 @@ class RobotBuilder:
                 vals[bad] = np.nan
             cols[d] = vals
         cols["state"] = self._state(roles.get("controller_state"), grid, info)
+        cols.update(self._channels(robot, roles, grid, info))
         first, last = grid[0] / NS_PER_S, grid[-1] / NS_PER_S
         info.update(rows=m, first_s=float(first), last_s=float(last))
         if first > LATE_S:
             self.warn(f"robot {robot}: joins late, first sample at t = {first:.2f} s")
         cols["robot"] = robot
         return pd.DataFrame(cols), info
+
+    def _channels(self, robot: str, roles: dict[str, Key], grid, info) -> dict[str, np.ndarray]:
+        """A channel file's columns (`aapd_tools.channels`): each field held up to the slow
+        gap limit, the ground truth until the next message; ``info["channels"]`` says
+        which topic and field each resolved to (``aapd ingest --explain``)."""
+        out: dict[str, np.ndarray] = {}
+        explain = info.setdefault("channels", {})
+        for spec in self.channels:
+            key = roles.get(CH_ROLE + spec.name)
+            got: dict[str, str | None] = {}
+            for col, fld in zip(spec.columns, spec.fields, strict=True):
+                out[col] = self._held(key, col, grid, self.gap["slow"], info)
+                got[fld] = _resolved(self.data[key], col) if key is not None else None
+                if key is not None and got[fld] is None:
+                    self.warn(f"robot {robot}: channel {spec.name}: {fld} is not a field of "
+                              f"{key[0]} ({key[1]}), that dimension is null")  # fmt: skip
+            if key is None:
+                self.warn(f"robot {robot}: channel {spec.name}: no topic {spec.topic} for it")
+            doc: dict[str, object] = {"topic": key[0] if key else None,
+                                      "type": key[1] if key else None, "fields": got}
+            if spec.truth is not None:
+                gkey = roles.get(GT_ROLE + spec.name)
+                out[spec.truth_column] = self._held(gkey, spec.truth_column, grid, None, info)
+                doc["truth"] = None if gkey is None else (
+                    f"{gkey[0]}: {_resolved(self.data[gkey], spec.truth_column)}")
+            explain[spec.name] = doc
+        return out
 
     def _sampled(self, key: Key, names: tuple[str, ...], grid: np.ndarray, gap: int | None):
         s = _series(self.data[key], names, self.start)
@@ -187,6 +243,8 @@ class RobotBuilder:
         out[valid] = vals[idx[valid]]
         info["sources"][name] = key[0]
         nonfinite = int(np.count_nonzero(~np.isfinite(vals)))
+        if nonfinite == vals.size and is_extra(name):
+            return out  # a channel file's field not in the message (worded by the caller)
         if nonfinite and name != "battery":
             what = _COLUMN_WORDS.get(name, name)
             self.warn(f"{key[0]}: {nonfinite} NaN/inf values of {what} (null where held)")
@@ -229,8 +287,11 @@ class RobotBuilder:
             info["power"] = "unavailable: no BatteryState message"
             return nan, nan.copy()
         info["sources"]["battery"] = key[0]
+        kind = key[1].rsplit("/", 1)[-1] or "battery topic"  # its own type, in words
         pct = s.values["battery"].astype(np.float64)
         finite = pct[np.isfinite(pct)]
+        if not np.isfinite(pct).any() and not np.isinf(pct).any():
+            self.warn(f"robot {robot}: {key[0]} ({key[1]}) has no percentage, battery is null")
         if finite.size and finite.max() > 1.0:
             self.warn(f"{key[0]}: percentage read as 0..100 (max {finite.max():g}), divided by 100")
             pct = pct / 100.0
@@ -241,8 +302,12 @@ class RobotBuilder:
         volt = np.where(volt > 0, volt, np.nan)
         real = np.isfinite(cur) & (cur != 0)
         if not real.any() or not np.isfinite(volt).any():
-            why = "current is 0/NaN" if not real.any() else "no positive voltage"
-            info["power"] = f"unavailable: BatteryState {why}"
+            has_cur = np.isfinite(cur).any()
+            why = (
+                ("current is 0/NaN" if has_cur else "no current")
+                if not real.any() else "no positive voltage"
+            )
+            info["power"] = f"unavailable: {kind} {why}"
             self.warn(f"robot {robot}: power unavailable ({key[0]}: {why}), power is null")
             return battery, nan.copy()
         v_nom = float(np.median(volt[np.isfinite(volt)]))

@@ -11,8 +11,10 @@ with the well-known suffix (``/<robot>/odom``...), else the one with more messag
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
+from aapd_tools.channels import ChannelSpec, topic_robot
+from aapd_tools.fieldexpr import parse, plain_path
 from aapd_tools.ingest.collect import ChannelData, Quantity
 from aapd_tools.ingest.topic_map import TopicMap, robot_of
 from aapd_tools.rosio.read import Channel
@@ -28,7 +30,24 @@ from aapd_tools.rosio.well_known import (
     TYPE_TWIST_STAMPED,
 )
 
-__all__ = ["AUTO_ROLES", "DEFAULT_QUANTITIES", "ROLE_QUANTITIES", "Key", "Plan", "assign"]
+#: The role of a pose topic found by type (a PoseStamped robot without odometry: its
+#: v and ω are derived from the pose, `aapd_tools.ingest.derive`).
+POSE_AUTO = "pose_auto"
+TYPE_POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
+TYPE_POSE_COV_STAMPED = "geometry_msgs/msg/PoseWithCovarianceStamped"
+TYPE_TRANSFORM_STAMPED = "geometry_msgs/msg/TransformStamped"
+
+__all__ = [
+    "AUTO_ROLES",
+    "CH_ROLE",
+    "DEFAULT_QUANTITIES",
+    "GT_ROLE",
+    "POSE_AUTO",
+    "ROLE_QUANTITIES",
+    "Key",
+    "Plan",
+    "assign",
+]
 
 Key = tuple[str, str]  # (topic, type)
 
@@ -42,6 +61,9 @@ AUTO_ROLES: dict[str, str] = {
     TYPE_DEGRADATION: "ground_truth",
     TYPE_CONTROLLER_STATE: "controller_state",
     TYPE_SWARM_EVENT: "events",
+    TYPE_POSE_STAMPED: POSE_AUTO,
+    TYPE_POSE_COV_STAMPED: POSE_AUTO,
+    TYPE_TRANSFORM_STAMPED: POSE_AUTO,
 }
 
 #: Well-known topic suffix of each role (preferred when a robot has two candidates).
@@ -54,8 +76,8 @@ _SUFFIX = {
     "controller_state": "controller_state",
 }
 
-_POS = ("pose.pose.position", "pose.position", "position")
-_ORI = ("pose.pose.orientation", "pose.orientation", "orientation")
+_POS = ("pose.pose.position", "pose.position", "position", "transform.translation")
+_ORI = ("pose.pose.orientation", "pose.orientation", "orientation", "transform.rotation")
 _TW = ("twist.twist", "twist", "")
 
 
@@ -67,6 +89,7 @@ def _p(prefixes: tuple[str, ...], leaf: str) -> tuple[str, ...]:
 DEFAULT_QUANTITIES: dict[str, Quantity] = {
     "x": Quantity("x", _p(_POS, "x")),
     "y": Quantity("y", _p(_POS, "y")),
+    "z": Quantity("z", _p(_POS, "z")),
     "theta": Quantity("theta", _ORI, "quat"),
     "v": Quantity("v", _p(_TW, "linear.x")),
     "omega": Quantity("omega", _p(_TW, "angular.z")),
@@ -95,6 +118,7 @@ DEFAULT_QUANTITIES: dict[str, Quantity] = {
 ROLE_QUANTITIES: dict[str, tuple[str, ...]] = {
     "odom": ("x", "y", "theta", "v", "omega"),
     "pose": ("x", "y", "theta"),
+    POSE_AUTO: ("x", "y", "z", "theta"),
     "twist": ("v", "omega"),
     "cmd_vel": ("cmd",),
     "battery": ("battery", "voltage", "current", "design_capacity", "capacity"),
@@ -106,12 +130,19 @@ ROLE_QUANTITIES: dict[str, tuple[str, ...]] = {
 }
 
 
-class Plan:
-    """Which channels are wanted and for which roles (from the map and by type)."""
+#: Role prefixes of a channel file's topics: its fields (``ch:<name>``) and its ground
+#: truth (``gt:<name>``).
+CH_ROLE, GT_ROLE = "ch:", "gt:"
 
-    def __init__(self, tmap: TopicMap, bare: str) -> None:
+
+class Plan:
+    """Which channels are wanted and for which roles (from the map, by type, and the
+    channel file's topics: `aapd_tools.channels`)."""
+
+    def __init__(self, tmap: TopicMap, bare: str, channels: Sequence[ChannelSpec] = ()) -> None:
         self.tmap = tmap
         self.bare = bare
+        self.channels = tuple(channels)
         self.claimed = tmap.claimed()
         self.mapped_roles: dict[str, set[str]] = {}
         for roles in tmap.robots.values():
@@ -135,20 +166,49 @@ class Plan:
         auto = self.auto_role(channel)
         if auto:
             roles.add(auto)
+        roles.update(role for role, _rid in self.channel_roles(channel.topic))
         return roles
+
+    def channel_roles(self, topic: str) -> list[tuple[str, str]]:
+        """(role, robot id) of every channel-file field set / truth this topic carries."""
+        out = []
+        for spec in self.channels:
+            for role, pattern in ((CH_ROLE, spec.topic), (GT_ROLE, spec.truth_topic or spec.topic)):
+                if role == GT_ROLE and spec.truth is None:
+                    continue
+                rid = topic_robot(pattern, topic)
+                if rid is not None:
+                    name = rid or robot_of(topic, self.bare)
+                    out.append((role + spec.name, self.tmap.robot_ids.get(name, name)))
+        return out
+
+    def _channel_quantities(self, role: str) -> list[Quantity]:
+        spec = next(s for s in self.channels if s.name == role[len(CH_ROLE) :])
+        if role.startswith(GT_ROLE):
+            return [Quantity(spec.truth_column, (), "float", parse(spec.truth))]
+        return [Quantity(c, (), "float", parse(f)) for c, f in zip(spec.columns, spec.fields,
+                                                                   strict=True)]  # fmt: skip
 
     def quantities(self, channel: Channel) -> tuple[Quantity, ...]:
         names: list[str] = []
+        extra: list[Quantity] = []
         for role in sorted(self.roles(channel)):
+            if role.startswith((CH_ROLE, GT_ROLE)):
+                extra.extend(q for q in self._channel_quantities(role) if q not in extra)
+                continue
             names.extend(n for n in ROLE_QUANTITIES[role] if n not in names)
         out = []
         for n in names:
             q = DEFAULT_QUANTITIES[n]
             override = self.tmap.fields.get(n)
             if override:
-                q = Quantity(q.name, (override, *q.paths), q.kind)
+                expr = parse(override, f"topic map: fields.{n}")
+                if plain_path(expr) is not None:  # a dotted path: first candidate
+                    q = Quantity(q.name, (override, *q.paths), q.kind)
+                else:  # an expression, tried before the type's own fields
+                    q = Quantity(q.name, q.paths, q.kind, expr)
             out.append(q)
-        return tuple(out)
+        return (*out, *extra)
 
 
 def _choose(
@@ -168,6 +228,20 @@ def _choose(
     return pick
 
 
+def _root_poses(data: dict[Key, ChannelData], plan: Plan, warn: Callable[[str], None]) -> set[Key]:
+    """Root-level odometry/pose topics (``/gazebo_odom``) in a recording whose other
+    odometry/pose topics have a namespace: never a robot of their own (a simulator's
+    or a second source of the robot), named in a warning and left out."""
+    poses = [k for k, cd in data.items() if plan.auto_role(cd.channel) in ("odom", POSE_AUTO)]
+    root = [k for k in poses if len([p for p in k[0].split("/") if p]) <= 1]
+    if len(root) == len(poses):
+        return set()
+    for k in root:
+        warn(f"{k[0]}: a root-level {k[1]} topic beside namespaced robots is not a robot "
+             "of its own (a simulator's or a second odometry source); left out")  # fmt: skip
+    return set(root)
+
+
 def assign(
     data: dict[Key, ChannelData], plan: Plan, warn: Callable[[str], None]
 ) -> dict[str, dict[str, Key]]:
@@ -182,13 +256,17 @@ def assign(
                 warn(f"topic map: robots.{robot}.{role}: topic {topic} is not in the input")
                 continue
             cands.setdefault(robot, {}).setdefault(role, []).extend(keys)
+    roots = _root_poses(data, plan, warn)
     for key, cd in data.items():
         auto = plan.auto_role(cd.channel)
-        if auto is None or auto == "events":
+        if auto is None or auto == "events" or key in roots:
             continue
         name = robot_of(key[0], plan.bare)
         rid = plan.tmap.robot_ids.get(name, name)
         cands.setdefault(rid, {}).setdefault(auto, []).append(key)
+    for key in data:
+        for role, rid in plan.channel_roles(key[0]):
+            cands.setdefault(rid, {}).setdefault(role, []).append(key)
     out: dict[str, dict[str, Key]] = {}
     for rid, found in cands.items():
         out[rid] = {r: _choose(rid, r, keys, data, warn) for r, keys in found.items()}

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import json
 import warnings
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NamedTuple
 
@@ -34,6 +34,7 @@ import pandas as pd
 
 from aapd_tools import __version__
 from aapd_tools.atomic import check_outputs
+from aapd_tools.channels import load_channels
 from aapd_tools.errors import ModelError, OutputError
 from aapd_tools.ingest import load_topic_map
 from aapd_tools.model.config import ModelConfig, ModelWarning
@@ -51,12 +52,13 @@ from aapd_tools.model.severity import spearman_at_onsets
 from aapd_tools.model.timeline import write_timeline
 from aapd_tools.provenance import command
 from aapd_tools.units import NS_PER_S, SAMPLE_PERIOD_S, samples_to_s
-from aapd_tools.vocab import ChannelSelection, DetectorName
+from aapd_tools.vocab import ChannelChoice, ChannelSelection, DetectorName
 from aapd_tools.warnlog import LEGACY_KEYS, META_KEY, WarningLog
 from aapd_tools.workflows.detectors import detector_meta, resolve_detector
 from aapd_tools.workflows.inputs import InputRun, Progress, iter_runs
 from aapd_tools.workflows.recordings import split_folders
 from aapd_tools.workflows.stream_detect import Hooks, stream_files
+from aapd_tools.workflows.swarm import check_swarm_inputs, join_runs
 
 if TYPE_CHECKING:
     from aapd_tools.annotate import AnnotateResult
@@ -131,9 +133,15 @@ def open_repertoire(path: Path | None, order: int | None) -> tuple[Repertoire | 
     return rep, want
 
 
-def _channels(rep: Repertoire | None, selection: ChannelSelection) -> tuple[str, ...]:
-    """The selected channels the repertoire can serve (a warning names those it cannot)."""
-    channels = tuple(c.value for c in selection.channels)
+def _channels(
+    rep: Repertoire | None, selection: ChannelChoice, extra: Sequence[str] = ()
+) -> tuple[str, ...]:
+    """The selected channels the repertoire can serve (a warning names those it cannot);
+    ``extra``: a channel file's channels, run beside motor and sensor when no name is
+    chosen (``--channel both``, the default)."""
+    channels = tuple(str(c) for c in selection.channels)
+    if selection is ChannelSelection.both:
+        channels = tuple(dict.fromkeys([*channels, *extra]))
     if rep is None:
         return channels
     chans = tuple(c for c in channels if c in rep.channels)
@@ -160,7 +168,7 @@ def _channels(rep: Repertoire | None, selection: ChannelSelection) -> tuple[str,
 
 
 def detect_input(
-    item: InputRun, rep: Repertoire | None, channel: ChannelSelection, log: WarningLog, *,
+    item: InputRun, rep: Repertoire | None, channel: ChannelChoice, log: WarningLog, *,
     prefix: str = "", detector: Any = None,
 ) -> pd.DataFrame:  # fmt: skip
     """One input through the model (or ``detector``, `pick_detector`'s): its detections
@@ -173,7 +181,7 @@ def detect_input(
     """
     log.extend(item.warnings, prefix=prefix)
     with log.capture(prefix=prefix):
-        chans = _channels(rep, channel)
+        chans = _channels(rep, channel, [c.name for c in item.config.channels])
         try:
             if detector is None:
                 tl = run_detection(item.table, item.config, rep, chans, item.run,
@@ -236,9 +244,10 @@ def detect_files(
     *,
     repertoire: Path | None = None,
     order: int | None = None,
-    channel: ChannelSelection = ChannelSelection.both,
+    channel: ChannelChoice = ChannelSelection.both,
     config: Path | None = None,
     topic_map: Path | None = None,
+    channels: Path | None = None,
     annotate: Path | None = None,
     force: bool = False,
     log: WarningLog | None = None,
@@ -248,6 +257,7 @@ def detect_files(
     model: Path | None = None,
     params: dict[str, Any] | None = None,
     stream: bool = True,
+    as_swarm: bool = False,
 ) -> DetectResult:
     """Run the model over recordings and write the detections timeline (module docstring).
 
@@ -259,6 +269,8 @@ def detect_files(
         channel: which channels to run.
         config: model parameters (TOML).
         topic_map: the topic map (TOML) for bags with other topic names.
+        channels: a channel file (`aapd_tools.channels`): its channels run beside (or
+            instead of) motor and sensor; the inputs are then read whole (not streamed).
         annotate: also write this MCAP (the input's messages plus detection topics).
         force: replace existing outputs.
         log: collects every warning (reading, model, judgement, annotate); a new one
@@ -270,18 +282,24 @@ def detect_files(
         params: the detector's parameters (``--set``; not with ``model``).
         stream: stream the inputs through the paper's model (module docstring; False:
             read each whole; the same file either way).
+        as_swarm: the inputs are runs of one robot, judged as one swarm aligned by time
+            since each start (`aapd_tools.workflows.swarm`).
 
     Raises:
         AapdError: an output is refused, an input, the repertoire or the detector
             options cannot be used.
     """
-    given = [*inputs, repertoire, config, topic_map, model, *train]
+    given = [*inputs, repertoire, config, topic_map, channels, model, *train]
     check_outputs({"--out": out, "--annotate": annotate}, inputs=given, force=force)
     inputs = split_folders(inputs)  # a folder of separate recordings: one run each
     if annotate is not None and len(inputs) != 1:
         msg = f"--annotate takes exactly one input recording, got {len(inputs)}"
         raise OutputError(msg)
     tmap = load_topic_map(topic_map) if topic_map is not None else None
+    specs = load_channels(channels) if channels is not None else ()
+    if as_swarm:
+        check_swarm_inputs(inputs)
+    stream = stream and not specs and not as_swarm
     rep, want = open_repertoire(repertoire, order if model is None and not train else None)
     log = log if log is not None else WarningLog()
     det, rep, want = pick_detector(detector, train=train, model=model, rep=rep, want=want,
@@ -305,8 +323,12 @@ def detect_files(
     configs: list[ModelConfig] = []
     metas: list[dict[str, str]] = []
     spans: dict[str, float] = {}
-    many = len(inputs) > 1
-    for item in iter_runs(inputs, config, topic_map=tmap, progress=progress):
+    runs: Iterable[InputRun] = iter_runs(inputs, config, topic_map=tmap, progress=progress,
+                                         channels=specs)  # fmt: skip
+    if as_swarm:
+        runs = [join_runs(list(runs))]
+    many = len(inputs) > 1 and not as_swarm
+    for item in runs:
         pre = item.run if many else ""
         timelines.append(detect_input(item, rep, channel, log, prefix=pre, detector=det))
         configs.append(item.config)
