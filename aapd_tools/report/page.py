@@ -262,8 +262,13 @@ def _rows(data: ReportData, series: dict[str, dict[str, Any]]) -> list[dict[str,
         })  # fmt: skip
     files = {i.name: k for k, i in enumerate(data.inputs)}
     out.sort(key=lambda r: (files.get(r["file"], 0), natural_key(r["run"]),
-                            natural_key(r["robot"]), CHANNELS.index(r["channel"])))  # fmt: skip
+                            natural_key(r["robot"]), _channel_order(r["channel"])))  # fmt: skip
     return out
+
+
+def _channel_order(ch: str) -> tuple[int, str]:
+    """Motor, sensor, then a channel file's channels by name."""
+    return (CHANNELS.index(ch), "") if ch in CHANNELS else (len(CHANNELS), ch)
 
 
 def _frontier(data: ReportData) -> list[dict[str, Any]]:
