@@ -18,8 +18,8 @@ import typer
 from aapd_tools.cli import options as opt
 from aapd_tools.cli.common import handle_errors, new_log, print_json, print_warning
 from aapd_tools.cli.manpage import AapdCommand
-from aapd_tools.cli.options import Channels, Config, Force, Json, TopicMapOption
-from aapd_tools.vocab import ChannelSelection, DetectorName, Profile
+from aapd_tools.cli.options import Config, Force, Json, TopicMapOption
+from aapd_tools.vocab import DetectorName, Profile, channel_choice
 from aapd_tools.workflows.watch_hooks import EXEC_TIMEOUT_S
 
 __all__ = ["register", "watch"]
@@ -40,7 +40,8 @@ def watch(
                      help="Model order (as aapd detect).")] = None,
     repertoire: Annotated[Path | None, typer.Option("--repertoire", metavar="Y.parquet",
                           help="Learned repertoire Y_n (as aapd detect).")] = None,
-    channel: Channels = ChannelSelection.both,
+    channel: opt.NamedChannels = "both",
+    channels: opt.ChannelFile = None,
     config: Config = None,
     profile: opt.ProfileOpt = Profile.paper,
     topic_map: TopicMapOption = None,
@@ -86,14 +87,14 @@ def watch(
     def on_status(text: str) -> None:
         if sys.stderr.isatty():
             sys.stderr.write(f"\r{text}\x1b[K")
-            sys.stderr.flush()
 
     previous = signal.signal(signal.SIGINT, lambda *_: stop.set())
     try:
         res = watch_recording(recording, out, idle_s=idle, on_event=on_event,
                               on_status=on_status, stop=stop, log=log, force=force,
                               detector=detector.value, repertoire=repertoire, order=order,
-                              channel=channel, config=config, topic_map=topic_map)  # fmt: skip
+                              channel=channel_choice(channel), config=config,
+                              topic_map=topic_map, channels=channels)  # fmt: skip
     finally:
         signal.signal(signal.SIGINT, previous)
         runner.close()
@@ -109,11 +110,9 @@ def watch(
                     "warnings": log.lines})  # fmt: skip
         return
     print_detect(res.result, written=out is not None)
-    sys.stdout.write(f"watch ended: {res.ended} ({res.passes} passes, {len(res.events)} "
-                     "events)\n")  # fmt: skip
+    sys.stdout.write(f"watch ended: {res.ended} ({res.passes} passes, {len(res.events)} events)\n")
 
 
 def register(app: typer.Typer) -> None:
     """Add ``watch`` to the application."""
-    app.command("watch", cls=AapdCommand,
-                short_help="Follow a recording while it is written.")(watch)  # fmt: skip
+    app.command("watch", cls=AapdCommand, short_help="Follow a recording being written.")(watch)

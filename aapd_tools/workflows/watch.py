@@ -166,6 +166,8 @@ def watch_recording(
     if out is not None:
         check_outputs({"--out": out}, inputs=[path, *(v for v in opts.values()
                                                        if isinstance(v, Path))], force=force)
+    if opts.get("channels") is None:
+        opts.pop("channels", None)  # the paper's channels stream as aapd detect's do
     log = log if log is not None else WarningLog()
     stop = stop or threading.Event()
     say = on_status or (lambda _t: None)

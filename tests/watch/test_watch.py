@@ -171,3 +171,28 @@ def test_the_follower_never_counts_a_chunk_still_being_written(rec, tmp_path):
     for (w0, c0, _), (w1, c1, _) in itertools.pairwise(seen):
         assert w1 >= w0 and c1 >= c0
     assert not any(closed for *_, closed in seen[:-1])
+
+
+def test_a_channel_file_runs_under_watch_as_under_detect(tmp_path):
+    """Rovers no project made (`aapd_tools.sim.foreign`), a minimal channel file: the
+    watch's detections equal detect's with the same file, the worn rover's onset printed."""
+    rec = tmp_path / "rovers.mcap"
+    subprocess.run([sys.executable, "-m", "aapd_tools.sim.foreign", "skid", str(rec)],
+                   check=True, capture_output=True)  # fmt: skip
+    chans = tmp_path / "wheels.toml"
+    chans.write_text('[channels.wheel_effort]\ntopic = "/{robot}/joint_states"\n'
+                     'fields = ["effort[0]", "effort[1]", "effort[2]", "effort[3]"]\n')  # fmt: skip
+    live, out, ref = tmp_path / "live.mcap", tmp_path / "live.parquet", tmp_path / "ref.parquet"
+    proc = _watch(live, out, "--channels", str(chans), "--idle", "30")
+    paced_copy(rec, live, speed=200.0, seed=5)
+    stdout, stderr = proc.communicate(timeout=180)
+    assert proc.returncode == 0, stderr
+    subprocess.run([AAPD, "detect", str(live), "--channels", str(chans), "--out", str(ref)],
+                   check=True, capture_output=True)  # fmt: skip
+    want = read_timeline(ref)[0]
+    assert read_timeline(out)[0].equals(want)
+    ons = _onsets(want)
+    assert any(ch == "wheel_effort" for _, ch, _ in ons)
+    printed = {(e["robot"], e["channel"], round(e["t_s"], 3)) for e in _events(stdout)
+               if e["event"] == "detected"}  # fmt: skip
+    assert ons <= printed
