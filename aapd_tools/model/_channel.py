@@ -109,6 +109,12 @@ class _Channel:
         # Y's learning threshold (the y_f variant; None = F, the paper's)
         self.yf_scaled = self.f_scaled if config.y_f is None else config.y_f / self.scale
         self.fresh = np.ones(n_robots, dtype=bool)  # no computation since start / repair
+        # smoothing variant: a trailing moving average of ``smooth`` samples over each
+        # robot's own samples (since its start or repair); its last smooth − 1 samples
+        # and how many of them are its own. 1 = off (the paper's).
+        self.smooth = self.cfg.smooth
+        self.tail = np.zeros((n_robots, self.dim, max(self.smooth - 1, 0)))
+        self.tail_n = np.zeros(n_robots, dtype=np.int64)
 
     def _damping(self, normal: Repertoire | None, n_robots: int) -> NormalDamping | None:
         """The Y_N term of Eq. (2) (`aapd_tools.model.normal`), None when off."""
@@ -133,6 +139,7 @@ class _Channel:
         self.count[r] = 0
         self.y_known[r] = False
         self.detected[r] = False
+        self.tail_n[r] = 0
         if self.normal is not None:
             self.normal.reset(r)
 
@@ -149,6 +156,8 @@ class _Channel:
 
     def append(self, vals: np.ndarray, robots: np.ndarray) -> None:
         """Append ``vals`` [robot_sel, dim, c] for the robots ``robots``."""
+        if self.smooth > 1:
+            vals = self._smoothed(vals, robots)
         c = vals.shape[2]
         cap = self.buf.shape[2]
         big = cap // 2
@@ -167,6 +176,26 @@ class _Channel:
         self.pos[robots] = self.pos[robots] + c
         self.n[robots] += c
         self.since[robots] += c
+
+    def _smoothed(self, vals: np.ndarray, robots: np.ndarray) -> np.ndarray:
+        """The smoothing variant: each new sample becomes the mean of it and the robot's
+        previous smooth − 1 samples (fewer since its start or repair); keeps the tail."""
+        h = self.smooth - 1
+        n_r, _, c = vals.shape
+        seq = np.concatenate([self.tail[robots], vals], axis=2)  # [r, dim, h + c]
+        own = np.concatenate(
+            [np.arange(h)[None, :] >= (h - self.tail_n[robots])[:, None], np.ones((n_r, c), bool)],
+            axis=1,
+        )  # [r, h + c]: a sample of the robot's own since its start or repair
+        sums = np.cumsum(np.where(own[:, None, :], seq, 0.0), axis=2)
+        sums = np.concatenate([np.zeros((n_r, self.dim, 1)), sums], axis=2)
+        counts = np.concatenate([np.zeros((n_r, 1)), np.cumsum(own, axis=1)], axis=1)
+        hi = h + 1 + np.arange(c)  # sample j averages seq[j : j + h + 1]
+        lo = np.arange(c)
+        out = (sums[:, :, hi] - sums[:, :, lo]) / (counts[:, hi] - counts[:, lo])[:, None, :]
+        self.tail[robots] = seq[:, :, c:]
+        self.tail_n[robots] = np.minimum(self.tail_n[robots] + c, h)
+        return out
 
     def first_step(self, rows: np.ndarray) -> None:
         """Stride variant: the first computation of ``rows`` covers |W| new samples, a

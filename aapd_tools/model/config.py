@@ -33,6 +33,7 @@ metadata stay exactly what they were)::
     kn = 0.3                      # gain of the normal-behaviour term in Eq. (2)
     sn = 1.5                      # s of m(p, ŷ_N) (default: the repertoire's s)
     stride = 30                   # a computation every 30 samples on the latest |W|
+    smooth = 18                   # 3 s trailing moving average of the samples
 """
 
 from __future__ import annotations
@@ -94,7 +95,7 @@ _VARIANT_OFF: dict[str, Any] = {
 }
 
 #: Per-channel variant keys at their default (off): left out of `ModelConfig.to_dict`.
-_CHANNEL_OFF: dict[str, Any] = {"kn": 0.0, "sn": None, "stride": None}
+_CHANNEL_OFF: dict[str, Any] = {"kn": 0.0, "sn": None, "stride": None, "smooth": 1}
 
 
 class ModelWarning(AapdWarning):
@@ -166,6 +167,14 @@ class ChannelConfig:
             sees |W| new samples, is a whole step), so populations move at the paper's
             rate per second while a detection can come every stride samples
             (docs/decisions.md, "Computation stride").
+        smooth: samples of a trailing moving average applied to the channel's
+            normalised samples before they enter paratopes and W (a robot's own
+            samples since its start or repair; fewer at first); 1 (default) = off, the
+            paper's. A labelled variant: an oscillation faster than Eq. (1)'s offset
+            step (a one-wheel robot jittering against a wall) matches neither itself nor
+            anyone, so Eq. (2) never stimulates it; averaged over a few seconds it is a
+            steady, foreign behaviour (docs/decisions.md, "A dead wheel among ideal
+            robots").
     """
 
     window: MatchParams = field(default_factory=lambda: MatchParams(4.0, 5, 0))
@@ -177,9 +186,11 @@ class ChannelConfig:
     kn: float = 0.0
     sn: float | None = None
     stride: int | None = None
+    smooth: int = 1
 
     def __post_init__(self) -> None:
         _check_pos("k1", self.k1, strict=False)
+        _check_int("smooth", self.smooth, 1)
         if self.stride is not None:
             _check_int("stride", self.stride, 1)
         _check_pos("kn", self.kn, strict=False)
@@ -448,6 +459,9 @@ class ModelConfig:
             "clip": self.clip,
             "sample_rate_hz": self.sample_rate_hz,
         }
+        smooth = {ch: self.channel(ch).smooth for ch in choices(Channel)}
+        if any(w != 1 for w in smooth.values()):  # the smoothing variant (off: unchanged)
+            enc["smooth"] = smooth
         return hashlib.sha256(json.dumps(enc, sort_keys=True).encode()).hexdigest()[:12]
 
 

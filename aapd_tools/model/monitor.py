@@ -41,6 +41,10 @@ Choices the paper does not make (written down here):
   are unchanged, F is compared as F/(stride/|W|) and x is reported in the paper's units.
   The first computation since the start or a repair sees |W| new samples and takes a
   whole step, as the paper's does (a complete failure is caught at the same time).
+- a channel's ``smooth`` (a labelled variant, off by default) replaces each normalised
+  (and weighted) sample by the mean of it and the robot's previous smooth − 1 samples
+  since its start or repair, before it enters W and paratopes (docs/decisions.md, "A
+  dead wheel among ideal robots").
 - a config naming a normal-behaviour repertoire Y_N (``normal_repertoire``, a labelled
   variant) adds its k_N term to Eq. (2) on each channel with ``kn`` > 0
   (`aapd_tools.model.normal`).
