@@ -202,3 +202,30 @@ def test_cited_decisions_exist() -> None:
                 if (t := " ".join(m.split())) not in have
             }
     assert missing == set()
+
+
+#: The library surface: what README "Library use" and aapd_tools' docstring document.
+PUBLIC_API = [
+    "__version__",
+    "evaluate",
+    "load_recording",
+    "make_detector",
+    "simulate",
+    "train_repertoire",
+]
+#: Machinery the model package no longer re-exports (importable from its module).
+MODEL_INTERNALS = {"offsets", "n_offsets", "specificity_batch", "plan_channels", "Above"}
+
+
+def test_public_api_is_listed() -> None:
+    import aapd_tools
+    import aapd_tools.model
+
+    assert aapd_tools.__all__ == PUBLIC_API
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    section = readme.split("## Library use", 1)[1].split("\n## ", 1)[0]
+    assert [n for n in PUBLIC_API[1:] if f"`{n}`" not in section] == []
+    assert {"AapdDetector", "make_detector"} <= set(aapd_tools.model.__all__)
+    assert MODEL_INTERNALS & set(aapd_tools.model.__all__) == set()
+    for name in PUBLIC_API[1:]:  # each entry point carries a runnable example
+        assert ">>> " in (getattr(aapd_tools, name).__doc__ or ""), name

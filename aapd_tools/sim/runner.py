@@ -5,10 +5,10 @@ from __future__ import annotations
 from collections.abc import Iterator, Mapping
 from typing import Any
 
-from aapd_tools import __version__
 from aapd_tools.sim.engine import PolicyFactory, run_batch
 from aapd_tools.sim.result import SimResult, events_frame, telemetry_frame
 from aapd_tools.sim.scenario import Scenario, ScenarioError, get_scenario
+from aapd_tools.version import __version__
 
 __all__ = ["BATCH_SIZE", "iter_simulate", "resolve", "simulate"]
 

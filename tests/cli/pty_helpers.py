@@ -123,8 +123,8 @@ def run_pty(
     return PtyRun(code, raw, time.monotonic() - t0)
 
 
-def readme_block(heading: str) -> str:
-    """The first ```bash block under the README heading ``heading`` (``## ...``)."""
+def readme_block(heading: str, lang: str = "bash") -> str:
+    """The first ```{lang} block under the README heading ``heading`` (``## ...``)."""
     lines = README.read_text(encoding="utf-8").splitlines()
     start = lines.index(heading)
     block: list[str] = []
@@ -132,14 +132,14 @@ def readme_block(heading: str) -> str:
     for line in lines[start + 1 :]:
         if not inside and line.startswith("## "):
             break
-        if not inside and line.strip() == "```bash":
+        if not inside and line.strip() == f"```{lang}":
             inside = True
             continue
         if inside and line.strip() == "```":
             return "\n".join(block) + "\n"
         if inside:
             block.append(line)
-    msg = f"README.md: no ```bash block under {heading!r}"
+    msg = f"README.md: no ```{lang} block under {heading!r}"
     raise AssertionError(msg)
 
 

@@ -94,6 +94,7 @@ class AapdDetector:
         Raises:
             ModelError: no training runs, or no channel runs on them.
         """
+        runs = [TrainingRun(*r) for r in runs]  # (run, table) pairs too
         if not runs:
             msg = "aapd: fit needs at least one training run"
             raise ModelError(msg)

@@ -266,6 +266,7 @@ class WindowDetector:
         Raises:
             ModelError: no training runs, or none that the channels can run on.
         """
+        runs = [TrainingRun(*r) for r in runs]  # (run, table) pairs too
         if not runs:
             msg = f"{self.name}: fit needs at least one training run"
             raise ModelError(msg)

@@ -55,10 +55,10 @@ from mcap.records import (
     Statistics,
 )
 
-from aapd_tools import __version__
 from aapd_tools.errors import IngestError, OutputError
 from aapd_tools.rosio.signatures import MCAP_MAGIC
 from aapd_tools.rosio.write.mcap_layout import chunk_head, record_bytes, summary_bytes, write_chunk
+from aapd_tools.version import __version__
 
 __all__ = ["Additions", "AdditionsFactory", "CopySummary", "NewChannel", "copy_mcap"]
 

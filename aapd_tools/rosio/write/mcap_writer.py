@@ -53,12 +53,12 @@ from mcap.records import (
     Statistics,
 )
 
-from aapd_tools import __version__
 from aapd_tools.errors import OutputError
 from aapd_tools.rosio.serde import msgdef
 from aapd_tools.rosio.signatures import MCAP_MAGIC
 from aapd_tools.rosio.write.mcap_layout import chunk_head, record_bytes, summary_bytes, write_chunk
 from aapd_tools.rosio.write.records import gather_records
+from aapd_tools.version import __version__
 
 __all__ = ["McapRos2Writer", "McapSummary"]
 
