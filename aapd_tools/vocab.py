@@ -36,7 +36,12 @@ __all__ = [
 
 
 class Channel(StrEnum):
-    """A model channel: the repertoire X_M (motors) or X_S (sensor)."""
+    """The built-in model channels: the repertoire X_M (motors) or X_S (sensor).
+
+    Channel names are plain strings at the boundaries (a channel file may name any
+    channel); this enum names only the two the paper defines. A bag's topic connection
+    is `aapd_tools.rosio.read.Connection`.
+    """
 
     motor = "motor"
     sensor = "sensor"

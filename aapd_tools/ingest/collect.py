@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import pyarrow as pa
 
-from aapd_tools.rosio.read import Batch, Channel, types_for
+from aapd_tools.rosio.read import Batch, Connection, types_for
 from aapd_tools.rosio.serde import Encoding, Layout, LayoutError, gather, matches, walk
 
 __all__ = ["FLUSH_BYTES", "ChannelData", "ChannelStore", "Collector", "Quantity"]
@@ -33,7 +33,7 @@ __all__ = ["FLUSH_BYTES", "ChannelData", "ChannelStore", "Collector", "Quantity"
 FLUSH_BYTES = 64 * 2**20
 MAX_LAYOUTS = 64
 
-#: Channel message encodings decoded (the others are counted only) -> their wire format.
+#: Connection message encodings decoded (the others are counted only) -> their wire format.
 _WIRE: dict[str, Encoding] = {"cdr": "cdr", "ros1": "ros1"}
 
 
@@ -69,7 +69,7 @@ class ChannelData:
         decoded: messages decoded (the size of ``log_time`` once loaded).
     """
 
-    channel: Channel
+    channel: Connection
     count: int = 0
     log_time: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     values: dict[str, np.ndarray] = field(default_factory=dict)
@@ -175,7 +175,7 @@ class Collector:
     """Decode wanted quantities of wanted channels from a stream of batches.
 
     Args:
-        wanted: called once per new (topic, type) with its `Channel`; returns the
+        wanted: called once per new (topic, type) with its `Connection`; returns the
             quantities to decode, or an empty tuple to only count its messages.
         spill: a folder for the decoded columns (module docstring); None keeps them in
             memory.
@@ -185,7 +185,7 @@ class Collector:
 
     def __init__(
         self,
-        wanted: Callable[[Channel], tuple[Quantity, ...]],
+        wanted: Callable[[Connection], tuple[Quantity, ...]],
         *,
         spill: Path | None = None,
         flush_bytes: int | None = None,
@@ -205,15 +205,15 @@ class Collector:
         self._parts: dict[tuple[str, str], list[tuple[np.ndarray, np.ndarray, dict]]] = {}
         self._paths: dict[tuple[str, str], Path] = {}
 
-    def _key(self, channel: Channel) -> tuple[str, str]:
+    def _key(self, channel: Connection) -> tuple[str, str]:
         key = (channel.topic, channel.msgtype)
         if key not in self.data:
             self.data[key] = ChannelData(channel)
             self.quantities[key] = self._wanted_fn(channel)
         return key
 
-    def add(self, batch: Batch, channels: dict[int, Channel]) -> None:
-        """Take one batch (``channels``: the reader's id -> `Channel` map)."""
+    def add(self, batch: Batch, channels: dict[int, Connection]) -> None:
+        """Take one batch (``channels``: the reader's id -> `Connection` map)."""
         n = batch.channel.shape[0]
         if n == 0:
             return
@@ -233,7 +233,7 @@ class Collector:
             length = int(batch.length[first])
             channel = channels.get(cid)
             if channel is None:
-                channel = Channel(f"<unknown channel {cid}>", "", "")
+                channel = Connection(f"<unknown channel {cid}>", "", "")
             key = self._key(channel)
             self.data[key].count += idx.size
             if not self.quantities[key]:

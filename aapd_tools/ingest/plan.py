@@ -15,7 +15,7 @@ from collections.abc import Callable
 
 from aapd_tools.ingest.collect import ChannelData, Quantity
 from aapd_tools.ingest.topic_map import TopicMap, robot_of
-from aapd_tools.rosio.read import Channel
+from aapd_tools.rosio.read import Connection
 from aapd_tools.rosio.well_known import (
     METADATA_TOPIC,
     TYPE_BATTERY,
@@ -120,7 +120,7 @@ class Plan:
         if tmap.events:
             self.mapped_roles.setdefault(tmap.events, set()).add("events")
 
-    def auto_role(self, channel: Channel) -> str | None:
+    def auto_role(self, channel: Connection) -> str | None:
         if not self.tmap.auto or channel.topic in self.claimed:
             return None
         role = AUTO_ROLES.get(channel.msgtype)
@@ -128,7 +128,7 @@ class Plan:
             return None
         return role
 
-    def roles(self, channel: Channel) -> set[str]:
+    def roles(self, channel: Connection) -> set[str]:
         roles = set(self.mapped_roles.get(channel.topic, set()))
         if channel.topic == METADATA_TOPIC and channel.msgtype == "std_msgs/msg/String":
             roles.add("meta")
@@ -137,7 +137,7 @@ class Plan:
             roles.add(auto)
         return roles
 
-    def quantities(self, channel: Channel) -> tuple[Quantity, ...]:
+    def quantities(self, channel: Connection) -> tuple[Quantity, ...]:
         names: list[str] = []
         for role in sorted(self.roles(channel)):
             names.extend(n for n in ROLE_QUANTITIES[role] if n not in names)

@@ -29,6 +29,7 @@ from aapd_tools.vocab import (
     Maintenance,
     NestRange,
     RangeNoise,
+    ScenarioName,
     choices,
 )
 
@@ -223,6 +224,7 @@ class Scenario:
     seed_offset: int = field(default=0)
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "name", str(self.name))  # a ScenarioName as its plain word
         for name, allowed in CHOICES.items():
             value = getattr(self, name)
             if value not in allowed:
@@ -408,7 +410,7 @@ ScenarioFactory = Callable[[], Scenario]
 def _d0_sweep() -> Scenario:
     """Fig. 5: N = 10 GPF, empty, P = 1, all robots degrade (1-15 %), oracle at d0."""
     return Scenario(
-        name="d0-sweep",
+        name=ScenarioName.d0_sweep,
         p_max=1.0,
         n_degrading=None,
         degrading_range=(1.0, 1.0),
@@ -418,33 +420,33 @@ def _d0_sweep() -> Scenario:
 
 def _training() -> Scenario:
     """Training set: R1 degrades all coefficients with 5-15 %, others static (0.75, 1)."""
-    return Scenario(name="training", degradation_prob=(0.05, 0.15))
+    return Scenario(name=ScenarioName.training, degradation_prob=(0.05, 0.15))
 
 
 def _single() -> Scenario:
     """Table 2 / Fig. 6: R1 from (0.9, 1) degrades one channel with 1-15 %."""
-    return Scenario(name="single-degrading", channel="motor")
+    return Scenario(name=ScenarioName.single_degrading, channel="motor")
 
 
 def _swarm_size() -> Scenario:
     """Fig. 7: as single-degrading for 2 ≤ N ≤ 10 (``--robots``), healthy (0.75, 1]."""
-    return Scenario(name="swarm-size", channel="motor")
+    return Scenario(name=ScenarioName.swarm_size, channel="motor")
 
 
 def _multi() -> Scenario:
     """Fig. 8: 1-10 robots degrade (``--set n_degrading=K``), the rest static."""
-    return Scenario(name="multi-degrading", channel="motor", n_degrading=3)
+    return Scenario(name=ScenarioName.multi_degrading, channel="motor", n_degrading=3)
 
 
 def _diagnosis() -> Scenario:
     """Fig. 9: R1 motor degradation; the closed loop plugs the monitor in."""
-    return Scenario(name="diagnosis", channel="motor")
+    return Scenario(name=ScenarioName.diagnosis, channel="motor")
 
 
 def _complete() -> Scenario:
     """Fig. 10: R1 with complete failure H1/H2/H3 from the start, others (0.75, 1)."""
     return Scenario(
-        name="complete-failure",
+        name=ScenarioName.complete_failure,
         n_degrading=0,
         fault="H1",
         lost_when_immobile=False,
@@ -453,13 +455,13 @@ def _complete() -> Scenario:
 
 def _sudden() -> Scenario:
     """Fig. 11: all static (0.75, 1); K robots drop to 2/3 at 5 min."""
-    return Scenario(name="sudden", n_degrading=0, sudden_robots=3)
+    return Scenario(name=ScenarioName.sudden, n_degrading=0, sudden_robots=3)
 
 
 def _foraging() -> Scenario:
     """Figs. 12-14: all robots degrade (1-15 %), P = 1, oracle baseline at d0."""
     return Scenario(
-        name="foraging",
+        name=ScenarioName.foraging,
         p_max=1.0,
         n_degrading=None,
         degrading_range=(1.0, 1.0),
@@ -467,16 +469,17 @@ def _foraging() -> Scenario:
     )
 
 
+#: One factory per `aapd_tools.vocab.ScenarioName` (its members are the keys).
 SCENARIOS: Mapping[str, ScenarioFactory] = {
-    "d0-sweep": _d0_sweep,
-    "training": _training,
-    "single-degrading": _single,
-    "swarm-size": _swarm_size,
-    "multi-degrading": _multi,
-    "diagnosis": _diagnosis,
-    "complete-failure": _complete,
-    "sudden": _sudden,
-    "foraging": _foraging,
+    ScenarioName.d0_sweep: _d0_sweep,
+    ScenarioName.training: _training,
+    ScenarioName.single_degrading: _single,
+    ScenarioName.swarm_size: _swarm_size,
+    ScenarioName.multi_degrading: _multi,
+    ScenarioName.diagnosis: _diagnosis,
+    ScenarioName.complete_failure: _complete,
+    ScenarioName.sudden: _sudden,
+    ScenarioName.foraging: _foraging,
 }
 
 

@@ -45,6 +45,7 @@ from aapd_tools.tune.space import (
     start_of,
 )
 from aapd_tools.tune.trial import CHANNELS, HELD_OUT_SEED, TRAIN_SEED, SeedSet
+from aapd_tools.vocab import Objective
 from aapd_tools.warnlog import WarningLog
 
 __all__ = ["QUICK", "TUNE_FILES", "check_out_dir", "check_tune", "read_start", "tune"]
@@ -134,7 +135,7 @@ def tune(
     out: Path,
     *,
     trials: int = 20,
-    objective: str = "delta",
+    objective: str = Objective.delta,
     quick: bool = False,
     workers: int | None = None,
     executor: Executor | None = None,
@@ -220,7 +221,7 @@ def tune(
     }  # fmt: skip
     header = "\n".join([
         f"aapd tune: trial {best.number} of {len(study.trials)}, objective {objective}"
-        + (f" (median Ψ_T ≥ {min_psi_t:g})" if objective == "delta" else "")
+        + (f" (median Ψ_T ≥ {min_psi_t:g})" if objective == Objective.delta else "")
         + ("" if len(channels) > 1 else f", {channels[0]} knobs only (the rest held)")
         + (f", sudden-drop Ψ_F ≤ {SUDDEN_BUDGET:g} at K = {sudden}" if sudden else ""),
         f"training seed {train.seed} (replicates 0-{train.replicates - 1} per channel), "

@@ -48,7 +48,7 @@ from aapd_tools.execute import Executor
 from aapd_tools.model.config import ModelConfig
 from aapd_tools.tune.space import KNOBS, config_from, paper_params, searched
 from aapd_tools.tune.trial import CHANNELS, SeedSet, TrialJob, run_job, score_results
-from aapd_tools.vocab import Objective, choices
+from aapd_tools.vocab import Objective, ScenarioName, choices
 
 __all__ = [
     "OBJECTIVES",
@@ -86,11 +86,11 @@ def objective_value(
             drop = s["psi_f_sudden"] if math.isfinite(s["psi_f_sudden"]) else 0.0
             pen += 100.0 * max(0.0, drop - SUDDEN_BUDGET)
             feasible &= drop <= SUDDEN_BUDGET
-        if objective == "delta":
+        if objective == Objective.delta:
             pen += 2.0 * max(0.0, min_psi_t - psi_t)
             feasible &= psi_t >= min_psi_t
             gain = s["delta_tp"] if math.isfinite(s["delta_tp"]) else 0.0
-        elif objective == "fbeta":
+        elif objective == Objective.fbeta:
             gain = s["fbeta"] if math.isfinite(s["fbeta"]) else 0.0
         else:
             lat = s["latency_s"] if math.isfinite(s["latency_s"]) else 900.0
@@ -104,19 +104,20 @@ def describe_objective(
 ) -> str:
     """What a trial's value means, in one line (printed once before the trials)."""
     gain = {
-        "delta": "median δ_TP (higher: caught earlier)",
-        "fbeta": "pooled F_β",
-        "latency": "−median latency / 100 s",
-    }[objective]
+        Objective.delta: "median δ_TP (higher: caught earlier)",
+        Objective.fbeta: "pooled F_β",
+        Objective.latency: "−median latency / 100 s",
+    }[Objective(objective)]
     pens = [f"100 per unit of pooled Ψ_F over {PSI_F_BUDGET:g}"]
-    if objective == "delta":
+    if objective == Objective.delta:
         pens.append(f"2 per unit of median Ψ_T under {min_psi_t:g}")
     if sudden:
         pens.append(f"100 per unit of sudden-drop Ψ_F over {SUDDEN_BUDGET:g}")
     return (
         f"trial values: higher is better; {gain} minus penalties ({'; '.join(pens)}), summed "
         f"over {' and '.join(channels)}; 'feasible': every constraint holds on the training "
-        "seeds" + ("" if objective == "latency" else " (below 0: a penalised, infeasible trial)")
+        "seeds"
+        + ("" if objective == Objective.latency else " (below 0: a penalised, infeasible trial)")
     )
 
 
@@ -157,7 +158,7 @@ def check_study(
     """Refuse a study that cannot run, before any work (`run_study`'s Raises)."""
     from aapd_tools.sim import get_scenario
 
-    robots = get_scenario("sudden").robots
+    robots = get_scenario(ScenarioName.sudden).robots
     if isinstance(sudden, bool) or not isinstance(sudden, int) or not 0 <= sudden < robots:
         msg = (f"--sudden must be 0 (off) to {robots - 1} (robots that drop among the "
                f"{robots}), got {sudden}")  # fmt: skip
@@ -186,7 +187,7 @@ def run_study(
     train: SeedSet,
     held_out: SeedSet,
     executor: Executor,
-    objective: str = "delta",
+    objective: str = Objective.delta,
     seed: int = 0,
     advance: Callable[[int, float, bool], None] | None = None,
     min_psi_t: float = PSI_T_FLOOR,
@@ -221,7 +222,7 @@ def run_study(
                                 direction="maximize", load_if_exists=True)  # fmt: skip
     meta = {"objective": objective, "train_seed": train.seed, "train_replicates": train.replicates,
             "knobs": [k.name for k in KNOBS]}  # fmt: skip
-    if objective == "delta" and min_psi_t != PSI_T_FLOOR:  # (older journals have no floor)
+    if objective == Objective.delta and min_psi_t != PSI_T_FLOOR:  # (older journals have no floor)
         meta["min_psi_t"] = min_psi_t
     begin = None if start is None else {k.name: float(start[k.name]) for k in KNOBS}
     if begin is not None:  # (journals without a start point have no key)

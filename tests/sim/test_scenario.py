@@ -29,6 +29,7 @@ def test_scenario_names_are_design_names() -> None:
         sc = factory()
         assert isinstance(sc, Scenario)
         assert sc.name == name
+        assert type(sc.name) is str  # the plain word in metadata, not the enum member
         assert sc.duration_s == 900.0
 
 

@@ -42,26 +42,27 @@ from aapd_tools.reproduce.experiments.repertoires import exp_repertoires
 from aapd_tools.reproduce.experiments.single import exp_single
 from aapd_tools.reproduce.experiments.sudden import exp_sudden
 from aapd_tools.reproduce.experiments.swarm_size import exp_swarm_size
+from aapd_tools.vocab import ExperimentName
 
 __all__ = ["EXPERIMENTS", "ORDER", "Experiment"]
 
-#: Target name -> experiment, in report order.
+#: Target name (an `aapd_tools.vocab.ExperimentName` but ``all``) -> experiment, in report order.
 EXPERIMENTS: dict[str, Experiment] = {
-    "repertoires": exp_repertoires,
-    "d0-sweep": exp_d0_sweep,
-    "single-degrading": exp_single,
-    "earliness": exp_earliness,
-    "swarm-size": exp_swarm_size,
-    "multi-degrading": exp_multi,
-    "diagnosis": exp_diagnosis,
-    "complete-failure": exp_complete,
-    "sudden": exp_sudden,
-    "foraging": exp_foraging,
-    "comparison": exp_comparison,
-    "compare": exp_compare,
-    "calibration": exp_calibration,
-    "beyond": exp_beyond,
+    ExperimentName.repertoires: exp_repertoires,
+    ExperimentName.d0_sweep: exp_d0_sweep,
+    ExperimentName.single_degrading: exp_single,
+    ExperimentName.earliness: exp_earliness,
+    ExperimentName.swarm_size: exp_swarm_size,
+    ExperimentName.multi_degrading: exp_multi,
+    ExperimentName.diagnosis: exp_diagnosis,
+    ExperimentName.complete_failure: exp_complete,
+    ExperimentName.sudden: exp_sudden,
+    ExperimentName.foraging: exp_foraging,
+    ExperimentName.comparison: exp_comparison,
+    ExperimentName.compare: exp_compare,
+    ExperimentName.calibration: exp_calibration,
+    ExperimentName.beyond: exp_beyond,
 }
 
-#: Report order.
-ORDER = tuple(EXPERIMENTS)
+#: Report order (the plain words).
+ORDER = tuple(str(name) for name in EXPERIMENTS)

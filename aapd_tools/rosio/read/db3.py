@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from aapd_tools.errors import IngestError
-from aapd_tools.rosio.read.raw import BATCH, Batch, Channel, normalize_type, pack
+from aapd_tools.rosio.read.raw import BATCH, Batch, Connection, normalize_type, pack
 
 __all__ = ["Db3Source"]
 
@@ -25,7 +25,7 @@ class Db3Source:
 
     def __init__(self, path: Path) -> None:
         self.path = path
-        self.channels: dict[int, Channel] = {}
+        self.channels: dict[int, Connection] = {}
         self.warnings: list[str] = []
         self.expected: int | None = None
         self.metadata: dict[str, dict[str, str]] = {}
@@ -60,7 +60,7 @@ class Db3Source:
         ):
             mtype = normalize_type(str(typ or ""))
             enc, text = defs.get(mtype, ("", ""))
-            self.channels[int(tid or 0)] = Channel(
+            self.channels[int(tid or 0)] = Connection(
                 str(name or ""), mtype, str(fmt or ""), enc, text
             )
         self.expected = int(con.execute("SELECT count(*) FROM messages").fetchone()[0])

@@ -32,7 +32,7 @@ import numpy as np
 import zstandard
 
 from aapd_tools.errors import IngestError
-from aapd_tools.rosio.read.raw import Batch, Channel, normalize_type
+from aapd_tools.rosio.read.raw import Batch, Connection, normalize_type
 from aapd_tools.rosio.signatures import MCAP_MAGIC
 
 __all__ = ["McapScan"]
@@ -72,7 +72,7 @@ class McapScan:
     """Stream one MCAP file as raw message batches.
 
     Attributes (filled while `batches` runs):
-        channels: channel id -> `Channel` (schema-less channels get type ``""``).
+        channels: channel id -> `Connection` (schema-less channels get type ``""``).
         metadata: Metadata records, name -> key/value map.
         warnings: what went wrong (truncation point, bad CRC), one line each.
         expected: message count from the Statistics record, or None.
@@ -81,7 +81,7 @@ class McapScan:
 
     def __init__(self, path: Path) -> None:
         self.path = Path(path)
-        self.channels: dict[int, Channel] = {}
+        self.channels: dict[int, Connection] = {}
         self.metadata: dict[str, dict[str, str]] = {}
         self.warnings: list[str] = []
         self.expected: int | None = None
@@ -102,7 +102,8 @@ class McapScan:
         topic, p = _string(buf, pos + 4)
         enc, p = _string(buf, p)
         name, senc, data = self._schemas.get(sid, ("", "", ""))
-        self.channels[cid] = Channel(topic, normalize_type(name) if name else "", enc, senc, data)
+        typ = normalize_type(name) if name else ""
+        self.channels[cid] = Connection(topic, typ, enc, senc, data)
 
     def _records(
         self, buf: bytes | memoryview, pos: int, end: int, out: list[int], where: str

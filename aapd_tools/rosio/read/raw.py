@@ -1,4 +1,4 @@
-"""Raw records every storage reader yields: channels and batches of undecoded messages.
+"""Raw records every storage reader yields: connections and batches of undecoded messages.
 
 A reader (a `Source`: `aapd_tools.rosio.read.mcap_scan`, `aapd_tools.rosio.read.db3`,
 `aapd_tools.rosio.read.rosbag1`) streams a file as `Batch` es: the raw bytes of up to
@@ -16,15 +16,17 @@ from typing import NamedTuple, Protocol
 
 import numpy as np
 
-__all__ = ["BATCH", "Batch", "Channel", "Source", "normalize_type", "pack"]
+__all__ = ["BATCH", "Batch", "Connection", "Source", "normalize_type", "pack"]
 
 #: Messages per batch of the readers that get one message at a time (db3 rows, ROS 1).
 BATCH = 4096
 
 
 @dataclass(frozen=True)
-class Channel:
-    """One topic of one storage file.
+class Connection:
+    """One topic connection of one storage file (rosbags' name; MCAP calls it a channel,
+    a word this package keeps for the model's motor and sensor channels,
+    `aapd_tools.vocab.Channel`).
 
     Attributes:
         topic: the topic name, e.g. ``/tb3_0/odom``.
@@ -64,7 +66,7 @@ class Source(Protocol):
     """One storage file: its channels, warnings and expected count fill while reading."""
 
     path: Path
-    channels: dict[int, Channel]
+    channels: dict[int, Connection]
     warnings: list[str]
     expected: int | None
     metadata: dict[str, dict[str, str]]

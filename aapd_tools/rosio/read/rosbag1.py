@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from aapd_tools.errors import IngestError
-from aapd_tools.rosio.read.raw import BATCH, Batch, Channel, normalize_type, pack
+from aapd_tools.rosio.read.raw import BATCH, Batch, Connection, normalize_type, pack
 
 __all__ = ["Bag1Source"]
 
@@ -18,7 +18,7 @@ class Bag1Source:
 
     def __init__(self, path: Path) -> None:
         self.path = path
-        self.channels: dict[int, Channel] = {}
+        self.channels: dict[int, Connection] = {}
         self.warnings: list[str] = []
         self.expected: int | None = None
         self.metadata: dict[str, dict[str, str]] = {}
@@ -38,7 +38,7 @@ class Bag1Source:
             with Reader(self.path) as reader:
                 self.expected = reader.message_count
                 for c in reader.connections:
-                    self.channels[c.id] = Channel(
+                    self.channels[c.id] = Connection(
                         c.topic, normalize_type(c.msgtype), "ros1", "ros1msg", c.msgdef.data
                     )
                 cids: list[int] = []
@@ -79,7 +79,7 @@ class Bag1Source:
         for m in scan_bag1(self.path, conns, stops):
             for cid, (topic, typ, text) in conns.items():
                 if cid not in self.channels:
-                    self.channels[cid] = Channel(topic, normalize_type(typ), "ros1", "ros1msg",
+                    self.channels[cid] = Connection(topic, normalize_type(typ), "ros1", "ros1msg",
                                                  text)  # fmt: skip
             if m.conn not in self.channels:  # a message before its connection: damage
                 continue

@@ -17,7 +17,7 @@ from rosbags.interfaces import Nodetype
 from rosbags.typesys import Stores, get_types_from_idl, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
-from aapd_tools.rosio.read.raw import Channel
+from aapd_tools.rosio.read.raw import Connection
 from aapd_tools.rosio.serde.walk import BUILTIN_FIELDS
 from aapd_tools.rosio.well_known import AAPD_MSG_DEFS
 
@@ -96,7 +96,7 @@ def _types(msgtype: str, encoding: str, schema_encoding: str, schema: str) -> Ty
     return Types(defs, store)
 
 
-def types_for(channel: Channel) -> Types | None:
+def types_for(channel: Connection) -> Types | None:
     """The definitions for ``channel``'s type, or None when no definition is known."""
     if not channel.msgtype:
         return None
