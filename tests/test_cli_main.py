@@ -6,15 +6,7 @@ import subprocess
 import sys
 
 import pytest
-
-from aapd_tools.cli.main import main
-
-
-def run(capsys, *argv: str) -> tuple[int, str, str]:
-    with pytest.raises(SystemExit) as exc:
-        main(list(argv))
-    out, err = capsys.readouterr()
-    return exc.value.code, out, err
+from helpers import aapd
 
 
 @pytest.mark.parametrize(
@@ -26,7 +18,7 @@ def run(capsys, *argv: str) -> tuple[int, str, str]:
     ],
 )
 def test_usage_errors_are_one_line(capsys, argv):
-    code, out, err = run(capsys, *argv)
+    code, out, err = aapd(capsys, *argv)
     assert code == 2
     assert out == ""
     lines = err.strip().splitlines()
@@ -36,10 +28,10 @@ def test_usage_errors_are_one_line(capsys, argv):
 
 
 def test_version_and_bare_help(capsys):
-    code, out, _ = run(capsys, "--version")
+    code, out, _ = aapd(capsys, "--version")
     assert code == 0
     assert out.startswith("aapd ")
-    code, out, _ = run(
+    code, out, _ = aapd(
         capsys,
     )
     assert code == 0
@@ -47,7 +39,7 @@ def test_version_and_bare_help(capsys):
 
 
 def test_every_command_is_registered(capsys):
-    code, out, _ = run(capsys, "--help")
+    code, out, _ = aapd(capsys, "--help")
     assert code == 0
     for name in ("simulate", "ingest", "detect", "train-repertoire", "report", "demo", "reproduce",
                  "tune"):  # fmt: skip

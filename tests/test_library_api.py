@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from helpers import readme_block
 
 import aapd_tools
 from aapd_tools.errors import ConfigError
@@ -18,17 +19,8 @@ ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
 
 
-def _block(heading: str, lang: str) -> str:
-    sys.path.insert(0, str(ROOT / "tests" / "cli"))
-    try:
-        from pty_helpers import readme_block
-    finally:
-        sys.path.remove(str(ROOT / "tests" / "cli"))
-    return readme_block(heading, lang)
-
-
 def test_readme_library_block_runs_as_written(tmp_path: Path) -> None:
-    script = _block("## Library use", "python")
+    script = readme_block("## Library use", "python")
     done = subprocess.run(
         [sys.executable, "-W", "error", "-c", script],
         cwd=tmp_path, capture_output=True, text=True, timeout=600, check=False,

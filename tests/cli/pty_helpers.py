@@ -3,8 +3,7 @@
 `run_pty` runs a command with its three streams on the slave side of a fresh pty of a
 given size (``isatty()`` is true on each, as at a real terminal) and reads everything it
 draws; `strip_ansi` removes the escape sequences progress bars and colours leave.
-`readme_block` extracts a shell block of README.md, so the README and the test that runs
-it cannot drift apart.
+(README.md's blocks: `helpers.readme_block`.)
 """
 
 from __future__ import annotations
@@ -23,8 +22,6 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import NamedTuple
 
-ROOT = Path(__file__).resolve().parents[2]
-README = ROOT / "README.md"
 BIN = Path(sys.executable).parent
 
 _ANSI = re.compile(r"\x1b\[[0-9;?]*[ -/]*[@-~]|\x1b\][^\x07]*\x07|\x1b[()][0-9A-B]|\r")
@@ -121,26 +118,6 @@ def run_pty(
             err_file.close()
     raw = b"".join(chunks).decode("utf-8", "replace")
     return PtyRun(code, raw, time.monotonic() - t0)
-
-
-def readme_block(heading: str, lang: str = "bash") -> str:
-    """The first ```{lang} block under the README heading ``heading`` (``## ...``)."""
-    lines = README.read_text(encoding="utf-8").splitlines()
-    start = lines.index(heading)
-    block: list[str] = []
-    inside = False
-    for line in lines[start + 1 :]:
-        if not inside and line.startswith("## "):
-            break
-        if not inside and line.strip() == f"```{lang}":
-            inside = True
-            continue
-        if inside and line.strip() == "```":
-            return "\n".join(block) + "\n"
-        if inside:
-            block.append(line)
-    msg = f"README.md: no ```{lang} block under {heading!r}"
-    raise AssertionError(msg)
 
 
 def venv_link(folder: Path) -> None:

@@ -15,18 +15,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import aapd
 
-from aapd_tools.cli.main import main
 from aapd_tools.sim import simulate
 from aapd_tools.telemetry import write_table
-
-
-def _aapd(capsys, *argv: object) -> tuple[int, str, str]:
-    with pytest.raises(SystemExit) as exc:
-        main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    assert "Traceback" not in out + err
-    return int(exc.value.code or 0), out, err
 
 
 @pytest.fixture(scope="module")
@@ -63,14 +55,14 @@ def runs(tmp_path_factory) -> dict[str, Path]:
 def test_an_empty_repertoire_is_not_written(capsys, runs, tmp_path, inputs, extra, said):
     out = tmp_path / "Y1.parquet"
     extra = [runs[e] if e in runs else e for e in extra]
-    code, stdout, err = _aapd(capsys, "train-repertoire", *(runs[i] for i in inputs),
+    code, stdout, err = aapd(capsys, "train-repertoire", *(runs[i] for i in inputs),
                               *extra, "--out", out)  # fmt: skip
     assert code == 1, err  # the work ran; its result is unusable
     assert not out.exists() and list(tmp_path.iterdir()) == []
     (line,) = err.strip().splitlines()
     assert line.startswith("error: no paratopes learned") and said in line, line
     assert "nothing written" in line
-    code, stdout, _ = _aapd(capsys, "train-repertoire", *(runs[i] for i in inputs), *extra,
+    code, stdout, _ = aapd(capsys, "train-repertoire", *(runs[i] for i in inputs), *extra,
                             "--out", out, "--json")  # fmt: skip
     assert code == 1 and not out.exists()
     doc = json.loads(stdout)
@@ -79,10 +71,10 @@ def test_an_empty_repertoire_is_not_written(capsys, runs, tmp_path, inputs, extr
 
 def test_an_empty_channel_warns_at_training_and_at_detection(capsys, runs, tmp_path):
     y = tmp_path / "Y1.parquet"
-    code, _, err = _aapd(capsys, "train-repertoire", runs["degrading"], "--out", y)
+    code, _, err = aapd(capsys, "train-repertoire", runs["degrading"], "--out", y)
     assert code == 0 and y.exists(), err
     assert "warning: sensor: no paratopes" in err  # only a motor degrades in that run
-    code, stdout, _ = _aapd(capsys, "detect", runs["healthy0"], "--order", "1", "--repertoire",
+    code, stdout, _ = aapd(capsys, "detect", runs["healthy0"], "--order", "1", "--repertoire",
                             y, "--out", tmp_path / "d.parquet", "--json")  # fmt: skip
     assert code == 0
     warnings = json.loads(stdout)["warnings"]
@@ -95,7 +87,7 @@ def test_demo_help_says_what_the_demo_does(capsys):
     names are the ones it has."""
     from aapd_tools.workflows.demo import DemoConfig
 
-    code, out, _ = _aapd(capsys, "demo", "--help")
+    code, out, _ = aapd(capsys, "demo", "--help")
     assert code == 0
     text = " ".join(out.split())
     d = DemoConfig()
@@ -119,7 +111,7 @@ def test_a_refusal_under_json_is_json_too(capsys, tmp_path, monkeypatch, argv):
     monkeypatch.chdir(tmp_path)
     (tmp_path / "a.mcap").write_bytes(b"")
     (tmp_path / "c.toml").write_text("")
-    code, out, err = _aapd(capsys, *argv)
+    code, out, err = aapd(capsys, *argv)
     assert code == 2
     (line,) = err.strip().splitlines()
     assert line.startswith("error: ")

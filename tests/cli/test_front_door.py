@@ -7,34 +7,24 @@ tmp_path with the project's own writers (simulator + `aapd_tools.rosio.write.wri
 
 from __future__ import annotations
 
+import functools
 import json
 import re
 from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import aapd as run_aapd
 from mcap.reader import make_reader
 
-from aapd_tools.cli.main import main
 from aapd_tools.model.timeline import read_timeline
 from aapd_tools.rosio.write import write_bag
 from aapd_tools.sim import simulate
 from aapd_tools.telemetry import read_meta, read_table, write_table
 from aapd_tools.warnlog import from_meta
 
-
-def aapd(capsys, *argv: object, codes: tuple[int, ...] = (0, 2)) -> tuple[int, str, str]:
-    """Run ``aapd argv...``: (exit status, stdout, stderr); a traceback fails the test."""
-    with pytest.raises(SystemExit) as exc:
-        main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    assert "Traceback" not in out + err
-    code = exc.value.code or 0
-    assert code in codes, (argv, out, err)
-    if code == 2:
-        lines = err.strip().splitlines()
-        assert len(lines) == 1 and lines[0].startswith("error: "), err
-    return int(code), out, err
+#: Every exit here is 0 or one ``error:`` line (exit 2).
+aapd = functools.partial(run_aapd, codes=(0, 2))
 
 
 @pytest.fixture(scope="module")

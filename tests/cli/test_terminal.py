@@ -16,7 +16,8 @@ import shutil
 from pathlib import Path
 
 import pytest
-from pty_helpers import BIN, env_for, readme_block, run_pty, venv_link
+from helpers import readme_block
+from pty_helpers import BIN, env_for, run_pty, venv_link
 
 AAPD = str(BIN / "aapd")
 #: What a crash in a progress bar or a lost stream leaves on a terminal.

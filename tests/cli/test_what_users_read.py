@@ -11,19 +11,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import aapd
 
-from aapd_tools.cli.main import main
 from aapd_tools.rosio.write import write_bag
 from aapd_tools.sim import simulate
 from aapd_tools.telemetry import write_table
-
-
-def _aapd(capsys, *argv: object) -> tuple[int, str, str]:
-    with pytest.raises(SystemExit) as exc:
-        main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    assert "Traceback" not in out + err
-    return int(exc.value.code or 0), out, err
 
 
 @pytest.fixture(scope="module")
@@ -43,7 +35,7 @@ def made(tmp_path_factory) -> dict[str, Path]:
 def test_brackets_in_the_users_names_print_as_they_are(capsys, made, tmp_path):
     tmap = tmp_path / "map.toml"
     tmap.write_text('[robot_ids]\ntb3_0 = "tb3[left]"\ntb3_1 = "r[1]"\n')
-    code, out, err = _aapd(capsys, "detect", made["bag"], "--topic-map", tmap,
+    code, out, err = aapd(capsys, "detect", made["bag"], "--topic-map", tmap,
                            "--out", tmp_path / "d.parquet")  # fmt: skip
     assert code == 0, err
     assert "tb3[left]" in out and "r[1]" in out
@@ -53,11 +45,11 @@ def test_no_ground_truth_is_unknown_not_zero_and_a_channel_that_never_ran_says_s
     capsys, made, tmp_path
 ):
     det = tmp_path / "d.parquet"
-    code, out, err = _aapd(capsys, "detect", made["blind"], "--out", det)
+    code, out, err = aapd(capsys, "detect", made["blind"], "--out", det)
     assert code == 0
     assert "sensor: never ran (the input has no handshake distance γ" in out
     rep = tmp_path / "rep"
-    code, out, err = _aapd(capsys, "report", det, "--out", rep, "--json")
+    code, out, err = aapd(capsys, "report", det, "--out", rep, "--json")
     assert code == 0, err
     md = (rep / "report.md").read_text()
     rows = [ln for ln in md.splitlines() if ln.startswith("| d | blind | tb3_")]
@@ -83,7 +75,7 @@ def test_a_git_lfs_pointer_says_it_is_one(capsys, tmp_path, name, command):
     p = tmp_path / name
     p.write_text(LFS)
     out = tmp_path / ("t.parquet" if command == "ingest" else "d.parquet")
-    code, _, err = _aapd(capsys, command, p, "--out", out)
+    code, _, err = aapd(capsys, command, p, "--out", out)
     assert code == 2 and not out.exists()
     (line,) = err.strip().splitlines()
     assert "a Git LFS pointer, not the recording itself" in line, line

@@ -1,6 +1,6 @@
 """Recordings on different clocks (issue 11, defect 1): refused together, bounded alone.
 
-Bags are written with mcap's own writer (`ingest_helpers`): a wall-clock recording (2020)
+Bags are written with mcap's own writer (`helpers`): a wall-clock recording (2020)
 and a sim-clock one (from 47 s), as the robot_localization Husky and Jackal bags are.
 """
 
@@ -11,7 +11,7 @@ import tracemalloc
 
 import numpy as np
 import pytest
-from ingest_helpers import EPOCH, robot_msgs, write_mcap
+from helpers import EPOCH, robot_msgs, write_mcap
 from typer.testing import CliRunner
 
 from aapd_tools.cli.main import app

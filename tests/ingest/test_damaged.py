@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from ingest_helpers import robot_msgs, write_mcap
+from helpers import robot_msgs, write_mcap
 
 from aapd_tools.errors import AapdError
 from aapd_tools.ingest import ingest

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from ingest_helpers import EPOCH, battery, grid_t, odom, robot_msgs, twist, write_mcap
+from helpers import EPOCH, battery, grid_t, odom, robot_msgs, twist, write_mcap
 
 from aapd_tools.errors import ConfigError, IngestError
 from aapd_tools.ingest import TopicMap, ingest, load_topic_map

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from ingest_helpers import PEER
+from helpers import PEER
 from typer.testing import CliRunner
 
 from aapd_tools.cli.main import app

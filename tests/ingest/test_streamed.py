@@ -13,9 +13,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from helpers import odom, robot_msgs, write_mcap
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from ingest_helpers import odom, robot_msgs, write_mcap
 
 from aapd_tools.errors import IngestError
 from aapd_tools.ingest import ingest, load_topic_map

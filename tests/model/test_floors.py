@@ -8,14 +8,12 @@ from __future__ import annotations
 
 import functools
 
-import numpy as np
-import pandas as pd
 import pytest
+from helpers import pooled
 
 from aapd_tools import sim
 from aapd_tools.model.config import ModelConfig
 from aapd_tools.model.detect import run_detection
-from aapd_tools.model.metrics import compute_metrics
 from aapd_tools.model.profiles import profile_config
 from aapd_tools.model.repertoire import build_repertoire
 
@@ -31,22 +29,6 @@ def _tables(scenario: str, seed: int, replicates: int, **overrides: str) -> tupl
     return tuple(r.telemetry for r in res)
 
 
-def _pooled(timelines, channel: str) -> dict[str, float]:
-    rows = []
-    deltas = []
-    for tl in timelines:
-        m = compute_metrics(tl[tl["channel"] == channel].reset_index(drop=True))
-        rows.append(m.rows)
-        o = m.onsets
-        deltas.extend(o.loc[o["tp"].astype(bool), "delta"].tolist())
-    r = pd.concat(rows)
-    return {
-        "psi_t": r["time_tp_s"].sum() / r["time_faulty_s"].sum(),
-        "psi_f": r["time_fp_s"].sum() / r["time_healthy_s"].sum(),
-        "delta_tp": float(np.median(deltas)) if deltas else float("nan"),
-    }
-
-
 def _detect(tables, channels, repertoire=None, config=None):
     return [
         run_detection(t, config, repertoire, channels=channels, run=f"r{i}").timeline
@@ -57,7 +39,7 @@ def _detect(tables, channels, repertoire=None, config=None):
 @pytest.mark.parametrize(("channel", "floor"), [("motor", 0.2), ("sensor", 0.4)])
 def test_single_degrading_zeroth_order(channel, floor):
     tables = _tables("single-degrading", 11, REPLICATES, channel=channel)
-    got = _pooled(_detect(tables, (channel,)), channel)
+    got = pooled(_detect(tables, (channel,)), channel)
     assert got["psi_f"] <= 0.05, got
     assert got["psi_t"] >= floor, got
 
@@ -70,8 +52,8 @@ def test_tuned_profile_catches_earlier_than_the_paper(channel, psi_t, delta):
     # scenario above (pooled Ψ_T / δ_TP measured 2026-12-24: motor .92 / .70 against the
     # paper's .70 / .49, sensor .85 / .66 against .47 / .54): earlier and more, in budget
     tables = _tables("single-degrading", 11, REPLICATES, channel=channel)
-    paper = _pooled(_detect(tables, (channel,)), channel)
-    tuned = _pooled(_detect(tables, (channel,), config=profile_config("tuned")), channel)
+    paper = pooled(_detect(tables, (channel,)), channel)
+    tuned = pooled(_detect(tables, (channel,), config=profile_config("tuned")), channel)
     assert tuned["psi_f"] <= 0.02, tuned
     assert tuned["psi_t"] >= psi_t and tuned["delta_tp"] >= delta, tuned
     assert tuned["psi_t"] > paper["psi_t"] and tuned["delta_tp"] > paper["delta_tp"], paper
@@ -83,8 +65,8 @@ def test_tuned_profile_keeps_false_alarms_down_when_half_the_swarm_drops(channel
     # profile's motor stage held this Ψ_F ≤ 0.01 on training seeds (`aapd tune --sudden 5`);
     # measured 2026-12-24: motor Ψ_T .80 / Ψ_F .001, sensor .70 / .007 (paper: .07, .02 / 0)
     tables = _tables("sudden", 13, 6, sudden_robots=5)
-    paper = _pooled(_detect(tables, (channel,)), channel)
-    tuned = _pooled(_detect(tables, (channel,), config=profile_config("tuned")), channel)
+    paper = pooled(_detect(tables, (channel,)), channel)
+    tuned = pooled(_detect(tables, (channel,), config=profile_config("tuned")), channel)
     assert tuned["psi_f"] <= 0.02 and tuned["psi_t"] >= psi_t, tuned
     assert tuned["psi_t"] > paper["psi_t"], paper
 
@@ -99,8 +81,8 @@ def test_first_order_at_least_as_good_as_zeroth():
     ]
     y1 = build_repertoire(cands, order=1, config=ModelConfig(), channels=("motor",), dims=DIMS)
     assert y1.size("motor") > 0
-    zero = _pooled(_detect(test, ("motor",)), "motor")
-    first = _pooled(_detect(test, ("motor",), y1), "motor")
+    zero = pooled(_detect(test, ("motor",)), "motor")
+    first = pooled(_detect(test, ("motor",), y1), "motor")
     assert first["psi_f"] <= 0.05, first
     assert first["psi_t"] >= zero["psi_t"], (zero, first)
     assert first["delta_tp"] >= zero["delta_tp"], (zero, first)
@@ -116,7 +98,7 @@ def test_first_order_at_least_as_good_as_zeroth():
 )
 def test_complete_failures(fault, channel):
     tables = _tables("complete-failure", 31, REPLICATES, fault=fault)
-    got = _pooled(_detect(tables, (channel,)), channel)
+    got = pooled(_detect(tables, (channel,)), channel)
     assert got["psi_f"] <= 0.05, got
     assert got["psi_t"] >= 0.8, got
 
@@ -130,6 +112,6 @@ def test_dead_sensor_literal_nest_range_is_the_weaker_reading():
     """
     tables = _tables("complete-failure", 31, REPLICATES, fault="H3")
     literal = _tables("complete-failure", 31, REPLICATES, fault="H3", nest_range="sensing")
-    got = _pooled(_detect(tables, ("sensor",)), "sensor")
-    lit = _pooled(_detect(literal, ("sensor",)), "sensor")
+    got = pooled(_detect(tables, ("sensor",)), "sensor")
+    lit = pooled(_detect(literal, ("sensor",)), "sensor")
     assert got["psi_t"] > lit["psi_t"], (got, lit)

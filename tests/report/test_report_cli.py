@@ -7,9 +7,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from typer.testing import CliRunner
+from helpers import invoke
 
-from aapd_tools.cli.main import app
 from aapd_tools.model.metrics import compute_metrics, true_category
 from aapd_tools.model.timeline import write_timeline
 from aapd_tools.report import synthetic_timeline
@@ -71,14 +70,10 @@ def files(tmp_path_factory) -> dict[str, Path]:
     return out
 
 
-def _run(*args: str):
-    return CliRunner().invoke(app, ["report", *map(str, args)])
-
-
 @pytest.fixture(scope="module")
 def report(files, tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("rep") / "report"
-    r = _run(files["h75-o0"], files["h75-o1"], files["h85-o0"], "--out", out,
+    r = invoke("report", files["h75-o0"], files["h75-o1"], files["h85-o0"], "--out", out,
              "--max-timelines", "1")  # fmt: skip
     assert r.exit_code == 0, r.output
     return out
@@ -107,7 +102,7 @@ def test_groups_figure_drawn_when_swarm_size_varies(tmp_path):
     for n_rob in (4, 6):
         tl, meta = _detections(5, 0, 0.75, n_rob=n_rob)
         paths.append(write_timeline(tl, tmp_path / f"n{n_rob}.parquet", meta=meta))
-    r = _run(*paths, "--out", tmp_path / "rep", "--max-timelines", "0")
+    r = invoke("report", *paths, "--out", tmp_path / "rep", "--max-timelines", "0")
     assert r.exit_code == 0, r.output
     assert (tmp_path / "rep" / "groups.png").read_bytes().startswith(PNG)
     assert "No groups.png" not in (tmp_path / "rep" / "report.md").read_text()
@@ -137,7 +132,7 @@ def test_metrics_json_matches_compute_metrics(report, files):
 
 def test_report_is_deterministic(report, files, tmp_path):
     out = tmp_path / "again"
-    r = _run(files["h75-o0"], files["h75-o1"], files["h85-o0"], "--out", out,
+    r = invoke("report", files["h75-o0"], files["h75-o1"], files["h85-o0"], "--out", out,
              "--max-timelines", "1")  # fmt: skip
     assert r.exit_code == 0, r.output
     for p in report.iterdir():
@@ -145,7 +140,7 @@ def test_report_is_deterministic(report, files, tmp_path):
 
 
 def test_json_flag_prints_one_object(files, tmp_path):
-    r = _run(files["h75-o0"], "--out", tmp_path / "j", "--json", "--max-timelines", "0",
+    r = invoke("report", files["h75-o0"], "--out", tmp_path / "j", "--json", "--max-timelines", "0",
              "--d0", "0.6", "--beta", "2")  # fmt: skip
     assert r.exit_code == 0, r.output
     doc = json.loads(r.stdout)
@@ -156,7 +151,7 @@ def test_json_flag_prints_one_object(files, tmp_path):
 
 def test_no_ground_truth_still_lists_detections(files, tmp_path):
     out = tmp_path / "real"
-    r = _run(files["real"], "--out", out, "--max-timelines", "1")
+    r = invoke("report", files["real"], "--out", out, "--max-timelines", "1")
     assert r.exit_code == 0, r.output
     md = (out / "report.md").read_text()
     assert "Metrics need ground truth" in md and "## Detections (onsets)" in md
@@ -171,11 +166,11 @@ def test_existing_folder_refused_unless_force(files, tmp_path):
     out = tmp_path / "exists"
     out.mkdir()
     (out / "keep.txt").write_text("mine")
-    r = _run(files["real"], "--out", out, "--max-timelines", "0")
+    r = invoke("report", files["real"], "--out", out, "--max-timelines", "0")
     assert r.exit_code == 2
     assert r.stderr.startswith("error:") and r.stderr.count("\n") == 1
     assert (out / "keep.txt").exists()
-    r = _run(files["real"], "--out", out, "--max-timelines", "0", "--force")
+    r = invoke("report", files["real"], "--out", out, "--max-timelines", "0", "--force")
     assert r.exit_code == 0, r.output
     assert not (out / "keep.txt").exists() and (out / "report.md").exists()
 
@@ -193,7 +188,7 @@ def test_existing_folder_refused_unless_force(files, tmp_path):
 def test_bad_input_is_one_error_line(files, tmp_path, key, extra, word):
     path = files.get(key, tmp_path / "nope.parquet")
     out = tmp_path / "out"
-    r = _run(path, "--out", out, *extra)
+    r = invoke("report", path, "--out", out, *extra)
     assert r.exit_code == 2, r.output
     assert r.stderr.startswith("error:") and r.stderr.count("\n") == 1
     assert word in r.stderr and "Traceback" not in r.output

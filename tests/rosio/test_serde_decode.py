@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from helpers import STORE, battery, odom
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from rosbags.typesys import Stores, get_typestore
-from rosio_helpers import STORE, battery, odom
 
 from aapd_tools.rosio.serde import LayoutError, gather, matches, walk
 

@@ -16,6 +16,7 @@ from mcap.stream_reader import StreamReader
 from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
 
+from aapd_tools import sim
 from aapd_tools.errors import OutputError, TelemetryError
 from aapd_tools.rosio.serde import compile_layout, ros1_typestore, ros2_typestore
 from aapd_tools.rosio.well_known import (
@@ -420,7 +421,6 @@ def test_ros1_bz2_chunks(tables, tmp_path):
 
 @pytest.fixture(scope="module")
 def sim_result():
-    sim = pytest.importorskip("aapd_tools.sim")
     [result] = sim.simulate("foraging", robots=3, duration_s=60.0, seed=4)
     return result
 

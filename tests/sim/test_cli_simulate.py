@@ -6,22 +6,15 @@ import json
 from pathlib import Path
 
 import pytest
-from typer.testing import CliRunner
+from helpers import invoke
 
-from aapd_tools.cli.main import app
 from aapd_tools.telemetry import read_table
-
-runner = CliRunner()
-
-
-def _run(*args: str):
-    return runner.invoke(app, ["simulate", *args])
 
 
 def test_simulate_parquet_with_manifest(tmp_path: Path) -> None:
     out = tmp_path / "sim"
-    res = _run(
-        "--scenario", "single-degrading", "--robots", "3", "--replicates", "2",
+    res = invoke(
+        "simulate", "--scenario", "single-degrading", "--robots", "3", "--replicates", "2",
         "--seed", "4", "--duration", "10", "--format", "parquet",
         "--set", "channel=sensor", "--set", "healthy_range=0.85", "--out", str(out), "--json",
     )  # fmt: skip
@@ -51,7 +44,7 @@ def test_simulate_parquet_with_manifest(tmp_path: Path) -> None:
     assert tel["robot"].nunique() == 3 and len(tel) == 3 * 60
     assert json.loads(meta["aapd.scenario"])["params"]["channel"] == "sensor"
     # --force replaces
-    again = _run("--scenario", "training", "--robots", "2", "--duration", "5",
+    again = invoke("simulate", "--scenario", "training", "--robots", "2", "--duration", "5",
                  "--format", "parquet", "--out", str(out), "--force")  # fmt: skip
     assert again.exit_code == 0, again.output
     assert sorted(p.name for p in out.iterdir())[1].startswith("training-r0")
@@ -73,9 +66,9 @@ def test_simulate_parquet_with_manifest(tmp_path: Path) -> None:
 def test_bad_input(tmp_path: Path, args: list[str], message: str) -> None:
     out = tmp_path / "sim"
     res = (
-        _run(*args, "--duration", "5", "--format", "parquet", "--out", str(out))
+        invoke("simulate", *args, "--duration", "5", "--format", "parquet", "--out", str(out))
         if ("--duration" not in args)
-        else _run(*args, "--format", "parquet", "--out", str(out))
+        else invoke("simulate", *args, "--format", "parquet", "--out", str(out))
     )
     assert res.exit_code == 2
     lines = res.stderr.strip().splitlines()
@@ -88,7 +81,7 @@ def test_existing_output_refused(tmp_path: Path) -> None:
     out = tmp_path / "sim"
     out.mkdir()
     (out / "keep.txt").write_text("mine")
-    res = _run("--scenario", "training", "--duration", "2", "--format", "parquet",
+    res = invoke("simulate", "--scenario", "training", "--duration", "2", "--format", "parquet",
                "--out", str(out))  # fmt: skip
     assert res.exit_code == 2 and "exists already" in res.stderr
     assert [p.name for p in out.iterdir()] == ["keep.txt"]
@@ -99,7 +92,7 @@ def test_unwritable_folder(tmp_path: Path) -> None:
     blocker = tmp_path / "file"
     blocker.write_text("")
     for out in (blocker / "sim", tmp_path / "missing" / "sim"):
-        res = _run("--scenario", "training", "--duration", "2", "--format", "parquet",
+        res = invoke("simulate", "--scenario", "training", "--duration", "2", "--format", "parquet",
                    "--out", str(out))  # fmt: skip
         assert res.exit_code == 2 and res.stderr.startswith("error: ")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]
@@ -119,23 +112,24 @@ def test_failure_midway_leaves_nothing(tmp_path: Path, monkeypatch: pytest.Monke
 
     monkeypatch.setitem(output.WRITERS, output.OutputFormat.parquet, broken)
     out = tmp_path / "sim"
-    res = _run("--scenario", "training", "--robots", "2", "--replicates", "3",
+    res = invoke("simulate", "--scenario", "training", "--robots", "2", "--replicates", "3",
                "--duration", "2", "--format", "parquet", "--out", str(out))  # fmt: skip
     assert res.exit_code == 2 and "disk full" in res.stderr
     assert list(tmp_path.iterdir()) == []
 
 
 def test_format_option_parses_to_output_format(tmp_path: Path) -> None:
-    res = _run("--scenario", "training", "--duration", "2", "--format", "xml",
+    res = invoke("simulate", "--scenario", "training", "--duration", "2", "--format", "xml",
                "--out", str(tmp_path / "o"))  # fmt: skip
     assert res.exit_code == 2
     assert list(tmp_path.iterdir()) == []
 
 
 def test_default_format_is_mcap(tmp_path: Path) -> None:
-    pytest.importorskip("aapd_tools.rosio.write")
     out = tmp_path / "sim"
-    res = _run("--scenario", "training", "--robots", "2", "--duration", "3", "--out", str(out))
+    res = invoke(
+        "simulate", "--scenario", "training", "--robots", "2", "--duration", "3", "--out", str(out)
+    )
     assert res.exit_code == 0, res.output
     assert sorted(p.name for p in out.iterdir()) == ["manifest.json", "training-r0.mcap"]
     assert json.loads((out / "manifest.json").read_text())["format"] == "mcap"

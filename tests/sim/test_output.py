@@ -61,13 +61,12 @@ def test_missing_bag_writer_is_a_clear_error(monkeypatch: pytest.MonkeyPatch) ->
 
 
 def test_bag_writers_registry():
-    sim = pytest.importorskip("aapd_tools.sim")
     from aapd_tools.sim import output
 
     assert set(output.BAG_WRITERS) == {
-        sim.OutputFormat.mcap,
-        sim.OutputFormat.rosbag2,
-        sim.OutputFormat.rosbag1,
+        OutputFormat.mcap,
+        OutputFormat.rosbag2,
+        OutputFormat.rosbag1,
     }
     with pytest.raises(AttributeError):
         _ = output.NOT_THERE

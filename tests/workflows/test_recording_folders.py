@@ -13,10 +13,10 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
+from helpers import aapd
 from mcap.reader import make_reader
 from mcap.writer import Writer
 
-from aapd_tools.cli.main import main
 from aapd_tools.ingest import ingest
 from aapd_tools.model.timeline import read_timeline
 from aapd_tools.rosio.read.parts import separate_reason
@@ -24,14 +24,6 @@ from aapd_tools.rosio.write import write_bag
 from aapd_tools.sim import simulate
 from aapd_tools.telemetry import read_table
 from aapd_tools.workflows.recordings import expand_recordings, split_folders
-
-
-def _aapd(capsys, *argv: object) -> tuple[int, str, str]:
-    with pytest.raises(SystemExit) as exc:
-        main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    assert "Traceback" not in out + err
-    return int(exc.value.code or 0), out, err
 
 
 def _split(src: Path, folder: Path, cuts_s: list[float], *, stem: str = "bag") -> list[Path]:
@@ -97,7 +89,7 @@ def test_separate_recordings_are_told_apart_from_split_files(made):
 
 def test_one_table_from_a_folder_of_separate_recordings_is_refused(capsys, made, tmp_path):
     out = tmp_path / "t.parquet"
-    code, stdout, err = _aapd(capsys, "ingest", made["sep"], "--out", out)
+    code, stdout, err = aapd(capsys, "ingest", made["sep"], "--out", out)
     assert code == 2 and not out.exists() and stdout == ""
     (line,) = err.strip().splitlines()
     assert line.startswith("error: ") and "3 separate recordings" in line
@@ -106,14 +98,14 @@ def test_one_table_from_a_folder_of_separate_recordings_is_refused(capsys, made,
 
 def test_detect_runs_each_separate_recording_on_its_own(capsys, made, tmp_path):
     out = tmp_path / "det.parquet"
-    code, _, err = _aapd(capsys, "detect", made["sep"], "--out", out, "--json")
+    code, _, err = aapd(capsys, "detect", made["sep"], "--out", out, "--json")
     assert code == 0, err
     assert "duplicate log times" not in err and "no metadata.yaml" not in err
     tl, _ = read_timeline(out)
     assert sorted(tl["run"].astype(str).unique()) == ["rep-0", "rep-1", "rep-2"]
     # each run equals that file detected alone
     alone = tmp_path / "alone.parquet"
-    code, _, _ = _aapd(capsys, "detect", made["sep"] / "rep-1.mcap", "--out", alone)
+    code, _, _ = aapd(capsys, "detect", made["sep"] / "rep-1.mcap", "--out", alone)
     one = read_timeline(alone)[0].drop(columns=["run"], errors="ignore")
     mine = tl[tl["run"] == "rep-1"].drop(columns=["run"]).reset_index(drop=True)
     cols = [c for c in one.columns if c in mine.columns]
@@ -123,7 +115,7 @@ def test_detect_runs_each_separate_recording_on_its_own(capsys, made, tmp_path):
 
 def test_split_files_without_metadata_stay_one_recording(capsys, made, tmp_path):
     out = tmp_path / "t.parquet"
-    code, _, err = _aapd(capsys, "ingest", made["split"], "--out", out)
+    code, _, err = aapd(capsys, "ingest", made["split"], "--out", out)
     assert code == 0, err
     assert "split files of one recording" in err and "duplicate" not in err
     merged = read_table(out)[0]
@@ -142,7 +134,7 @@ def test_a_crashed_recorders_last_split_is_still_one_recording(capsys, made, tmp
     parts[-1].write_bytes(data[: len(data) * 2 // 3])  # no summary, no footer
     assert separate_reason(parts) is None
     out = tmp_path / "t.parquet"
-    code, _, err = _aapd(capsys, "ingest", crashed, "--out", out, "--json")
+    code, _, err = aapd(capsys, "ingest", crashed, "--out", out, "--json")
     assert code == 0, err
     warnings = json.loads(capsys.readouterr().out or "{}").get("warnings", []) or err
     assert "truncated" in str(warnings) or "truncated" in err
@@ -163,10 +155,10 @@ def test_a_folder_mixing_both_kinds(capsys, made, tmp_path):
     assert [p.name for p in split_folders([mixed])] == ["bag2", "rep-0.mcap", "splitrec"]
     (mixed / "rep-1.mcap").write_bytes((made["sep"] / "rep-1.mcap").read_bytes())
     out = tmp_path / "det.parquet"
-    code, _, err = _aapd(capsys, "detect", mixed, "--out", out)
+    code, _, err = aapd(capsys, "detect", mixed, "--out", out)
     assert code == 0, err
     assert sorted(read_timeline(out)[0]["run"].astype(str).unique()) == runs
-    code, _, err = _aapd(capsys, "ingest", mixed, "--out", tmp_path / "one.parquet")
+    code, _, err = aapd(capsys, "ingest", mixed, "--out", tmp_path / "one.parquet")
     assert code == 2 and "separate recordings" in err
 
 

@@ -9,9 +9,10 @@ import pytest
 from aapd_tools import sim
 from aapd_tools.model.detectors import TrainingRun
 
-#: Training seeds and evaluation seeds never overlap (as in `aapd reproduce compare`).
-TRAIN_SEED = 9_100
-EVAL_SEED = 31
+#: Training seeds and evaluation seeds never overlap (as in `aapd reproduce compare`;
+#: test_peer_floors.py checks the streams): (scenario, seed, replicates) of each set.
+TRAINING = ("training", 9_100, 4)
+EVALUATION = (("complete-failure", 31, 2),)
 
 
 @pytest.fixture(scope="session", autouse=True)
@@ -34,16 +35,22 @@ def tables(scenario: str, seed: int, replicates: int, **overrides: str) -> tuple
 
 
 @pytest.fixture(scope="session")
+def seed_sets() -> dict:
+    """The training and evaluation seed sets the fixtures below draw."""
+    return {"training": TRAINING, "evaluation": EVALUATION}
+
+
+@pytest.fixture(scope="session")
 def training_runs() -> list[TrainingRun]:
     """Four 400 s training runs (the paper's training scenario, N = 10)."""
-    ts = tables("training", TRAIN_SEED, 4, duration_s="400")
+    ts = tables(*TRAINING, duration_s="400")
     return [TrainingRun(f"train/r{k}", t) for k, t in enumerate(ts)]
 
 
 @pytest.fixture(scope="session")
 def h1_tables() -> tuple:
     """Two 400 s replicates of H1 (R1's motors dead from t = 0) at N = 10."""
-    return tables("complete-failure", EVAL_SEED, 2, fault="H1", duration_s="400")
+    return tables(*EVALUATION[0], fault="H1", duration_s="400")
 
 
 @pytest.fixture(scope="session")

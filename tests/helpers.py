@@ -1,4 +1,17 @@
-"""Helpers for the ingester tests: tiny bags written with mcap's and rosbags' own writers."""
+"""Helpers the test folders share (fixtures are in tests/conftest.py).
+
+- bags: messages built with rosbags' own types and tiny MCAP files written with mcap's
+  own writer (`odom`, `battery`, `twist`, `write_mcap`, `robot_msgs`, `grid_t`), and the
+  peer data folder `PEER`;
+- the command line in-process: `aapd` (``main``, as the console script runs it) and
+  `invoke` (typer's ``CliRunner``);
+- metrics: `pooled`, time-pooled Ψ_T, Ψ_F and the median δ_TP of timelines;
+- README.md: `readme_block`, a fenced block under a heading, so that the README and the
+  test that runs it cannot drift apart.
+
+Tests import it by name (``from helpers import ...``): pytest puts tests/ on the path for
+the root conftest.py.
+"""
 
 from __future__ import annotations
 
@@ -7,11 +20,15 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pandas as pd
+import pytest
 from mcap.writer import CompressionType, Writer
 from rosbags.typesys import Stores, get_typestore
 
+ROOT = Path(__file__).resolve().parents[1]
+README = ROOT / "README.md"
 STORE = get_typestore(Stores.LATEST)
-PEER = (Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "peer").resolve()
+PEER = (ROOT / ".." / "shared" / "data" / "peer").resolve()
 EPOCH = 1_600_000_000_000_000_000
 
 Msg = tuple[str, str, int, Any]  # topic, type, log time (ns), message object
@@ -114,3 +131,73 @@ def robot_msgs(
                 )
             )
     return out
+
+
+def aapd(capsys, *argv: object, codes: tuple[int, ...] | None = None) -> tuple[int, str, str]:
+    """Run ``aapd argv...`` in-process: (exit status, stdout, stderr).
+
+    A traceback fails the test; with ``codes``, so does an exit status outside them, and
+    an exit 2 that is not one ``error: ...`` line.
+    """
+    from aapd_tools.cli.main import main
+
+    with pytest.raises(SystemExit) as exc:
+        main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    assert "Traceback" not in out + err
+    code = int(exc.value.code or 0)
+    if codes is not None:
+        assert code in codes, (argv, out, err)
+        if code == 2:
+            lines = err.strip().splitlines()
+            assert len(lines) == 1 and lines[0].startswith("error: "), err
+    return code, out, err
+
+
+def invoke(*args: object) -> Any:
+    """Run ``aapd args...`` through typer's ``CliRunner`` (the `click.testing.Result`)."""
+    from typer.testing import CliRunner
+
+    from aapd_tools.cli.main import app
+
+    return CliRunner().invoke(app, [str(a) for a in args])
+
+
+def pooled(timelines: Sequence[pd.DataFrame], channel: str) -> dict[str, float]:
+    """Ψ_T and Ψ_F pooled over the timelines' ``channel`` rows (time-weighted, as
+    `aapd_tools.model.metrics` pools them) and the median δ of the true-positive onsets."""
+    from aapd_tools.model.metrics import compute_metrics
+
+    rows = []
+    deltas: list[float] = []
+    for tl in timelines:
+        m = compute_metrics(tl[tl["channel"] == channel].reset_index(drop=True))
+        rows.append(m.rows)
+        o = m.onsets
+        deltas.extend(o.loc[o["tp"].astype(bool), "delta"].tolist())
+    r = pd.concat(rows)
+    return {
+        "psi_t": r["time_tp_s"].sum() / r["time_faulty_s"].sum(),
+        "psi_f": r["time_fp_s"].sum() / r["time_healthy_s"].sum(),
+        "delta_tp": float(np.median(deltas)) if deltas else float("nan"),
+    }
+
+
+def readme_block(heading: str, lang: str = "bash") -> str:
+    """The first ```{lang} block under the README heading ``heading`` (``## ...``)."""
+    lines = README.read_text(encoding="utf-8").splitlines()
+    start = lines.index(heading)
+    block: list[str] = []
+    inside = False
+    for line in lines[start + 1 :]:
+        if not inside and line.startswith("## "):
+            break
+        if not inside and line.strip() == f"```{lang}":
+            inside = True
+            continue
+        if inside and line.strip() == "```":
+            return "\n".join(block) + "\n"
+        if inside:
+            block.append(line)
+    msg = f"README.md: no ```{lang} block under {heading!r}"
+    raise AssertionError(msg)
