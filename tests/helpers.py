@@ -5,6 +5,7 @@
   peer data folder `PEER`;
 - the command line in-process: `aapd` (``main``, as the console script runs it) and
   `invoke` (typer's ``CliRunner``);
+- the model: `aapd_timeline`, `run_detection`'s timeline;
 - metrics: `pooled`, time-pooled Ψ_T, Ψ_F and the median δ_TP of timelines;
 - README.md: `readme_block`, a fenced block under a heading, so that the README and the
   test that runs it cannot drift apart.
@@ -181,6 +182,14 @@ def pooled(timelines: Sequence[pd.DataFrame], channel: str) -> dict[str, float]:
         "psi_f": r["time_fp_s"].sum() / r["time_healthy_s"].sum(),
         "delta_tp": float(np.median(deltas)) if deltas else float("nan"),
     }
+
+
+def aapd_timeline(table: pd.DataFrame, *args: Any, **kw: Any) -> pd.DataFrame:
+    """The AAPD detections timeline of a telemetry table: `run_detection`'s arguments,
+    its ``timeline`` (the model's own tests; a library user calls ``make_detector``)."""
+    from aapd_tools.model.detect import run_detection
+
+    return run_detection(table, *args, candidates=False, **kw).timeline
 
 
 def readme_block(heading: str, lang: str = "bash") -> str:

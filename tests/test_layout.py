@@ -220,6 +220,7 @@ MODEL_INTERNALS = {"offsets", "n_offsets", "specificity_batch", "plan_channels",
 def test_public_api_is_listed() -> None:
     import aapd_tools
     import aapd_tools.model
+    import aapd_tools.model.detect
 
     assert aapd_tools.__all__ == PUBLIC_API
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
@@ -227,5 +228,7 @@ def test_public_api_is_listed() -> None:
     assert [n for n in PUBLIC_API[1:] if f"`{n}`" not in section] == []
     assert {"AapdDetector", "make_detector"} <= set(aapd_tools.model.__all__)
     assert MODEL_INTERNALS & set(aapd_tools.model.__all__) == set()
+    # one way to detect: a detector's ``detect`` (no module-level ``detect`` beside it)
+    assert not hasattr(aapd_tools.model.detect, "detect")
     for name in PUBLIC_API[1:]:  # each entry point carries a runnable example
         assert ">>> " in (getattr(aapd_tools, name).__doc__ or ""), name

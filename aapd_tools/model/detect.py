@@ -43,7 +43,6 @@ __all__ = [
     "DetectionResult",
     "concat_timelines",
     "dense_grid",
-    "detect",
     "plan_channels",
     "run_detection",
     "timeline_of",
@@ -279,19 +278,6 @@ def run_detection(
     timeline = _timeline(table, comps, plan.channels, run, d_est)
     cands = _candidates(table, comps, run) if candidates else []
     return DetectionResult(timeline, cands, plan, comps)
-
-
-def detect(
-    table: pd.DataFrame,
-    config: ModelConfig | None = None,
-    repertoire: Repertoire | None = None,
-    channels: Sequence[str] = (Channel.motor.value, Channel.sensor.value),
-    run: str = "run",
-    *,
-    engine: str = Engine.numba,
-) -> pd.DataFrame:
-    """The detections timeline of a recorded table (see `run_detection`)."""
-    return run_detection(table, config, repertoire, channels, run, engine=engine).timeline
 
 
 #: Diagnosis words in sorted order (the codes of the timeline's categories).

@@ -2,7 +2,7 @@
 
 One `Monitor` consumes samples in time order (`Monitor.step` for one sample of every
 robot, `Monitor.feed` for a block of samples: the same code path); the offline pass
-(`aapd_tools.model.detect.detect`) is this monitor fed from a recorded table, and the
+(`aapd_tools.model.detect.run_detection`) is this monitor fed from a recorded table, and the
 closed-loop simulator feeds it live. Per robot and channel (docs/design.md §5):
 
 - every l samples (non-overlapping blocks counted from the robot's first sample, or its

@@ -5,11 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 import pytest
+from helpers import aapd_timeline
 from synth import synthetic_table, wide_samples
 
 from aapd_tools.errors import ModelError
 from aapd_tools.model.config import ModelConfig, ModelWarning
-from aapd_tools.model.detect import concat_timelines, detect, run_detection
+from aapd_tools.model.detect import concat_timelines, run_detection
 from aapd_tools.model.matching import specificity
 from aapd_tools.model.monitor import Monitor
 from aapd_tools.model.paratopes import normalise
@@ -48,8 +49,8 @@ def test_schedule_first_computation_at_full_window_then_every_window(table):
 
 
 def test_numpy_reference_engine_gives_the_same_timeline(table):
-    a = detect(table)
-    b = detect(table, engine="numpy")
+    a = aapd_timeline(table)
+    b = aapd_timeline(table, engine="numpy")
     pd.testing.assert_frame_equal(a, b, rtol=1e-10)
 
 
@@ -159,7 +160,7 @@ def test_repair_clears_x_and_w(table):
 def test_too_few_robots_is_an_error():
     tab = synthetic_table(1, 60.0, seed=1, faulty=None)
     with pytest.raises(ModelError, match="at least 2 robots"):
-        detect(tab)
+        aapd_timeline(tab)
 
 
 def test_missing_power_runs_motor_on_two_dims_with_warning():
@@ -175,10 +176,10 @@ def test_missing_gamma_skips_sensor_and_says_why():
     with pytest.warns(
         ModelWarning, match="sensor channel cannot run: the input has no handshake distance"
     ):
-        tl = detect(tab)
+        tl = aapd_timeline(tab)
     assert set(tl["channel"].astype(str)) == {"motor"}
     with pytest.raises(ModelError, match="sensor channel cannot run"):
-        detect(tab, channels=("sensor",))
+        aapd_timeline(tab, channels=("sensor",))
 
 
 def test_lpf_rule_defers_until_enough_robots_move(table):
@@ -189,7 +190,7 @@ def test_lpf_rule_defers_until_enough_robots_move(table):
     # only 3 others move until sample 400: the motor computation at 299 waits
     mov[(robot >= "tb3_03") & (k < 400)] = False
     tab["moving"] = mov
-    tl = detect(tab, ModelConfig(lpf=True))
+    tl = aapd_timeline(tab, ModelConfig(lpf=True))
     m1 = tl[(tl.robot == "tb3_01") & (tl.channel == "motor")]
     assert np.flatnonzero(m1["computed"].to_numpy())[0] == 400
     s1 = tl[(tl.robot == "tb3_01") & (tl.channel == "sensor")]
@@ -197,8 +198,8 @@ def test_lpf_rule_defers_until_enough_robots_move(table):
 
 
 def test_concat_keeps_categories(table):
-    a = detect(table, run="a", channels=("motor",))
-    b = detect(table, run="b", channels=("sensor",))
+    a = aapd_timeline(table, run="a", channels=("motor",))
+    b = aapd_timeline(table, run="b", channels=("sensor",))
     both = concat_timelines([a, b])
     validate_timeline(both)
     assert len(both) == len(a) + len(b)
@@ -209,7 +210,7 @@ def test_a_robot_that_starts_late_keeps_its_own_schedule(table):
     robot = table["robot"].astype(str).to_numpy()
     k = np.tile(np.arange(1200), 6)
     late = table[~((robot == "tb3_05") & (k < 100))].reset_index(drop=True)
-    tl = detect(late)
+    tl = aapd_timeline(late)
     r5 = tl[(tl.robot == "tb3_05") & (tl.channel == "motor")]
     assert len(r5) == 1100
     assert list(np.flatnonzero(r5["computed"].to_numpy())) == [299, 599, 899]

@@ -7,11 +7,12 @@ import dataclasses
 import numpy as np
 import pandas as pd
 import pytest
+from helpers import aapd_timeline
 from synth import synthetic_table
 
 from aapd_tools.errors import ModelError, OutputError
 from aapd_tools.model.config import ModelConfig
-from aapd_tools.model.detect import detect, run_detection
+from aapd_tools.model.detect import run_detection
 from aapd_tools.model.diagnosis import label_from_log, label_from_truth, read_maintenance_log
 from aapd_tools.model.repertoire import Candidate, Repertoire, build_repertoire, leave_one_out
 from aapd_tools.model.training import gather_candidates, train_repertoire
@@ -66,8 +67,9 @@ def test_round_trip_and_refusals(order0, tmp_path):
             back.info[ch]["source_t_ns"].to_numpy(), y.info[ch]["source_t_ns"].to_numpy()
         )
     # a first-order run with it: the degrading robot's detections get a diagnosis
-    tl = detect(tabs[0], repertoire=back, run="r0")
-    pd.testing.assert_frame_equal(tl, detect(tabs[0], repertoire=back, run="r0", engine="numpy"))
+    tl = aapd_timeline(tabs[0], repertoire=back, run="r0")
+    reference = aapd_timeline(tabs[0], repertoire=back, run="r0", engine="numpy")
+    pd.testing.assert_frame_equal(tl, reference)
     diag = set(tl.loc[tl.onset & (tl.channel == "motor"), "diagnosis"].astype(str))
     assert diag and diag <= {"both", "left", "right", "false-positive", "undiagnosed"}
     with pytest.raises(OutputError, match="exists"):
@@ -75,15 +77,15 @@ def test_round_trip_and_refusals(order0, tmp_path):
     # refusals, with the reason
     motor_only = build_repertoire(cands, order=1, config=CFG, channels=("motor",), dims=DIMS)
     with pytest.raises(ModelError, match="cannot be used for sensor"):
-        detect(tabs[0], repertoire=motor_only)
+        aapd_timeline(tabs[0], repertoire=motor_only)
     other = dataclasses.replace(back, model_version="0")
     with pytest.raises(ModelError, match="model version"):
-        detect(tabs[0], repertoire=other)
+        aapd_timeline(tabs[0], repertoire=other)
     with pytest.raises(ModelError, match="encoding"):
-        detect(tabs[0], config=ModelConfig(r_max=3.5), repertoire=back)
+        aapd_timeline(tabs[0], config=ModelConfig(r_max=3.5), repertoire=back)
     no_power = synthetic_table(6, 120.0, seed=4, power=False)
     with pytest.warns(UserWarning), pytest.raises(ModelError, match="dimensions"):
-        detect(no_power, repertoire=back)
+        aapd_timeline(no_power, repertoire=back)
     bad = tmp_path / "bad.parquet"
     bad.write_bytes(b"PAR1 nonsense")
     with pytest.raises(ModelError, match="not a readable"):

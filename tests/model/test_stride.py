@@ -7,11 +7,12 @@ import dataclasses
 import numpy as np
 import pandas as pd
 import pytest
+from helpers import aapd_timeline
 from synth import synthetic_table, wide_samples
 
 from aapd_tools.errors import ConfigError
 from aapd_tools.model.config import ModelConfig
-from aapd_tools.model.detect import concat_timelines, detect, run_detection
+from aapd_tools.model.detect import concat_timelines, run_detection
 from aapd_tools.model.monitor import Monitor
 from aapd_tools.model.stream import stream_detection
 from aapd_tools.telemetry import write_table
@@ -55,12 +56,12 @@ def test_schedule_first_at_full_window_then_every_stride(table):
 
 
 def test_stride_of_w_is_the_paper_and_the_engines_agree(table):
-    paper = detect(table)
-    pd.testing.assert_frame_equal(detect(table, _stride(300, 300)), paper)
+    paper = aapd_timeline(table)
+    pd.testing.assert_frame_equal(aapd_timeline(table, _stride(300, 300)), paper)
     cfg = _stride(60, 30)
-    a = detect(table, cfg)
+    a = aapd_timeline(table, cfg)
     assert not a.equals(paper)
-    pd.testing.assert_frame_equal(a, detect(table, cfg, engine="numpy"), rtol=1e-10)
+    pd.testing.assert_frame_equal(a, aapd_timeline(table, cfg, engine="numpy"), rtol=1e-10)
 
 
 def test_steps_are_scaled_by_stride_over_w_after_a_whole_first_step():
