@@ -17,7 +17,7 @@ from aapd_tools.channels import ChannelSpec, topic_robot
 from aapd_tools.fieldexpr import parse, plain_path
 from aapd_tools.ingest.collect import ChannelData, Quantity
 from aapd_tools.ingest.topic_map import TopicMap, robot_of
-from aapd_tools.rosio.read import Channel
+from aapd_tools.rosio.read import Connection
 from aapd_tools.rosio.well_known import (
     METADATA_TOPIC,
     TYPE_BATTERY,
@@ -151,7 +151,7 @@ class Plan:
         if tmap.events:
             self.mapped_roles.setdefault(tmap.events, set()).add("events")
 
-    def auto_role(self, channel: Channel) -> str | None:
+    def auto_role(self, channel: Connection) -> str | None:
         if not self.tmap.auto or channel.topic in self.claimed:
             return None
         role = AUTO_ROLES.get(channel.msgtype)
@@ -159,7 +159,7 @@ class Plan:
             return None
         return role
 
-    def roles(self, channel: Channel) -> set[str]:
+    def roles(self, channel: Connection) -> set[str]:
         roles = set(self.mapped_roles.get(channel.topic, set()))
         if channel.topic == METADATA_TOPIC and channel.msgtype == "std_msgs/msg/String":
             roles.add("meta")
@@ -189,7 +189,7 @@ class Plan:
         return [Quantity(c, (), "float", parse(f)) for c, f in zip(spec.columns, spec.fields,
                                                                    strict=True)]  # fmt: skip
 
-    def quantities(self, channel: Channel) -> tuple[Quantity, ...]:
+    def quantities(self, channel: Connection) -> tuple[Quantity, ...]:
         names: list[str] = []
         extra: list[Quantity] = []
         for role in sorted(self.roles(channel)):

@@ -46,6 +46,7 @@ from aapd_tools.tune.space import (
     start_of,
 )
 from aapd_tools.tune.trial import CHANNELS, HELD_OUT_SEED, TRAIN_SEED, SeedSet
+from aapd_tools.vocab import Objective
 from aapd_tools.warnlog import WarningLog
 
 __all__ = ["QUICK", "TUNE_FILES", "check_out_dir", "check_tune", "read_start", "tune"]
@@ -153,7 +154,7 @@ def tune(
     out: Path,
     *,
     trials: int = 20,
-    objective: str = "delta",
+    objective: str = Objective.delta,
     quick: bool = False,
     workers: int | None = None,
     executor: Executor | None = None,

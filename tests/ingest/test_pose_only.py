@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from ingest_helpers import STORE, grid_t, odom, write_mcap
+from helpers import STORE, grid_t, odom, write_mcap
 
 from aapd_tools.ingest import ingest
 from aapd_tools.ingest.derive import twist_from_pose
