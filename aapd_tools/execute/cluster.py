@@ -246,6 +246,10 @@ class DaskExecutor:
         client, cluster = self._client, self._cluster
         self._client = self._cluster = None
         procs = interrupt.children() if cluster is not None else []
+        # the worker processes go first: a worker whose scheduler closed under it logs
+        # its failed heartbeat with a traceback on the shared stderr (the main process's
+        # logging is off after an interrupt, the workers' is not)
+        interrupt.stop_processes(p for p in procs if p.is_running())
         if client is not None:
             with contextlib.suppress(Exception):
                 client.close(timeout=STOP_TIMEOUT_S)
