@@ -51,6 +51,16 @@ def bags(tmp_path_factory) -> list[Path]:
     return out
 
 
+def _copies(bags: list[Path], folder: Path, tag: str) -> list[Path]:
+    """The recordings again under other names (other runs of the same data)."""
+    out = []
+    for b in bags:
+        dst = folder / f"{b.stem}{tag}.mcap"
+        dst.write_bytes(b.read_bytes())
+        out.append(dst)
+    return out
+
+
 def _ours(tag: str) -> list[psutil.Process]:
     """Live processes whose environment carries the run's marker (the command and every
     process it started, however deep, even one re-parented after its parent died)."""
@@ -178,15 +188,17 @@ def test_second_signal_during_cleanup(bags, tmp_path):
 @pytest.mark.parametrize(("how", "workers"), [(TERM_GROUP, 2), (TERM_MAIN, 1)])
 def test_detect_interrupted_then_forced(bags, tmp_path, how, workers):
     out = tmp_path / "det"
+    if workers == 1:  # serial: three times the recordings, so a quiet machine is still busy
+        bags = [*bags, *_copies(bags, tmp_path, "a"), *_copies(bags, tmp_path, "b")]
     argv = _aapd("detect", *bags, "--out", out, "--workers", workers)
-    extra = (0.0, 1.0) if workers > 1 else (3.0, 5.0)  # serial: from the start
+    extra = (0.0, 1.0) if workers > 1 else (2.0, 3.0)  # serial: from the start
     _clean(*interrupt(argv, tmp_path, sig=how[0], group=how[1], extra=extra,
                       workers=workers > 1), how[0])  # fmt: skip
     assert (out / INCOMPLETE).is_file() or (workers == 1 and not out.exists())
     _ok([*argv, "--force"], tmp_path)
     doc = json.loads((out / "_summary.json").read_text())
     assert doc["ok"] == len(bags)
-    assert sorted(p.name for p in out.glob("run=*")) == [f"run=r{i}" for i in range(len(bags))]
+    assert sorted(p.name for p in out.glob("run=*")) == sorted(f"run={b.stem}" for b in bags)
     assert not list(out.glob(".*"))
 
 
