@@ -46,7 +46,6 @@ import shutil
 import tempfile
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
-from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -61,6 +60,7 @@ from aapd_tools.ingest.columns import RobotBuilder
 from aapd_tools.ingest.plan import AUTO_ROLES, POSE_AUTO, Key, Plan, assign
 from aapd_tools.ingest.topic_map import TopicMap
 from aapd_tools.rosio.read import open_input
+from aapd_tools.rosio.read.parts import clock_text
 from aapd_tools.units import NS_PER_S, SAMPLE_RATE_HZ
 
 __all__ = [
@@ -84,8 +84,6 @@ MOVING_FROM_KEY = "aapd.moving_from"
 #: parts of one bag follow each other within a message period; different clocks differ
 #: by hours to decades).
 JOIN_GAP_S = 5.0
-#: Log times from here on (2001-09-09) are shown as UTC dates (a wall clock).
-WALL_CLOCK_NS = 10**18
 
 
 @dataclass(frozen=True)
@@ -224,15 +222,8 @@ def _read(
 
 
 def _clock_text(span: Span) -> str:
-    """A path's time range in words: a UTC date on a wall clock, else seconds of its clock."""
-    length = (span.last_ns - span.start_ns) / NS_PER_S
-    if span.start_ns >= WALL_CLOCK_NS:
-        when = datetime.fromtimestamp(span.start_ns / NS_PER_S, tz=UTC)
-        return f"{span.path.name} from {when:%Y-%m-%d %H:%M:%S} UTC for {length:.1f} s"
-    return (
-        f"{span.path.name} from t = {span.start_ns / NS_PER_S:.2f} s to "
-        f"{span.last_ns / NS_PER_S:.2f} s of its clock"
-    )
+    """A path's time range in words (`aapd_tools.rosio.read.parts.clock_text`)."""
+    return clock_text(span.path.name, span.start_ns, span.last_ns)
 
 
 def check_clocks(spans: Sequence[Span]) -> None:

@@ -28,7 +28,7 @@ from pathlib import Path
 from typing import NamedTuple
 
 from aapd_tools.errors import IngestError, ModelError
-from aapd_tools.rosio.read.parts import separate_reason, storage_files
+from aapd_tools.rosio.read.parts import recordings_beside, separate_reason, storage_files
 
 __all__ = [
     "BAG_SUFFIXES",
@@ -60,11 +60,7 @@ def _separate(p: Path) -> bool | None:
     if (p / "metadata.yaml").is_file():
         return None
     files = storage_files(p)
-    others = [
-        q for q in p.iterdir()
-        if not _hidden(q) and ((q.is_dir() and (q / "metadata.yaml").is_file())
-                               or (q.is_file() and q.suffix.lower() in (".bag", ".parquet")))
-    ]  # fmt: skip
+    others = [q for q in recordings_beside(p, (".bag", ".parquet")) if not _hidden(q)]
     if files and others:
         return True
     if len(files) < 2:

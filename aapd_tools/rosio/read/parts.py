@@ -18,6 +18,7 @@ index when there is one, else from reading its messages.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import re
 import sqlite3
@@ -26,11 +27,15 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import NamedTuple
 
+from aapd_tools.errors import IngestError
+
 __all__ = [
     "FOLLOW_ON_S",
     "FileSpan",
+    "clock_text",
     "file_span",
     "natural_key",
+    "recordings_beside",
     "separate_reason",
     "storage_files",
 ]
@@ -52,6 +57,16 @@ def storage_files(folder: Path) -> list[Path]:
         (f for f in folder.iterdir() if f.suffix in (".mcap", ".db3") and f.is_file()),
         key=natural_key,
     )
+
+
+def recordings_beside(folder: Path, suffixes: Sequence[str] = (".bag",)) -> list[Path]:
+    """What in ``folder`` is a recording other than its storage files: rosbag2
+    sub-folders (they hold ``metadata.yaml``) and files with one of ``suffixes``, sorted."""
+    return sorted(
+        q for q in folder.iterdir()
+        if (q.is_dir() and (q / "metadata.yaml").is_file())
+        or (q.is_file() and q.suffix.lower() in suffixes)
+    )  # fmt: skip
 
 
 class FileSpan(NamedTuple):
@@ -118,25 +133,45 @@ def _scanned(path: Path) -> FileSpan:
 def file_span(path: Path) -> FileSpan:
     """A storage file's `FileSpan` (from its summary or index when it has one).
 
+    Kept per (path, size, modification time): expanding a folder, reading it and a
+    worker's reading of it each ask, and a file without a summary is read whole to
+    answer; a file that grows is a new key.
+
     Raises:
         IngestError: the file cannot be read.
     """
+    try:
+        st = path.stat()
+    except OSError as err:
+        msg = f"{path}: cannot open ({err.strerror})"
+        raise IngestError(msg) from err
+    return _span(path, st.st_size, st.st_mtime_ns)
+
+
+@functools.lru_cache(maxsize=256)
+def _span(path: Path, size: int, mtime_ns: int) -> FileSpan:
+    del size, mtime_ns  # (the cache key)
     quick = _mcap_summary(path) if path.suffix == ".mcap" else _db3_index(path)
     return quick if quick is not None else _scanned(path)
 
 
-#: Log times from here on are a wall clock (2001-09-09), printed as UTC dates.
-_WALL_NS = 1_000_000_000 * _NS
+#: Log times from here on (2001-09-09) are a wall clock, shown as UTC dates.
+WALL_CLOCK_NS = 10**18
+
+
+def clock_text(name: str, start_ns: int, end_ns: int) -> str:
+    """A recording's time range in words: a UTC date on a wall clock, else seconds of its
+    own clock."""
+    if start_ns >= WALL_CLOCK_NS:
+        when = datetime.fromtimestamp(start_ns / _NS, tz=UTC)
+        return f"{name} from {when:%Y-%m-%d %H:%M:%S} UTC for {(end_ns - start_ns) / _NS:.1f} s"
+    return f"{name} from t = {start_ns / _NS:.2f} s to {end_ns / _NS:.2f} s of its clock"
 
 
 def _clock(span: FileSpan) -> str:
     if span.start_ns is None or span.end_ns is None:
         return f"{span.path.name} (no messages)"
-    length = (span.end_ns - span.start_ns) / _NS
-    if span.start_ns >= _WALL_NS:
-        when = datetime.fromtimestamp(span.start_ns / _NS, tz=UTC)
-        return f"{span.path.name} from {when:%Y-%m-%d %H:%M:%S} UTC for {length:.1f} s"
-    return f"{span.path.name} from t = {span.start_ns / _NS:.1f} s for {length:.1f} s"
+    return clock_text(span.path.name, span.start_ns, span.end_ns)
 
 
 def separate_reason(files: Sequence[Path]) -> str | None:

@@ -23,7 +23,7 @@ from aapd_tools.errors import IngestError
 from aapd_tools.pointers import pointer_message
 from aapd_tools.rosio.read.db3 import Db3Source
 from aapd_tools.rosio.read.mcap_scan import McapScan
-from aapd_tools.rosio.read.parts import separate_reason, storage_files
+from aapd_tools.rosio.read.parts import recordings_beside, separate_reason, storage_files
 from aapd_tools.rosio.read.raw import Source
 from aapd_tools.rosio.read.rosbag1 import Bag1Source
 from aapd_tools.rosio.signatures import MCAP_MAGIC, ROSBAG1_MAGIC, SQLITE_MAGIC
@@ -97,10 +97,7 @@ def _rosbag2_dir(path: Path) -> tuple[list[Source], int | None, list[str]]:
             )
         files = storage_files(path)
         if not missing and not meta_file.is_file() and files:
-            others = sorted(
-                q.name for q in path.iterdir()
-                if (q.is_dir() and (q / "metadata.yaml").is_file()) or q.suffix == ".bag"
-            )  # fmt: skip
+            others = [q.name for q in recordings_beside(path)]
             why = (f"beside them: {', '.join(others[:3])}" if others
                    else separate_reason(files))  # fmt: skip
             if why is not None:
