@@ -38,6 +38,7 @@ __all__ = [
     "new_log",
     "out_console",
     "print_json",
+    "print_refusal",
     "print_warning",
     "print_warnings",
     "progress",
@@ -116,9 +117,15 @@ def fail(message: str, code: int = 2) -> typer.Exit:
     sys.stderr.write(f"error: {first}\n")
     sys.stderr.flush()
     if RUNNING["json"]:
-        log = RUNNING["log"]
-        print_json({"error": first, "exit": code, "warnings": list(log.lines) if log else []})
+        print_refusal(first, code)
     return typer.Exit(code=code)
+
+
+def print_refusal(text: str, code: int) -> None:
+    """A refusal as the one JSON object on stdout: ``{"error", "exit", "warnings"}`` (the
+    running command's warnings so far)."""
+    log = RUNNING["log"]
+    print_json({"error": text, "exit": code, "warnings": list(log.lines) if log else []})
 
 
 def handle_errors(func: F) -> F:
@@ -140,9 +147,7 @@ def handle_errors(func: F) -> F:
             interrupt.say()
             code = interrupt.code_of(err)
             if RUNNING["json"]:  # a script still reads one JSON object
-                log = RUNNING["log"]
-                print_json({"error": "interrupted", "exit": code,
-                            "warnings": list(log.lines) if log else []})  # fmt: skip
+                print_refusal("interrupted", code)
             raise typer.Exit(code=code) from None
 
     return wrapper  # type: ignore[return-value]

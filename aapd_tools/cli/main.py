@@ -139,7 +139,8 @@ def _main(argv: list[str] | None) -> None:
             sys.stderr.write(f"error: {text}\n")
             code = getattr(err, "exit_code", 2) or 2
             if "--json" in args:  # a script asked for JSON: it gets JSON, even here
-                common.print_json({"error": text, "exit": code, "warnings": []})
+                common.RUNNING["log"] = None  # no command ran: no warnings
+                common.print_refusal(text, code)
             raise SystemExit(code) from None
         raise
     except typer.Abort as err:

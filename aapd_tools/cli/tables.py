@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Iterable, Mapping
 from typing import Any
 
@@ -257,16 +256,16 @@ def trial_printer(
     from aapd_tools.cli.common import err_console
     from aapd_tools.tune.search import describe_objective
 
-    best: dict[str, float] = {}
+    best: list[float] = []  # the feasible values so far
+    said: list[bool] = []  # the legend was printed
 
     def tick(number: int, value: float, feasible: bool) -> None:
-        if not best:
+        if not said:
+            said.append(True)
             err_console.print(describe_objective(objective, channels, min_psi_t, sudden))
-        if feasible and value > best.get("feasible", -math.inf):
-            best["feasible"] = value
-        best["any"] = max(best.get("any", -math.inf), value)
-        top = best.get("feasible")
-        so_far = f"best feasible {top:.3f}" if top is not None else "none feasible yet"
+        if feasible:
+            best.append(value)
+        so_far = f"best feasible {max(best):.3f}" if best else "none feasible yet"
         err_console.print(f"trial {number}: {value:.3f} "
                           f"({'feasible' if feasible else 'infeasible'}; {so_far})")  # fmt: skip
 

@@ -24,9 +24,10 @@ from aapd_tools.model.diagnosis import log_labeller, read_maintenance_log
 from aapd_tools.model.normal import build_normal
 from aapd_tools.model.repertoire import Repertoire
 from aapd_tools.model.training import gather_candidates, normal_candidates
-from aapd_tools.units import NS_PER_S, SAMPLE_PERIOD_S
+from aapd_tools.units import SAMPLE_PERIOD_S
 from aapd_tools.vocab import ChannelChoice, ChannelSelection
 from aapd_tools.warnlog import WarningLog
+from aapd_tools.workflows.detect import span_s
 from aapd_tools.workflows.inputs import InputRun, Progress, iter_runs
 
 __all__ = ["TrainResult", "train_files"]
@@ -163,11 +164,9 @@ class _Facts(NamedTuple):
 
 
 def _facts(r: InputRun) -> _Facts:
-    t = r.table["t_ns"].to_numpy()
-    span = float(t.max() - t.min()) / NS_PER_S + SAMPLE_PERIOD_S if len(t) else 0.0
     d = r.table[["d_l", "d_r", "d_s"]].to_numpy(dtype=np.float64)
     finite = d[np.isfinite(d)]
-    return _Facts(span, r.config.window_len * SAMPLE_PERIOD_S, bool(finite.size),
+    return _Facts(span_s(r.table), r.config.window_len * SAMPLE_PERIOD_S, bool(finite.size),
                   float(finite.min()) if finite.size else float("nan"))  # fmt: skip
 
 
