@@ -218,7 +218,9 @@ def test_tune_interrupted_then_resumed(tmp_path):
     out = tmp_path / "tune"
     argv = _aapd("tune", "--quick", "--trials", 1, "--channel", "motor", "--out", out,
                  "--workers", 2)  # fmt: skip
-    _clean(*interrupt(argv, tmp_path, sig=signal.SIGTERM, group=False, extra=(0.0, 1.5)),
+    # the signal lands inside trial 0, the only trial: its four jobs take ~1-2 s on two
+    # workers, and a signal after it (in the held-out scoring) would test something else
+    _clean(*interrupt(argv, tmp_path, sig=signal.SIGTERM, group=False, extra=(0.0, 0.5)),
            signal.SIGTERM)  # fmt: skip
     assert (out / "journal.log").read_bytes().endswith(b"\n")
     _ok(argv, tmp_path)
