@@ -116,15 +116,7 @@ def scan_bag1(
         return
     first = _MAGIC_LEN + 8 + hl + dl
     try:
-        for fields, payload in _records(view, first):
-            op = fields.get("op", b"\xff")[:1]
-            if op == bytes([_OP_CHUNK]):
-                inner = _decompress(fields.get("compression", b"none"), payload)
-                yield from _chunk(inner, connections)
-            elif op == bytes([_OP_CONNECTION]):
-                _connection(fields, payload, connections)
-            elif op == bytes([_OP_MSG_DATA]):
-                yield Scanned(_U32.unpack(fields["conn"])[0], _time(fields["time"]), payload)
+        yield from _walk(view, first, connections)
     except (_Malformed, KeyError, struct.error, OSError, ValueError, RuntimeError) as err:
         warnings.append(f"{path}: reading stopped at a damaged record ({err})")
 
@@ -142,10 +134,17 @@ def _connection(
     ))  # fmt: skip
 
 
-def _chunk(inner: bytes, connections: dict[int, tuple[str, str, str]]) -> Iterator[Scanned]:
-    for fields, payload in _records(inner):
+def _walk(
+    buf: bytes | memoryview, start: int, connections: dict[int, tuple[str, str, str]]
+) -> Iterator[Scanned]:
+    """The messages of the records of ``buf`` from ``start``: a chunk's records (inside
+    it) the same way as the file's own, connection records noted as they come."""
+    for fields, payload in _records(buf, start):
         op = fields.get("op", b"\xff")[:1]
-        if op == bytes([_OP_CONNECTION]):
+        if op == bytes([_OP_CHUNK]):
+            yield from _walk(_decompress(fields.get("compression", b"none"), payload), 0,
+                             connections)  # fmt: skip
+        elif op == bytes([_OP_CONNECTION]):
             _connection(fields, payload, connections)
         elif op == bytes([_OP_MSG_DATA]):
             yield Scanned(_U32.unpack(fields["conn"])[0], _time(fields["time"]), payload)
