@@ -61,6 +61,8 @@ class _File:
             size = self.path.stat().st_size
         except OSError:
             return False
+        if self.whole and size <= self.whole:
+            return False  # nothing new on disk: no open, no read (an idle poll is a stat)
         before = self.whole
         with self.path.open("rb") as f:
             if self.whole == 0:
